@@ -1,0 +1,34 @@
+//! Command-line interface: one file per command.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Error-bounded visibility through cluster hierarchies.
+#[derive(Parser, Debug)]
+#[command(name = "mrvis", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the main job on an embedded default scene.
+    Demo,
+}
+
+/// Parses the command line, runs the command, and maps errors to exit codes:
+/// 0 success, 1 failure of the command (message on stderr), 2 bad usage (clap).
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result: Result<(), mrvis::MrvisError> = match cli.command {
+        Command::Demo => Ok(()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("mrvis: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

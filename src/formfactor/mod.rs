@@ -1,0 +1,1 @@
+//! Form factors between two segments through occluders (DESIGN.md §2.2, §2.4–2.9).

@@ -1,0 +1,14 @@
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod formfactor;
+pub mod geometry;
+pub mod hierarchy;
+pub mod scene;
+pub mod visibility;
+
+pub use error::MrvisError;
+pub use geometry::{Aabb, DVec2, Interval, Segment};
+pub use scene::Scene;

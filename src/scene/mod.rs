@@ -1,0 +1,12 @@
+//! Scenes of opaque occluder segments: the text format, and seeded generators.
+
+use serde::{Deserialize, Serialize};
+
+use crate::Segment;
+
+/// A scene: opaque occluder segments (transmittance 0, the paper's case).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// The occluders.
+    pub occluders: Vec<Segment>,
+}

@@ -1,0 +1,1 @@
+//! Exact per-direction visibility and per-cluster directional functions (DESIGN.md §2.3).
