@@ -8,10 +8,12 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod atomic;
 pub mod domain;
 pub mod enclosure;
 pub mod error;
 pub mod function;
+pub mod wire;
 
 pub use domain::{ArcWindow, CellSpan, Circle, Domain};
 pub use enclosure::Enclosure;
