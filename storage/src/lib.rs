@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod container;
 pub mod domain;
 pub mod enclosure;
 pub mod error;

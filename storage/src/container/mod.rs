@@ -1,0 +1,111 @@
+//! The container file format: a self-describing, checksummed, framed file of
+//! serde records (DESIGN.md §3; STYLE.md "Files that last").
+//!
+//! The root crate decides what a record holds (any `T: Serialize +
+//! DeserializeOwned`); this module provides the framing. A container is a
+//! fixed little-endian preamble (magic number, format version, flags), a
+//! [`Header`] saying what the file holds, an index of frames and the frames
+//! themselves. Each frame is an independently zstd-compressed run of records
+//! encoded with [`crate::wire`], so a reader decompresses only the frames a
+//! query touches ([`ContainerReader::read_frame`]). The exact byte layout is
+//! the table in [`layout`].
+//!
+//! Reading is hardened against hostile input: every size taken from the file
+//! is checked against [`Limits`] and the real file length before anything is
+//! allocated, zstd gets an explicit capacity, every byte is under a CRC-32,
+//! and any bad input is a [`StorageError`] (`Corrupt` with the byte offset
+//! and frame number, `LimitExceeded`, `Unsupported` for a future version or
+//! unknown flags, `Io` with the path) — never a panic.
+//!
+//! # Example
+//! ```
+//! use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};
+//!
+//! let header = Header::new("example.points", "none").with_count("points", 3);
+//! let mut writer = ContainerWriter::new(header);
+//! writer.push_frame(&[(1.0f32, 2.0f32), (3.0, 4.0)])?;
+//! writer.push_frame(&[(5.0f32, 6.0f32)])?;
+//! let bytes = writer.to_bytes()?;
+//!
+//! let reader = ContainerReader::from_bytes(bytes, Limits::default())?;
+//! assert_eq!(reader.header().count("points"), Some(3));
+//! assert_eq!(reader.frame_count(), 2);
+//! let second: Vec<(f32, f32)> = reader.read_frame(1)?; // frame 0 stays compressed
+//! assert_eq!(second, vec![(5.0, 6.0)]);
+//! # Ok::<(), mrvis_storage::StorageError>(())
+//! ```
+
+pub mod layout;
+mod limits;
+mod reader;
+mod writer;
+
+pub use layout::FrameInfo;
+pub use limits::Limits;
+pub use reader::ContainerReader;
+pub use writer::{ContainerWriter, DEFAULT_ZSTD_LEVEL};
+
+use serde::{Deserialize, Serialize};
+
+/// What a container holds, stored (bincode via [`crate::wire`]) right after
+/// the fixed preamble and under the header checksum.
+///
+/// The fields are free-form for this crate; the root crate gives them
+/// meaning. Adding a field changes the byte layout, which takes a new format
+/// version.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Header {
+    /// What the records are, e.g. `"mrvis.stored-hierarchy"`; readers should
+    /// check it before decoding frames.
+    pub kind: String,
+    /// Which storage backend (codec) produced the records.
+    pub backend: String,
+    /// The parameters that produced the file, as JSON text (not validated here).
+    pub params_json: String,
+    /// Named counts (clusters, cells, levels, ...), in the writer's order.
+    pub counts: Vec<(String, u64)>,
+    /// Opaque extra bytes for the root crate.
+    pub metadata: Vec<u8>,
+}
+
+impl Header {
+    /// A header with the given `kind` and `backend` and nothing else.
+    #[must_use]
+    pub fn new(kind: impl Into<String>, backend: impl Into<String>) -> Self {
+        Self {
+            kind: kind.into(),
+            backend: backend.into(),
+            ..Self::default()
+        }
+    }
+
+    /// Returns `self` with `params_json` set.
+    #[must_use]
+    pub fn with_params_json(mut self, params_json: impl Into<String>) -> Self {
+        self.params_json = params_json.into();
+        self
+    }
+
+    /// Returns `self` with the named count appended.
+    #[must_use]
+    pub fn with_count(mut self, name: impl Into<String>, value: u64) -> Self {
+        self.counts.push((name.into(), value));
+        self
+    }
+
+    /// Returns `self` with `metadata` set.
+    #[must_use]
+    pub fn with_metadata(mut self, metadata: Vec<u8>) -> Self {
+        self.metadata = metadata;
+        self
+    }
+
+    /// The first count called `name`, if any.
+    #[must_use]
+    pub fn count(&self, name: &str) -> Option<u64> {
+        self.counts
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|&(_, value)| value)
+    }
+}
