@@ -1,0 +1,398 @@
+//! Hostile input: truncated prefixes, random byte flips and hand-crafted
+//! lengths (with valid checksums) must give an error, never a panic or an
+//! allocation sized by the file.
+
+use mrvis_storage::StorageError;
+use mrvis_storage::container::{
+    ContainerReader, ContainerWriter, Header, Limits, layout, layout::checksum,
+};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+enum Record {
+    Samples { id: u32, values: Vec<f32> },
+    Label(String),
+    Nothing,
+}
+
+fn records(n: u32, seed: u32) -> Vec<Record> {
+    (0..n)
+        .map(|i| match (i + seed) % 3 {
+            0 => Record::Samples {
+                id: i,
+                values: (0..i % 9).map(|k| k as f32 * 0.25 - seed as f32).collect(),
+            },
+            1 => Record::Label(format!("label {i} of {seed}")),
+            _ => Record::Nothing,
+        })
+        .collect()
+}
+
+const FRAMES: [(u32, u32); 4] = [(12, 0), (5, 1), (0, 2), (20, 3)];
+
+fn sample() -> Vec<u8> {
+    let mut w = ContainerWriter::new(
+        Header::new("test.hostile", "dense-u8")
+            .with_params_json("{}")
+            .with_count("records", 37),
+    );
+    for (n, seed) in FRAMES {
+        w.push_frame(&records(n, seed)).unwrap();
+    }
+    w.to_bytes().unwrap()
+}
+
+/// Opens `bytes` and reads every frame; returns the first error, or `None`
+/// if everything decoded (to the original records).
+fn first_error(bytes: Vec<u8>) -> Option<StorageError> {
+    let r = match ContainerReader::from_bytes(bytes, Limits::default()) {
+        Ok(r) => r,
+        Err(e) => return Some(e),
+    };
+    for i in 0..r.frame_count() {
+        match r.read_frame::<Record>(i) {
+            Ok(got) => {
+                let (n, seed) = FRAMES[i as usize];
+                assert_eq!(got, records(n, seed), "frame {i} decoded to other records");
+            }
+            Err(e) => return Some(e),
+        }
+    }
+    None
+}
+
+/// splitmix64: a fixed-seed generator, so every run tries the same flips.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+
+    fn nonzero_byte(&mut self) -> u8 {
+        (self.below(255) + 1) as u8
+    }
+}
+
+#[test]
+fn the_sample_is_valid() {
+    assert!(first_error(sample()).is_none());
+}
+
+#[test]
+fn every_truncated_prefix_is_an_error_at_open() {
+    let bytes = sample();
+    for n in 0..bytes.len() {
+        match ContainerReader::from_bytes(bytes[..n].to_vec(), Limits::default()) {
+            Err(StorageError::Corrupt { .. }) => {}
+            other => panic!(
+                "prefix of {n} of {} bytes: expected Corrupt, got {other:?}",
+                bytes.len()
+            ),
+        }
+    }
+}
+
+#[test]
+fn trailing_bytes_are_an_error() {
+    let mut bytes = sample();
+    let len = bytes.len() as u64;
+    bytes.push(0);
+    match ContainerReader::from_bytes(bytes, Limits::default()) {
+        Err(StorageError::Corrupt { offset, reason }) => {
+            assert_eq!(offset, len);
+            assert!(
+                reason.contains("after the end of the last frame"),
+                "{reason}"
+            );
+        }
+        other => panic!("expected Corrupt, got {other:?}"),
+    }
+}
+
+#[test]
+fn every_single_byte_flip_is_an_error() {
+    // Exhaustive over positions (about a kilobyte), one random mask each.
+    let bytes = sample();
+    let mut rng = Rng(0x5EED_0001);
+    for at in 0..bytes.len() {
+        let mut bad = bytes.clone();
+        bad[at] ^= rng.nonzero_byte();
+        assert!(
+            first_error(bad).is_some(),
+            "flip at byte {at} went unnoticed"
+        );
+    }
+}
+
+#[test]
+fn thousands_of_random_multi_byte_flips_are_errors() {
+    let bytes = sample();
+    let mut rng = Rng(0x5EED_0002);
+    for trial in 0..3000 {
+        let mut bad = bytes.clone();
+        if trial % 2 == 0 {
+            // 2 to 8 scattered bytes.
+            for _ in 0..2 + rng.below(7) {
+                let at = rng.below(bad.len());
+                bad[at] ^= rng.nonzero_byte();
+            }
+        } else {
+            // A burst of 2 to 16 consecutive bytes.
+            let len = 2 + rng.below(15);
+            let start = rng.below(bad.len() - len);
+            for b in &mut bad[start..start + len] {
+                *b ^= rng.nonzero_byte();
+            }
+        }
+        if bad == bytes {
+            continue; // scattered flips can cancel out
+        }
+        assert!(first_error(bad).is_some(), "trial {trial} went unnoticed");
+    }
+}
+
+// ---- Hand-crafted hostile fields, with the checksums made valid again. ----
+
+fn header_len(bytes: &[u8]) -> usize {
+    u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize
+}
+
+/// Offset of the frame-count field.
+fn index_start(bytes: &[u8]) -> usize {
+    layout::PREAMBLE_LEN + header_len(bytes) + 4
+}
+
+/// Offset of field `field_at` (0 offset, 8 compressed, 16 uncompressed,
+/// 24 records, 28 crc) of index entry `i`.
+fn entry_field(bytes: &[u8], i: usize, field_at: usize) -> usize {
+    index_start(bytes) + 4 + i * layout::INDEX_ENTRY_LEN + field_at
+}
+
+/// Recomputes the index checksum (when the index is inside the file).
+fn reseal_index(bytes: &mut [u8]) {
+    let start = index_start(bytes);
+    let count = u32::from_le_bytes(bytes[start..start + 4].try_into().unwrap()) as usize;
+    let end = start + 4 + count * layout::INDEX_ENTRY_LEN;
+    if end + 4 <= bytes.len() {
+        let crc = checksum(&bytes[start..end]);
+        bytes[end..end + 4].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
+fn set_u64(bytes: &mut [u8], at: usize, v: u64) {
+    bytes[at..at + 8].copy_from_slice(&v.to_le_bytes());
+}
+
+fn set_u32(bytes: &mut [u8], at: usize, v: u32) {
+    bytes[at..at + 4].copy_from_slice(&v.to_le_bytes());
+}
+
+fn open(bytes: Vec<u8>, limits: Limits) -> Result<ContainerReader, StorageError> {
+    ContainerReader::from_bytes(bytes, limits)
+}
+
+fn assert_limit(result: Result<ContainerReader, StorageError>, expected: &str) {
+    match result {
+        Err(StorageError::LimitExceeded { what, .. }) => assert_eq!(what, expected),
+        other => panic!("expected LimitExceeded({expected}), got {other:?}"),
+    }
+}
+
+fn assert_corrupt(result: Result<ContainerReader, StorageError>, needle: &str) {
+    match result {
+        Err(StorageError::Corrupt { reason, .. }) => {
+            assert!(reason.contains(needle), "`{reason}` lacks `{needle}`")
+        }
+        other => panic!("expected Corrupt({needle}), got {other:?}"),
+    }
+}
+
+#[test]
+fn hostile_header_lengths_are_rejected_before_allocation() {
+    for h in [u32::MAX, (1 << 20) + 1] {
+        let mut bytes = sample();
+        set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, h);
+        assert_limit(open(bytes, Limits::default()), "header body bytes");
+    }
+    // Within the limit but past the end of the file.
+    let mut bytes = sample();
+    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, 1 << 20);
+    assert_corrupt(
+        open(bytes.clone(), Limits::default()),
+        "ends inside the header body",
+    );
+    // With the limit lifted, u32::MAX still only yields Corrupt.
+    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, u32::MAX);
+    let lifted = Limits::default().with_max_header_bytes(u32::MAX);
+    assert_corrupt(open(bytes, lifted), "ends inside the header body");
+}
+
+#[test]
+fn hostile_frame_counts_are_rejected_before_allocation() {
+    let mut bytes = sample();
+    let at = index_start(&bytes);
+    set_u32(&mut bytes, at, u32::MAX);
+    assert_limit(open(bytes.clone(), Limits::default()), "frame count");
+    let lifted = Limits::default().with_max_frames(u32::MAX);
+    assert_corrupt(open(bytes.clone(), lifted), "ends inside the frame index");
+    // One more frame than there are entries: the index overlaps the frames,
+    // so with a matching checksum the offsets no longer tile the file.
+    set_u32(&mut bytes, at, FRAMES.len() as u32 + 1);
+    reseal_index(&mut bytes);
+    assert!(open(bytes, Limits::default()).is_err());
+    // Fewer frames than written: trailing data.
+    let mut bytes = sample();
+    set_u32(&mut bytes, at, 0);
+    reseal_index(&mut bytes);
+    assert!(matches!(
+        open(bytes, Limits::default()),
+        Err(StorageError::Corrupt { .. })
+    ));
+    // A tight limit refuses the real file.
+    assert_limit(
+        open(sample(), Limits::default().with_max_frames(3)),
+        "frame count",
+    );
+}
+
+#[test]
+fn hostile_frame_sizes_are_rejected() {
+    // Uncompressed length u64::MAX, or just over the limit.
+    for v in [u64::MAX, (64 << 20) + 1] {
+        let mut bytes = sample();
+        set_u64(&mut bytes, entry_field(&sample(), 1, 16), v);
+        reseal_index(&mut bytes);
+        assert_limit(open(bytes, Limits::default()), "uncompressed frame bytes");
+    }
+    // Record count u32::MAX.
+    let mut bytes = sample();
+    set_u32(&mut bytes, entry_field(&sample(), 0, 24), u32::MAX);
+    reseal_index(&mut bytes);
+    assert_limit(open(bytes.clone(), Limits::default()), "records in a frame");
+    // Lifted: the count is only a hint, decoding runs out of bytes.
+    let lifted = Limits::default().with_max_records_per_frame(u32::MAX);
+    let r = open(bytes, lifted).unwrap();
+    assert!(matches!(
+        r.read_frame::<Record>(0),
+        Err(StorageError::Corrupt { .. })
+    ));
+    // Compressed length and offset u64::MAX: no overflow, just Corrupt.
+    let mut bytes = sample();
+    set_u64(&mut bytes, entry_field(&sample(), 3, 8), u64::MAX);
+    reseal_index(&mut bytes);
+    assert_corrupt(open(bytes, Limits::default()), "frame 3");
+    let mut bytes = sample();
+    set_u64(&mut bytes, entry_field(&sample(), 2, 0), u64::MAX);
+    reseal_index(&mut bytes);
+    assert_corrupt(open(bytes, Limits::default()), "frame 2");
+    // A tight uncompressed limit refuses the real file.
+    assert_limit(
+        open(sample(), Limits::default().with_max_frame_bytes(8)),
+        "uncompressed frame bytes",
+    );
+    assert_limit(
+        open(sample(), Limits::default().with_max_file_bytes(100)),
+        "file bytes",
+    );
+}
+
+#[test]
+fn a_wrong_uncompressed_length_fails_the_read_of_that_frame() {
+    let good = open(sample(), Limits::default()).unwrap();
+    let actual = good.frame_info(0).unwrap().uncompressed_len;
+    for declared in [0, actual - 1, actual + 1, 64 << 20] {
+        let mut bytes = sample();
+        set_u64(&mut bytes, entry_field(&sample(), 0, 16), declared);
+        reseal_index(&mut bytes);
+        let r = open(bytes, Limits::default()).unwrap();
+        match r.read_frame::<Record>(0) {
+            Err(StorageError::Corrupt { offset, reason }) => {
+                assert_eq!(offset, good.frame_info(0).unwrap().offset);
+                assert!(reason.contains("frame 0"), "{reason}");
+            }
+            other => panic!("declared {declared}: expected Corrupt, got {other:?}"),
+        }
+        // The other frames are unaffected.
+        assert_eq!(r.read_frame::<Record>(3).unwrap(), records(20, 3));
+    }
+}
+
+#[test]
+fn hostile_lengths_inside_records_are_errors() {
+    // A frame whose bytes say "a Vec of u64::MAX elements" (varint tag 253,
+    // then u64::MAX), with valid zstd and checksums: u8 records are raw bytes.
+    let mut payload = vec![253u8];
+    payload.extend_from_slice(&u64::MAX.to_le_bytes());
+    let mut w = ContainerWriter::new(Header::new("test.hostile", "raw"));
+    w.push_frame(&payload).unwrap();
+    let r = open(w.to_bytes().unwrap(), Limits::default()).unwrap();
+    assert!(matches!(
+        r.read_frame::<Vec<f32>>(0),
+        Err(StorageError::Corrupt { .. })
+    ));
+    assert!(matches!(
+        r.read_frame::<String>(0),
+        Err(StorageError::Corrupt { .. })
+    ));
+    // And an enum variant index that does not exist.
+    let mut w = ContainerWriter::new(Header::new("test.hostile", "raw"));
+    w.push_frame(&[200u8]).unwrap();
+    let r = open(w.to_bytes().unwrap(), Limits::default()).unwrap();
+    assert!(matches!(
+        r.read_frame::<Record>(0),
+        Err(StorageError::Corrupt { .. })
+    ));
+}
+
+#[test]
+fn a_header_body_with_spare_bytes_is_corrupt() {
+    // Build by hand: the header body, one extra byte, valid checksums, no frames.
+    let body = mrvis_storage::wire::to_bytes(&Header::new("k", "b")).unwrap();
+    let mut bytes = layout::MAGIC.to_vec();
+    bytes.extend_from_slice(&1u16.to_le_bytes());
+    bytes.extend_from_slice(&0u16.to_le_bytes());
+    bytes.extend_from_slice(&(body.len() as u32 + 1).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    bytes.push(0);
+    let crc = checksum(&bytes);
+    bytes.extend_from_slice(&crc.to_le_bytes());
+    let index = 0u32.to_le_bytes();
+    bytes.extend_from_slice(&index);
+    bytes.extend_from_slice(&checksum(&index).to_le_bytes());
+    assert_corrupt(
+        open(bytes.clone(), Limits::default()),
+        "header decodes from",
+    );
+    // Without the spare byte the same construction is a valid empty container.
+    let mut ok = bytes.clone();
+    ok.remove(layout::PREAMBLE_LEN + body.len());
+    set_u32(&mut ok, layout::HEADER_LEN_OFFSET, body.len() as u32);
+    let end = layout::PREAMBLE_LEN + body.len();
+    let crc = checksum(&ok[..end]);
+    ok[end..end + 4].copy_from_slice(&crc.to_le_bytes());
+    let r = open(ok, Limits::default()).unwrap();
+    assert_eq!(r.frame_count(), 0);
+    assert_eq!(r.header(), &Header::new("k", "b"));
+}
+
+#[test]
+fn moved_frame_offsets_are_corrupt() {
+    let mut bytes = sample();
+    let at = entry_field(&sample(), 1, 0);
+    let offset = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+    set_u64(&mut bytes, at, offset + 1);
+    reseal_index(&mut bytes);
+    assert_corrupt(
+        open(bytes, Limits::default()),
+        "frame 1: the index puts it at byte",
+    );
+}
