@@ -396,3 +396,80 @@ fn moved_frame_offsets_are_corrupt() {
         "frame 1: the index puts it at byte",
     );
 }
+
+// ---- Damage behind valid checksums: the decoders themselves must hold. ----
+
+/// Replaces the compressed bytes of frame `i` (same length) and makes the
+/// frame and index checksums valid again, as a deliberate attacker would.
+fn reseal_frame(bytes: &mut [u8], i: usize) {
+    let at = entry_field(bytes, i, 0);
+    let offset = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+    let len = u64::from_le_bytes(bytes[at + 8..at + 16].try_into().unwrap()) as usize;
+    let crc = checksum(&bytes[offset..offset + len]);
+    set_u32(bytes, at + 28, crc);
+    reseal_index(bytes);
+}
+
+#[test]
+fn resealed_damage_to_compressed_frames_never_yields_other_records() {
+    // Our CRC no longer helps: zstd (whose content checksum the writer turns
+    // on) must reject the bytes as Corrupt, or they must still decode to the
+    // original records; never other records, a panic or an over-allocation.
+    let bytes = sample();
+    let r = open(bytes.clone(), Limits::default()).unwrap();
+    let mut rng = Rng(0x5EED_0003);
+    for trial in 0..2000 {
+        let i = [0usize, 1, 3][trial % 3];
+        let f = *r.frame_info(i as u32).unwrap();
+        let mut bad = bytes.clone();
+        for _ in 0..1 + rng.below(3) {
+            let at = f.offset as usize + rng.below(f.compressed_len as usize);
+            bad[at] ^= rng.nonzero_byte();
+        }
+        reseal_frame(&mut bad, i);
+        let damaged = open(bad, Limits::default()).unwrap();
+        match damaged.read_frame::<Record>(i as u32) {
+            Err(StorageError::Corrupt { offset, reason }) => {
+                assert_eq!(offset, f.offset, "{reason}");
+                assert!(reason.contains(&format!("frame {i}")), "{reason}");
+            }
+            Err(other) => panic!("trial {trial}: expected Corrupt, got {other}"),
+            Ok(got) => {
+                let (n, seed) = FRAMES[i];
+                assert_eq!(got, records(n, seed), "trial {trial}: other records");
+            }
+        }
+    }
+}
+
+#[test]
+fn resealed_damage_to_record_bytes_is_an_error_or_other_records() {
+    // Mutate the decompressed record bytes, then compress them validly: only
+    // bincode and the count/length rules stand between them and the caller.
+    let mut payload = Vec::new();
+    for r in records(30, 7) {
+        payload.extend_from_slice(&mrvis_storage::wire::to_bytes(&r).unwrap());
+    }
+    let mut rng = Rng(0x5EED_0004);
+    let mut rejected = 0;
+    for trial in 0..2000 {
+        let mut bad = payload.clone();
+        for _ in 0..1 + rng.below(3) {
+            let at = rng.below(bad.len());
+            bad[at] = rng.next() as u8;
+        }
+        // u8 records are raw bytes: the frame's payload is exactly `bad`.
+        let mut w = ContainerWriter::new(Header::new("test.hostile", "raw"));
+        w.push_frame(&bad).unwrap();
+        let mut bytes = w.to_bytes().unwrap();
+        set_u32(&mut bytes, entry_field(&w.to_bytes().unwrap(), 0, 24), 30);
+        reseal_index(&mut bytes);
+        let r = open(bytes, Limits::default()).unwrap();
+        match r.read_frame::<Record>(0) {
+            Err(StorageError::Corrupt { .. }) => rejected += 1,
+            Err(other) => panic!("trial {trial}: expected Corrupt, got {other}"),
+            Ok(got) => assert_eq!(got.len(), 30),
+        }
+    }
+    assert!(rejected > 0, "no mutation was rejected");
+}

@@ -122,6 +122,10 @@ fn index_describes_the_frames() {
         let f = r.frame_info(i).unwrap();
         let data = &bytes[f.offset as usize..(f.offset + f.compressed_len) as usize];
         assert_eq!(checksum(data), f.checksum, "frame {i}");
+        // A zstd frame (magic 28 b5 2f fd) whose descriptor sets the
+        // content-checksum flag (bit 2), as the writer promises.
+        assert_eq!(&data[..4], &[0x28, 0xb5, 0x2f, 0xfd], "frame {i}");
+        assert_ne!(data[4] & 0x04, 0, "frame {i} lacks zstd's content checksum");
     }
 }
 
@@ -150,6 +154,22 @@ fn reading_one_frame_does_not_touch_the_others() {
 }
 
 #[test]
+fn reader_and_writer_can_be_shared_across_threads_and_debug_briefly() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<ContainerReader>();
+    send_sync::<ContainerWriter>();
+    let r = ContainerReader::from_bytes(sample(), Limits::default()).unwrap();
+    std::thread::scope(|s| {
+        let a = s.spawn(|| r.read_frame::<ClusterRecord>(0).unwrap());
+        let b = s.spawn(|| r.read_frame::<ClusterRecord>(2).unwrap());
+        assert_eq!(a.join().unwrap(), clusters(25, 0));
+        assert_eq!(b.join().unwrap(), clusters(15, 100));
+    });
+    let shown = format!("{r:?}");
+    assert!(shown.contains("frames: 5") && shown.len() < 1000, "{shown}");
+}
+
+#[test]
 fn missing_frame_is_a_bad_parameter() {
     let r = ContainerReader::from_bytes(sample(), Limits::default()).unwrap();
     let e = r.read_frame::<u8>(5).unwrap_err();
@@ -174,6 +194,78 @@ fn records_of_the_wrong_type_are_an_error() {
         r.read_frame::<Shape>(0),
         Err(StorageError::Corrupt { .. })
     ));
+}
+
+/// An independent writer, built from the table in `layout` alone (not from
+/// `ContainerWriter`), with zstd frames that carry no content checksum.
+fn hand_built(header: &Header, frames: &[Vec<u8>], counts: &[u32]) -> Vec<u8> {
+    let body = mrvis_storage::wire::to_bytes(header).unwrap();
+    let mut out = Vec::new();
+    out.extend_from_slice(b"\x89MRVC\r\n\x1a");
+    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u32).to_le_bytes());
+    out.extend_from_slice(&body);
+    let crc = crc32fast::hash(&out);
+    out.extend_from_slice(&crc.to_le_bytes());
+    let compressed: Vec<Vec<u8>> = frames
+        .iter()
+        .map(|f| zstd::bulk::compress(f, 5).unwrap())
+        .collect();
+    let index_start = out.len();
+    out.extend_from_slice(&(frames.len() as u32).to_le_bytes());
+    let mut offset = (index_start + 4 + 32 * frames.len() + 4) as u64;
+    for ((c, raw), &count) in compressed.iter().zip(frames).zip(counts) {
+        out.extend_from_slice(&offset.to_le_bytes());
+        out.extend_from_slice(&(c.len() as u64).to_le_bytes());
+        out.extend_from_slice(&(raw.len() as u64).to_le_bytes());
+        out.extend_from_slice(&count.to_le_bytes());
+        out.extend_from_slice(&crc32fast::hash(c).to_le_bytes());
+        offset += c.len() as u64;
+    }
+    let crc = crc32fast::hash(&out[index_start..]);
+    out.extend_from_slice(&crc.to_le_bytes());
+    for c in &compressed {
+        out.extend_from_slice(c);
+    }
+    out
+}
+
+#[test]
+fn a_container_built_from_the_layout_table_alone_is_read() {
+    let encode = |records: &[ClusterRecord]| {
+        records
+            .iter()
+            .flat_map(|r| mrvis_storage::wire::to_bytes(r).unwrap())
+            .collect::<Vec<u8>>()
+    };
+    let frames = vec![encode(&clusters(4, 1)), Vec::new(), encode(&clusters(9, 2))];
+    let bytes = hand_built(&header(), &frames, &[4, 0, 9]);
+    let first = 16 + mrvis_storage::wire::to_bytes(&header()).unwrap().len() + 4 + 4 + 3 * 32 + 4;
+    assert_eq!(bytes[first + 4] & 0x04, 0, "no zstd content checksum");
+    let r = ContainerReader::from_bytes(bytes, Limits::default()).unwrap();
+    assert_eq!(r.header(), &header());
+    assert_eq!(r.read_frame::<ClusterRecord>(0).unwrap(), clusters(4, 1));
+    assert!(r.read_frame::<ClusterRecord>(1).unwrap().is_empty());
+    assert_eq!(r.read_frame::<ClusterRecord>(2).unwrap(), clusters(9, 2));
+    // The library writer agrees with it on everything but the zstd bytes:
+    // the fixed fields, header, frame count, record counts and lengths.
+    let mut w = ContainerWriter::new(header());
+    for (n, seed) in [(4, 1), (0, 0), (9, 2)] {
+        w.push_frame(&clusters(n, seed)).unwrap();
+    }
+    let ours = w.to_bytes().unwrap();
+    let theirs = hand_built(&header(), &frames, &[4, 0, 9]);
+    let through_count = first - 3 * 32 - 4;
+    assert_eq!(&ours[..through_count], &theirs[..through_count]);
+    let ours = ContainerReader::from_bytes(ours, Limits::default()).unwrap();
+    for i in 0..3 {
+        let (a, b) = (ours.frame_info(i).unwrap(), r.frame_info(i).unwrap());
+        assert_eq!(
+            (a.uncompressed_len, a.record_count),
+            (b.uncompressed_len, b.record_count)
+        );
+    }
 }
 
 /// Rewrites the version and flags fields and recomputes the header checksum,

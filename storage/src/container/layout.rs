@@ -29,11 +29,14 @@
 //! | e + 24   | 4    | record count, u32                                             |
 //! | e + 28   | 4    | CRC-32 of the frame's compressed bytes                        |
 //!
-//! A frame is one zstd compression (zstd's own frame format; one or more zstd
-//! frames) of the concatenation `wire::to_bytes(&r_0) ‖ wire::to_bytes(&r_1) ‖ …`
-//! of its records: no sequence length prefix, the count is in the index. The
-//! decompressed bytes must be exactly the declared uncompressed length, and
-//! the records must use them up exactly.
+//! A frame is one zstd compression (zstd's own frame format, RFC 8878; one
+//! or more zstd frames) of the concatenation
+//! `wire::to_bytes(&r_0) ‖ wire::to_bytes(&r_1) ‖ …` of its records: no
+//! sequence length prefix, the count is in the index. The decompressed bytes
+//! must be exactly the declared uncompressed length, and the records must use
+//! them up exactly. The writer sets zstd's content-checksum flag, so the
+//! decompressed bytes are verified too; readers accept frames without it
+//! (the committed version-1 fixture has none).
 //!
 //! Frame offsets are redundant in version 1 (frame 0 starts at
 //! `28 + H + 32 F`, frame `i + 1` where frame `i` ends) and the reader

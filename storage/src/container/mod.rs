@@ -13,7 +13,7 @@
 //! Reading is hardened against hostile input: every size taken from the file
 //! is checked against [`Limits`] and the real file length before anything is
 //! allocated, zstd gets an explicit capacity, every byte is under a CRC-32,
-//! and any bad input is a [`StorageError`] (`Corrupt` with the byte offset
+//! and any bad input is a [`StorageError`](crate::StorageError) (`Corrupt` with the byte offset
 //! and frame number, `LimitExceeded`, `Unsupported` for a future version or
 //! unknown flags, `Io` with the path) — never a panic.
 //!

@@ -21,13 +21,28 @@ use std::path::{Path, PathBuf};
 
 /// A container opened for reading: header and index checked and decoded,
 /// frames still compressed.
-#[derive(Debug, Clone)]
+///
+/// `Send + Sync`: frames can be read from several threads at once.
+#[derive(Clone)]
 pub struct ContainerReader {
     bytes: Vec<u8>,
     header: Header,
     version: u16,
     frames: Vec<FrameInfo>,
     origin: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for ContainerReader {
+    // Not derived: the file's bytes would fill the output.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ContainerReader")
+            .field("origin", &self.origin)
+            .field("file_len", &self.bytes.len())
+            .field("version", &self.version)
+            .field("header", &self.header)
+            .field("frames", &self.frames.len())
+            .finish()
+    }
 }
 
 fn corrupt(offset: u64, reason: String) -> StorageError {

@@ -15,7 +15,7 @@ use std::path::Path;
 pub const DEFAULT_ZSTD_LEVEL: i32 = 3;
 
 /// A frame that has been encoded and compressed, waiting for its offset.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 struct PendingFrame {
     uncompressed_len: u64,
     record_count: u32,
@@ -26,12 +26,26 @@ struct PendingFrame {
 ///
 /// The writer enforces the same [`Limits`] a reader will (by default
 /// [`Limits::default`]), so a file it writes is never one the reader refuses.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct ContainerWriter {
     header: Header,
     limits: Limits,
     level: i32,
     frames: Vec<PendingFrame>,
+}
+
+impl std::fmt::Debug for ContainerWriter {
+    // Not derived: the compressed frames would fill the output.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let compressed: usize = self.frames.iter().map(|p| p.compressed.len()).sum();
+        f.debug_struct("ContainerWriter")
+            .field("header", &self.header)
+            .field("limits", &self.limits)
+            .field("level", &self.level)
+            .field("frames", &self.frames.len())
+            .field("compressed_bytes", &compressed)
+            .finish()
+    }
 }
 
 impl ContainerWriter {
@@ -105,7 +119,7 @@ impl ContainerWriter {
                 self.limits.max_frame_bytes,
             )?;
         }
-        let compressed = zstd::bulk::compress(&payload, self.level).map_err(|e| {
+        let compressed = compress(&payload, self.level).map_err(|e| {
             StorageError::BadInput(format!("zstd could not compress frame {number}: {e}"))
         })?;
         self.frames.push(PendingFrame {
@@ -189,6 +203,16 @@ impl ContainerWriter {
         let bytes = self.to_bytes()?;
         atomic::write_atomic(path, &bytes)
     }
+}
+
+/// One zstd frame of `payload` that also carries zstd's own content
+/// checksum (the low 32 bits of XXH64 of the decompressed bytes), so the
+/// reader's zstd verifies what it decompressed as well as our CRC-32 of the
+/// compressed bytes. Readers accept frames with or without it.
+fn compress(payload: &[u8], level: i32) -> std::io::Result<Vec<u8>> {
+    let mut compressor = zstd::bulk::Compressor::new(level)?;
+    compressor.include_checksum(true)?;
+    compressor.compress(payload)
 }
 
 #[cfg(test)]
