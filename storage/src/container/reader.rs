@@ -16,6 +16,7 @@ use super::layout::{
 use super::limits::Limits;
 use crate::{StorageError, wire};
 use serde::de::DeserializeOwned;
+use std::cell::RefCell;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -101,6 +102,43 @@ fn decode_error(error: StorageError, offset: u64, place: &str) -> StorageError {
         StorageError::Corrupt { reason, .. } => corrupt(offset, format!("{place}: {reason}")),
         other => other,
     }
+}
+
+/// Why [`decompress_bounded`] failed.
+enum Decompression {
+    /// zstd could not create a decompression context (out of memory).
+    Context(std::io::Error),
+    /// The data is not zstd, or decompresses to more than the capacity.
+    Data(std::io::Error),
+}
+
+/// Decompresses `data` into a buffer of at most `capacity` bytes (allocated
+/// up front; zstd fails rather than grow it). The zstd context is kept per
+/// thread: creating one costs about 15 µs, more than decoding a small frame,
+/// and holds about 100 KiB for the life of the thread. One-shot zstd
+/// decompression resets the context at every call, so a failed call cannot
+/// affect the next.
+fn decompress_bounded(data: &[u8], capacity: usize) -> Result<Vec<u8>, Decompression> {
+    thread_local! {
+        static CONTEXT: RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+            const { RefCell::new(None) };
+    }
+    let fresh = || zstd::bulk::Decompressor::new().map_err(Decompression::Context);
+    CONTEXT.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut slot) => {
+            let context = match &mut *slot {
+                Some(context) => context,
+                None => slot.insert(fresh()?),
+            };
+            context
+                .decompress(data, capacity)
+                .map_err(Decompression::Data)
+        }
+        // Not reachable (nothing here re-enters), but never a panic.
+        Err(_) => fresh()?
+            .decompress(data, capacity)
+            .map_err(Decompression::Data),
+    })
 }
 
 impl ContainerReader {
@@ -434,21 +472,20 @@ impl ContainerReader {
                 limit: usize::MAX as u64,
                 found: info.uncompressed_len,
             })?;
-        let mut decompressor =
-            zstd::bulk::Decompressor::new().map_err(|source| StorageError::Io {
+        let payload = decompress_bounded(data, capacity).map_err(|e| match e {
+            Decompression::Context(source) => StorageError::Io {
                 path: self
                     .origin
                     .clone()
                     .unwrap_or_else(|| PathBuf::from("<zstd context>")),
                 source,
-            })?;
-        let payload = decompressor.decompress(data, capacity).map_err(|e| {
-            corrupt(
+            },
+            Decompression::Data(e) => corrupt(
                 info.offset,
                 format!(
                     "frame {i}: zstd cannot decompress it into its declared {capacity} bytes: {e}"
                 ),
-            )
+            ),
         })?;
         if payload.len() != capacity {
             return Err(corrupt(
