@@ -218,22 +218,27 @@ fn assert_corrupt(result: Result<ContainerReader, StorageError>, needle: &str) {
 
 #[test]
 fn hostile_header_lengths_are_rejected_before_allocation() {
-    for h in [u32::MAX, (1 << 20) + 1] {
+    // A damaged length is measured against the file first: Corrupt, whatever
+    // the limits, and nothing is allocated for it.
+    let lifted = Limits::default().with_max_header_bytes(u32::MAX);
+    for h in [u32::MAX, (1 << 20) + 1, 1 << 20, 500] {
         let mut bytes = sample();
         set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, h);
-        assert_limit(open(bytes, Limits::default()), "header body bytes");
+        for limits in [Limits::default(), lifted] {
+            assert_corrupt(open(bytes.clone(), limits), "inside the header body");
+        }
     }
-    // Within the limit but past the end of the file.
+    // Within the file, it breaks the header checksum.
     let mut bytes = sample();
-    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, 1 << 20);
-    assert_corrupt(
-        open(bytes.clone(), Limits::default()),
-        "ends inside the header body",
-    );
-    // With the limit lifted, u32::MAX still only yields Corrupt.
-    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, u32::MAX);
-    let lifted = Limits::default().with_max_header_bytes(u32::MAX);
-    assert_corrupt(open(bytes, lifted), "ends inside the header body");
+    let h = header_len(&bytes) as u32;
+    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, h - 1);
+    assert_corrupt(open(bytes, Limits::default()), "header checksum mismatch");
+    // A genuine header over the caller's limit is LimitExceeded.
+    let big = Header::new("test.hostile", "raw").with_metadata(vec![1; 2000]);
+    let bytes = ContainerWriter::new(big).to_bytes().unwrap();
+    let small = Limits::default().with_max_header_bytes(1000);
+    assert_limit(open(bytes.clone(), small), "header body bytes");
+    assert!(open(bytes, small.with_max_header_bytes(4000)).is_ok());
 }
 
 #[test]
@@ -241,27 +246,33 @@ fn hostile_frame_counts_are_rejected_before_allocation() {
     let mut bytes = sample();
     let at = index_start(&bytes);
     set_u32(&mut bytes, at, u32::MAX);
-    assert_limit(open(bytes.clone(), Limits::default()), "frame count");
     let lifted = Limits::default().with_max_frames(u32::MAX);
-    assert_corrupt(open(bytes.clone(), lifted), "ends inside the frame index");
+    for limits in [Limits::default(), lifted] {
+        assert_corrupt(open(bytes.clone(), limits), "inside the frame index");
+    }
     // One more frame than there are entries: the index overlaps the frames,
-    // so with a matching checksum the offsets no longer tile the file.
+    // so even with a matching checksum the offsets no longer tile the file.
     set_u32(&mut bytes, at, FRAMES.len() as u32 + 1);
     reseal_index(&mut bytes);
     assert!(open(bytes, Limits::default()).is_err());
-    // Fewer frames than written: trailing data.
+    // Fewer frames than written: the index checksum, and resealed, the tiling.
     let mut bytes = sample();
     set_u32(&mut bytes, at, 0);
+    assert_corrupt(
+        open(bytes.clone(), Limits::default()),
+        "index checksum mismatch",
+    );
     reseal_index(&mut bytes);
     assert!(matches!(
         open(bytes, Limits::default()),
         Err(StorageError::Corrupt { .. })
     ));
-    // A tight limit refuses the real file.
+    // A genuine file with more frames than the caller allows.
     assert_limit(
         open(sample(), Limits::default().with_max_frames(3)),
         "frame count",
     );
+    assert!(open(sample(), Limits::default().with_max_frames(4)).is_ok());
 }
 
 #[test]
@@ -472,4 +483,22 @@ fn resealed_damage_to_record_bytes_is_an_error_or_other_records() {
         }
     }
     assert!(rejected > 0, "no mutation was rejected");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    /// Arbitrary bytes, with or without a valid magic number and version in
+    /// front, are never a container.
+    #[test]
+    fn arbitrary_bytes_are_an_error(tail in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..600),
+                                    with_preamble in proptest::prelude::any::<bool>()) {
+        let mut bytes = Vec::new();
+        if with_preamble {
+            bytes.extend_from_slice(&layout::MAGIC);
+            bytes.extend_from_slice(&layout::FORMAT_VERSION.to_le_bytes());
+        }
+        bytes.extend_from_slice(&tail);
+        proptest::prop_assert!(first_error(bytes).is_some());
+    }
 }

@@ -17,6 +17,17 @@
 //! and frame number, `LimitExceeded`, `Unsupported` for a future version or
 //! unknown flags, `Io` with the path) — never a panic.
 //!
+//! # Choosing frames
+//!
+//! A frame is the unit of reading: a query that needs one record pays for
+//! checking and decompressing its whole frame (about 0.1 µs of fixed cost
+//! plus zstd's speed, a few hundred MB/s, on this machine). Group records
+//! that are read together (e.g. a subtree of clusters) into one frame of a
+//! few KiB to a few hundred KiB; far smaller frames compress worse (each
+//! costs a 32-byte index entry and zstd's ~13-byte frame overhead), far
+//! larger ones make lazy reads slow. The caller keeps the map from its own
+//! keys to frame numbers, e.g. in [`Header::metadata`] or a frame of its own.
+//!
 //! # Example
 //! ```
 //! use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};

@@ -78,8 +78,9 @@ fn slice_at<'a>(
         None => Err(corrupt(
             file_len,
             format!(
-                "the file is {file_len} bytes long and ends inside {what} \
-                 (bytes {start}..{start}+{len})"
+                "the file ends at byte {file_len}, inside {what} (bytes {start}..{}): \
+                 it is truncated or a length field is damaged",
+                u128::from(start) + u128::from(len)
             ),
         )),
     }
@@ -226,13 +227,12 @@ impl ContainerReader {
         }
         let flags = u16_at(bytes, FLAGS_OFFSET as u64, "the flags")?;
         let header_len = u32_at(bytes, HEADER_LEN_OFFSET as u64, "the header length")?;
-        Limits::check(
-            "header body bytes",
-            u64::from(header_len),
-            u64::from(limits.max_header_bytes),
-        )?;
 
-        // Header body and its checksum (over bytes 0 .. 16 + H).
+        // Header body and its checksum (over bytes 0 .. 16 + H). Sizes are
+        // checked against the file before the checksum (no allocation: these
+        // are slices of the file) and against the limits after it, so that a
+        // damaged length reads as Corrupt and LimitExceeded means a genuine
+        // file that is too large for the caller.
         let header_end = PREAMBLE_LEN as u64 + u64::from(header_len);
         let covered = slice_at(bytes, 0, header_end, "the header body")?;
         let stored_crc = u32_at(bytes, header_end, "the header checksum")?;
@@ -246,6 +246,11 @@ impl ContainerReader {
                 ),
             ));
         }
+        Limits::check(
+            "header body bytes",
+            u64::from(header_len),
+            u64::from(limits.max_header_bytes),
+        )?;
         if flags & !KNOWN_FLAGS != 0 {
             return Err(StorageError::Unsupported(format!(
                 "container flags {flags:#06x}; format version {FORMAT_VERSION} defines \
@@ -268,15 +273,10 @@ impl ContainerReader {
         // Frame count, index and its checksum (over the count and entries).
         let index_start = header_end + CHECKSUM_LEN as u64;
         let frame_count = u32_at(bytes, index_start, "the frame count")?;
-        Limits::check(
-            "frame count",
-            u64::from(frame_count),
-            u64::from(limits.max_frames),
-        )?;
         // frame_count < 2^32, so this product cannot overflow a u64.
         let entries_len = u64::from(frame_count) * INDEX_ENTRY_LEN as u64;
         let index_len = FRAME_COUNT_LEN as u64 + entries_len;
-        // This also proves the file holds every entry before any is allocated.
+        // The file must hold every entry (32 bytes each) before any is allocated.
         let index = slice_at(bytes, index_start, index_len, "the frame index")?;
         let index_end = index_start + index_len;
         let stored_crc = u32_at(bytes, index_end, "the index checksum")?;
@@ -290,6 +290,12 @@ impl ContainerReader {
                 ),
             ));
         }
+
+        Limits::check(
+            "frame count",
+            u64::from(frame_count),
+            u64::from(limits.max_frames),
+        )?;
 
         // Entries: frames tile the rest of the file exactly, in order.
         let mut frames = Vec::with_capacity(frame_count as usize);
