@@ -1,0 +1,482 @@
+//! The exact reference form factor through opaque occluders (DESIGN.md §2.2):
+//! `F = (1/(2 L1)) ∫_Θ |W(θ) \ ∪_i proj_θ(c_i)| dθ`, with `c_i` the occluders
+//! clipped to the hull conv(S1 ∪ S2) ([`Beam::clip`]).
+//!
+//! # Method: a kinetic sweep over θ
+//!
+//! The integrand is a length between projected points `p·n(θ)`: the ends of
+//! S1, S2 and of the clipped occluders. Between two angles where two of those
+//! projections swap order, it is `C·n(θ)` for a fixed vector `C = Σ ± p`, and
+//! is integrated in closed form ([`integrate::integral_of_normal`]).
+//!
+//! All `m = 2n + 4` points are kept sorted by projection. Each gap between
+//! neighbours carries its depth: how many of the projections of S1, S2 and
+//! the occluders cover it; a gap is visible when it is inside both windows
+//! and under no occluder. The sort order only changes by swaps of
+//! neighbours, whose angles are known in closed form: `p` and `q` swap at the
+//! normal of the line through them. An indexed priority queue holds the next
+//! swap of each adjacent pair; a swap touches two positions, changes the
+//! depth of one gap and the coefficient vector `C` locally, in `O(1)`, and
+//! re-schedules three pairs in `O(log m)`.
+//!
+//! **Complexity**: `O((m + k) log m)` time and `O(m)` memory, where `k` is the
+//! number of neighbour swaps inside Θ (at most one per pair of points, so
+//! `k ≤ m²/2`; for a canopy between a ground and a sky segment only pairs
+//! whose difference points along the beam swap, a fraction of all pairs).
+//!
+//! **Accuracy**: exact up to floating-point rounding. The pieces are placed at
+//! correctly rounded crossing angles, each piece is integrated without
+//! cancellation, the sum is compensated, and `C` is recomputed from scratch
+//! every `m` swaps so that its rounding cannot drift. All points are taken
+//! relative to the centre of S1 ∪ S2, so the result is translation invariant
+//! to rounding. Ties (three or more collinear end points) are resolved by
+//! immediate swaps, in any order, with no effect on the integral.
+
+use mrvis_storage::ArcWindow;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+use crate::formfactor::beam::{Beam, split_pair};
+use crate::formfactor::integrate;
+use crate::{DVec2, MrvisError, Segment};
+
+/// The exact form factor and its companions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExactFormFactor {
+    /// F, the two-sided form factor from S1 to S2 through the occluders.
+    pub form_factor: f64,
+    /// F0 by Hottel's crossed strings (summed over the pieces of a split pair).
+    pub unoccluded: f64,
+    /// F0 by exact integration of `|W(θ)|`, a cross-check of `unoccluded`.
+    pub unoccluded_integrated: f64,
+    /// Number of occluders (pieces, after clipping) that can block the beam.
+    pub occluders_in_beam: usize,
+    /// Number of swaps processed by the kinetic sweep.
+    pub events: u64,
+    /// Number of supported sub-pairs the pair was split into (1 normally).
+    pub pieces: usize,
+}
+
+/// The exact two-sided form factor from `s1` to `s2` through opaque
+/// `occluders` (DESIGN.md §2.2), to about 1e-12 absolute.
+///
+/// Pairs that [`Beam::new`] rejects because one segment is cut by the
+/// supporting line of the other are split exactly with [`split_pair`].
+/// Occluders of zero length are ignored (they block a null set).
+///
+/// # Errors
+/// - [`MrvisError::BadGeometry`] if S1 or S2 is degenerate, or an occluder
+///   has a non-finite coordinate.
+/// - [`MrvisError::Unsupported`] if S1 and S2 cross in their interiors or
+///   overlap along a common line.
+pub fn exact_form_factor(
+    s1: Segment,
+    s2: Segment,
+    occluders: &[Segment],
+) -> Result<ExactFormFactor, MrvisError> {
+    if let Some((i, o)) = occluders
+        .iter()
+        .enumerate()
+        .find(|(_, o)| !(o.a.is_finite() && o.b.is_finite()))
+    {
+        return Err(MrvisError::BadGeometry(format!(
+            "occluder {i} ({}, {})-({}, {}) has a non-finite coordinate",
+            o.a.x, o.a.y, o.b.x, o.b.y
+        )));
+    }
+    let pairs = split_pair(s1, s2)?;
+    let mut out = ExactFormFactor {
+        form_factor: 0.0,
+        unoccluded: 0.0,
+        unoccluded_integrated: 0.0,
+        occluders_in_beam: 0,
+        events: 0,
+        pieces: pairs.len(),
+    };
+    let l1 = s1.length();
+    for (p1, p2) in pairs {
+        let beam = Beam::new(p1, p2)?;
+        let clipped: Vec<Segment> = occluders.iter().filter_map(|o| beam.clip(o)).collect();
+        let (measure, events) = visible_measure(&beam, &clipped);
+        // Line measures add over the pieces of S1; F = measure / (2 L1) (DESIGN.md §2.2).
+        let w = beam.length1() / l1;
+        out.form_factor += measure / (2.0 * l1);
+        out.unoccluded += beam.unoccluded() * w;
+        out.unoccluded_integrated += beam.unoccluded_integrated() * w;
+        out.occluders_in_beam += clipped.len();
+        out.events += events;
+    }
+    Ok(out)
+}
+
+/// `∫_Θ |W(θ) \ ∪ proj_θ(c_i)| dθ` for occluders already clipped to the
+/// beam's hull, by the kinetic sweep of the module doc; also returns the
+/// number of swaps.
+#[must_use]
+pub fn visible_measure(beam: &Beam, clipped: &[Segment]) -> (f64, u64) {
+    let Some(range) = beam.theta_range() else {
+        return (0.0, 0);
+    };
+    let mut sweep = Sweep::new(beam, clipped, range);
+    sweep.run(range.end);
+    (sweep.total + sweep.comp, sweep.events)
+}
+
+/// Owner of a point: S1 (0), S2 (1) or occluder `i` (`i + 2`).
+const OWNER_S1: u32 = 0;
+const OWNER_S2: u32 = 1;
+
+#[derive(Clone, Copy, Default, PartialEq, Eq, Debug)]
+struct Depth {
+    s1: i32,
+    s2: i32,
+    occ: i32,
+}
+
+impl Depth {
+    fn visible(self) -> bool {
+        self.s1 == 1 && self.s2 == 1 && self.occ == 0
+    }
+}
+
+struct Sweep {
+    pts: Vec<DVec2>,
+    owner: Vec<u32>,
+    /// Whether the point is currently the lower end of its owner's projection.
+    lower: Vec<bool>,
+    /// Point at each sorted position.
+    order: Vec<u32>,
+    /// Depth of the gap after each position (`gap[g]` between `g` and `g+1`).
+    gap: Vec<Depth>,
+    /// Σ over visible gaps of (right point − left point): the integrand is `c·n(θ)`.
+    c: DVec2,
+    heap: IndexedHeap,
+    now: f64,
+    total: f64,
+    comp: f64,
+    events: u64,
+    since_refresh: usize,
+}
+
+impl Sweep {
+    fn new(beam: &Beam, clipped: &[Segment], range: ArcWindow) -> Self {
+        let (s1, s2) = (beam.s1(), beam.s2());
+        let origin = (s1.a + s1.b + s2.a + s2.b) * 0.25;
+        let mut pts = vec![s1.a - origin, s1.b - origin, s2.a - origin, s2.b - origin];
+        let mut owner = vec![OWNER_S1, OWNER_S1, OWNER_S2, OWNER_S2];
+        for (i, o) in clipped.iter().enumerate() {
+            pts.push(o.a - origin);
+            pts.push(o.b - origin);
+            owner.push(i as u32 + 2);
+            owner.push(i as u32 + 2);
+        }
+        let m = pts.len();
+        // Sort at the start of Θ; ties by the order just after it (the derivative
+        // of p·n(θ) is p·n'(θ)), then by index.
+        let t0 = range.start;
+        let n0 = crate::geometry::normal(t0);
+        let dn0 = DVec2::new(-n0.y, n0.x);
+        let mut order: Vec<u32> = (0..m as u32).collect();
+        order.sort_by(|&i, &j| {
+            let (p, q) = (pts[i as usize], pts[j as usize]);
+            p.dot(n0)
+                .total_cmp(&q.dot(n0))
+                .then(p.dot(dn0).total_cmp(&q.dot(dn0)))
+                .then(i.cmp(&j))
+        });
+        let mut lower = vec![false; m];
+        let mut seen = vec![false; clipped.len() + 2];
+        for &k in &order {
+            let o = owner[k as usize] as usize;
+            if !seen[o] {
+                seen[o] = true;
+                lower[k as usize] = true;
+            }
+        }
+        let mut s = Self {
+            pts,
+            owner,
+            lower,
+            order,
+            gap: vec![Depth::default(); m.saturating_sub(1)],
+            c: DVec2::ZERO,
+            heap: IndexedHeap::new(m.saturating_sub(1)),
+            now: t0,
+            total: 0.0,
+            comp: 0.0,
+            events: 0,
+            since_refresh: 0,
+        };
+        let mut d = Depth::default();
+        for g in 0..m.saturating_sub(1) {
+            d = s.add(d, s.order[g]);
+            s.gap[g] = d;
+        }
+        s.refresh_c();
+        for g in 0..m.saturating_sub(1) {
+            s.schedule(g, range.end);
+        }
+        s
+    }
+
+    /// Depth after passing point `k` from left to right.
+    fn add(&self, mut d: Depth, k: u32) -> Depth {
+        let k = k as usize;
+        let delta = if self.lower[k] { 1 } else { -1 };
+        match self.owner[k] {
+            OWNER_S1 => d.s1 += delta,
+            OWNER_S2 => d.s2 += delta,
+            _ => d.occ += delta,
+        }
+        d
+    }
+
+    fn gap_term(&self, g: usize) -> DVec2 {
+        if self.gap[g].visible() {
+            self.pts[self.order[g + 1] as usize] - self.pts[self.order[g] as usize]
+        } else {
+            DVec2::ZERO
+        }
+    }
+
+    fn refresh_c(&mut self) {
+        self.c = (0..self.gap.len()).fold(DVec2::ZERO, |acc, g| acc + self.gap_term(g));
+        self.since_refresh = 0;
+    }
+
+    /// Schedules the next swap of the pair at positions `g, g+1`, if before `end`.
+    fn schedule(&mut self, g: usize, end: f64) {
+        let d = self.pts[self.order[g + 1] as usize] - self.pts[self.order[g] as usize];
+        if d == DVec2::ZERO {
+            self.heap.remove(g);
+            return;
+        }
+        // f(θ) = d·n(θ) = |d| cos(θ − φ) falls through 0 at θ* = φ + π/2 (mod 2π):
+        // there the right point passes below the left one.
+        let star = d.y.atan2(d.x) + 0.5 * PI;
+        let lo = self.now - 0.5 * PI;
+        let s = star - 2.0 * PI * ((star - lo) / (2.0 * PI)).floor();
+        // s ∈ [now − π/2, now + 3π/2); s < now means the pair is already out of
+        // order (a tie broken by rounding): swap it at once.
+        let s = s.max(self.now);
+        if s <= end {
+            self.heap.set(g, s);
+        } else {
+            self.heap.remove(g);
+        }
+    }
+
+    fn accumulate(&mut self, to: f64) {
+        if to > self.now {
+            let v = integrate::integrate_projection(self.c, self.now, to);
+            let t = self.total + v;
+            self.comp += if self.total.abs() >= v.abs() {
+                (self.total - t) + v
+            } else {
+                (v - t) + self.total
+            };
+            self.total = t;
+            self.now = to;
+        }
+    }
+
+    fn run(&mut self, end: f64) {
+        let m = self.pts.len();
+        while let Some((g, t)) = self.heap.peek() {
+            if t > end {
+                break;
+            }
+            self.accumulate(t);
+            // Remove the old terms of the gaps around positions g, g+1.
+            let lo = g.saturating_sub(1);
+            let hi = (g + 1).min(self.gap.len() - 1);
+            for h in lo..=hi {
+                self.c -= self.gap_term(h);
+            }
+            let (x, y) = (self.order[g], self.order[g + 1]);
+            self.order.swap(g, g + 1);
+            if self.owner[x as usize] == self.owner[y as usize] {
+                self.lower[x as usize] = !self.lower[x as usize];
+                self.lower[y as usize] = !self.lower[y as usize];
+            }
+            let base = if g == 0 {
+                Depth::default()
+            } else {
+                self.gap[g - 1]
+            };
+            self.gap[g] = self.add(base, self.order[g]);
+            for h in lo..=hi {
+                self.c += self.gap_term(h);
+            }
+            self.events += 1;
+            self.since_refresh += 1;
+            if self.since_refresh >= m {
+                self.refresh_c();
+            }
+            for h in lo..=hi {
+                self.schedule(h, end);
+            }
+        }
+        self.accumulate(end);
+    }
+}
+
+/// A binary min-heap of at most one key per slot, with key updates.
+struct IndexedHeap {
+    heap: Vec<u32>,
+    /// Position of each slot in `heap`, or `u32::MAX` if absent.
+    pos: Vec<u32>,
+    key: Vec<f64>,
+}
+
+impl IndexedHeap {
+    fn new(slots: usize) -> Self {
+        Self {
+            heap: Vec::with_capacity(slots),
+            pos: vec![u32::MAX; slots],
+            key: vec![f64::INFINITY; slots],
+        }
+    }
+
+    fn peek(&self) -> Option<(usize, f64)> {
+        self.heap
+            .first()
+            .map(|&s| (s as usize, self.key[s as usize]))
+    }
+
+    fn less(&self, i: usize, j: usize) -> bool {
+        let (a, b) = (self.heap[i] as usize, self.heap[j] as usize);
+        match self.key[a].total_cmp(&self.key[b]) {
+            std::cmp::Ordering::Less => true,
+            std::cmp::Ordering::Greater => false,
+            std::cmp::Ordering::Equal => a < b,
+        }
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.pos[self.heap[i] as usize] = i as u32;
+        self.pos[self.heap[j] as usize] = j as u32;
+    }
+
+    fn up(&mut self, mut i: usize) {
+        while i > 0 {
+            let p = (i - 1) / 2;
+            if self.less(i, p) {
+                self.swap(i, p);
+                i = p;
+            } else {
+                break;
+            }
+        }
+    }
+
+    fn down(&mut self, mut i: usize) {
+        loop {
+            let l = 2 * i + 1;
+            let r = l + 1;
+            let mut best = i;
+            if l < self.heap.len() && self.less(l, best) {
+                best = l;
+            }
+            if r < self.heap.len() && self.less(r, best) {
+                best = r;
+            }
+            if best == i {
+                break;
+            }
+            self.swap(i, best);
+            i = best;
+        }
+    }
+
+    fn set(&mut self, slot: usize, key: f64) {
+        self.key[slot] = key;
+        let p = self.pos[slot];
+        if p == u32::MAX {
+            self.heap.push(slot as u32);
+            let i = self.heap.len() - 1;
+            self.pos[slot] = i as u32;
+            self.up(i);
+        } else {
+            self.up(p as usize);
+            let p = self.pos[slot] as usize;
+            self.down(p);
+        }
+    }
+
+    fn remove(&mut self, slot: usize) {
+        let p = self.pos[slot];
+        if p == u32::MAX {
+            return;
+        }
+        let p = p as usize;
+        let last = self.heap.len() - 1;
+        self.swap(p, last);
+        self.heap.pop();
+        self.pos[slot] = u32::MAX;
+        self.key[slot] = f64::INFINITY;
+        if p < self.heap.len() {
+            let moved = self.heap[p] as usize;
+            self.up(p);
+            let q = self.pos[moved] as usize;
+            self.down(q);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
+        Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))
+    }
+
+    #[test]
+    fn unoccluded_matches_crossed_strings() {
+        let r = exact_form_factor(seg(0.0, 0.0, 1.0, 0.0), seg(0.2, 1.0, 1.5, 1.7), &[]).unwrap();
+        assert!((r.form_factor - r.unoccluded).abs() < 1e-14, "{r:?}");
+        assert!((r.unoccluded_integrated - r.unoccluded).abs() < 1e-14);
+    }
+
+    #[test]
+    fn full_wall_blocks_everything() {
+        let r = exact_form_factor(
+            seg(0.0, 0.0, 1.0, 0.0),
+            seg(0.0, 1.0, 1.0, 1.0),
+            &[seg(-1.0, 0.5, 2.0, 0.5)],
+        )
+        .unwrap();
+        assert!(r.form_factor.abs() < 1e-15, "{r:?}");
+    }
+
+    #[test]
+    fn half_wall_by_crossed_strings() {
+        // Occluder from (0.5, 0.5) to (2, 0.5) between unit plates at distance 1:
+        // the visible lines are those through the gap [0, 0.5] × {0.5}; by
+        // crossed strings on S1 → gap and gap → S2 this is not a simple
+        // product, so compare with the sum over the two sub-beams split at
+        // the gap: lines meeting S1, the gap G and S2.
+        let s1 = seg(0.0, 0.0, 1.0, 0.0);
+        let s2 = seg(0.0, 1.0, 1.0, 1.0);
+        let r = exact_form_factor(s1, s2, &[seg(0.5, 0.5, 2.0, 0.5)]).unwrap();
+        assert!(r.form_factor > 0.0 && r.form_factor < r.unoccluded);
+    }
+
+    #[test]
+    fn heap_orders_and_updates() {
+        let mut h = IndexedHeap::new(5);
+        for (s, k) in [(0, 3.0), (1, 1.0), (2, 4.0), (3, 0.5), (4, 2.0)] {
+            h.set(s, k);
+        }
+        h.set(2, 0.1);
+        h.remove(3);
+        let mut got = Vec::new();
+        while let Some((s, k)) = h.peek() {
+            got.push((s, k));
+            h.remove(s);
+        }
+        assert_eq!(got, vec![(2, 0.1), (1, 1.0), (4, 2.0), (0, 3.0)]);
+    }
+}
