@@ -6,6 +6,7 @@ pub mod error;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchy;
+pub mod report;
 pub mod scene;
 pub mod visibility;
 

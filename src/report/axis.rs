@@ -1,0 +1,297 @@
+//! One concrete plotters axis type for linear, logarithmic and categorical
+//! axes, so that every chart can choose its scales at run time.
+
+use crate::MrvisError;
+use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
+use std::ops::Range;
+
+/// How an axis maps values to pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Scale {
+    /// Logarithmic when every value is positive and they span at least two
+    /// decades (max/min ≥ 100), linear otherwise.
+    #[default]
+    Auto,
+    /// Linear.
+    Linear,
+    /// Logarithmic (base 10). Non-positive values are drawn just below the
+    /// axis floor.
+    Log,
+}
+
+/// A chart axis: a value range with a linear, logarithmic or categorical map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    lo: f64,
+    hi: f64,
+    log: bool,
+    categories: Option<usize>,
+}
+
+impl Axis {
+    /// Fits an axis to `values` (non-finite values are ignored) with a small
+    /// margin, choosing log or linear according to `scale`.
+    ///
+    /// # Errors
+    /// [`MrvisError::BadParameter`] when no value is finite, or when `scale`
+    /// is [`Scale::Log`] and no value is positive.
+    pub fn fit(values: impl IntoIterator<Item = f64>, scale: Scale) -> Result<Axis, MrvisError> {
+        let finite: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
+        if finite.is_empty() {
+            return Err(MrvisError::BadParameter {
+                name: "chart",
+                reason: "an axis has no finite value to show".into(),
+            });
+        }
+        let min = finite.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let min_pos = finite
+            .iter()
+            .copied()
+            .filter(|&v| v > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let log = match scale {
+            Scale::Linear => false,
+            Scale::Log => true,
+            Scale::Auto => min > 0.0 && max / min >= 100.0,
+        };
+        if log {
+            if !min_pos.is_finite() {
+                return Err(MrvisError::BadParameter {
+                    name: "chart",
+                    reason: "a logarithmic axis needs at least one positive value".into(),
+                });
+            }
+            let (lo, hi) = if max > min_pos {
+                (min_pos, max)
+            } else {
+                (min_pos / 2.0, min_pos * 2.0)
+            };
+            // A margin of 8% of the decades shown on each side.
+            let pad = ((hi / lo).log10() * 0.08).max(0.05);
+            Ok(Axis {
+                lo: lo / 10f64.powf(pad),
+                hi: hi * 10f64.powf(pad),
+                log: true,
+                categories: None,
+            })
+        } else {
+            let (mut lo, mut hi) = (min, max);
+            if hi - lo <= f64::EPSILON * hi.abs().max(1.0) {
+                let d = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
+                lo -= d;
+                hi += d;
+            }
+            // Start at zero when the data are non-negative and not far from it.
+            if lo >= 0.0 && lo < 0.3 * hi {
+                lo = 0.0;
+            }
+            let pad = (hi - lo) * 0.05;
+            Ok(Axis {
+                lo: if lo == 0.0 { 0.0 } else { lo - pad },
+                hi: hi + pad,
+                log: false,
+                categories: None,
+            })
+        }
+    }
+
+    /// A categorical axis of `n` slots: slot `i` spans `[i, i+1]` and its tick
+    /// sits at `i + 0.5`.
+    #[must_use]
+    pub fn categorical(n: usize) -> Axis {
+        Axis {
+            lo: 0.0,
+            hi: n.max(1) as f64,
+            log: false,
+            categories: Some(n.max(1)),
+        }
+    }
+
+    /// Whether the axis is logarithmic.
+    #[must_use]
+    pub fn is_log(&self) -> bool {
+        self.log
+    }
+
+    /// The lowest value shown (bars on a log axis start here).
+    #[must_use]
+    pub fn floor(&self) -> f64 {
+        self.lo
+    }
+
+    /// The axis coordinate of `v` in [0, 1] (may leave it for out-of-range
+    /// values); non-positive values on a log axis map slightly below 0.
+    #[must_use]
+    pub fn fraction(&self, v: f64) -> f64 {
+        if self.log {
+            if v <= 0.0 {
+                return -0.02;
+            }
+            (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        }
+    }
+
+    fn ticks(&self, max_points: usize) -> Vec<f64> {
+        let max_points = max_points.max(2);
+        if let Some(n) = self.categories {
+            return (0..n).map(|i| i as f64 + 0.5).collect();
+        }
+        if self.log {
+            let first = self.lo.log10().ceil() as i32;
+            let last = self.hi.log10().floor() as i32;
+            let decades: Vec<i32> = (first..=last).collect();
+            let mut out = Vec::new();
+            if decades.len() < 3 {
+                // Few decades: add 2× and 5× ticks.
+                let lo_e = self.lo.log10().floor() as i32;
+                for e in lo_e..=last {
+                    for m in [1.0, 2.0, 5.0] {
+                        let v = m * 10f64.powi(e);
+                        if v >= self.lo && v <= self.hi {
+                            out.push(v);
+                        }
+                    }
+                }
+            } else {
+                let step = decades.len().div_ceil(max_points).max(1);
+                out = decades
+                    .iter()
+                    .step_by(step)
+                    .map(|&e| 10f64.powi(e))
+                    .collect();
+            }
+            out
+        } else {
+            let span = self.hi - self.lo;
+            let raw = span / max_points.min(10) as f64;
+            let mag = 10f64.powf(raw.log10().floor());
+            let step = [1.0, 2.0, 5.0, 10.0]
+                .iter()
+                .map(|m| m * mag)
+                .find(|&s| s >= raw)
+                .unwrap_or(10.0 * mag);
+            let mut v = (self.lo / step).ceil() * step;
+            let mut out = Vec::new();
+            while v <= self.hi + step * 1e-9 {
+                out.push(if v.abs() < step * 1e-9 { 0.0 } else { v });
+                v += step;
+            }
+            out
+        }
+    }
+}
+
+impl Ranged for Axis {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let t = self.fraction(*value).clamp(-1.0, 2.0);
+        let (a, b) = (f64::from(limit.0), f64::from(limit.1));
+        (a + t * (b - a)).round() as i32
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        self.ticks(hint.max_num_points())
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+impl ValueFormatter<f64> for Axis {
+    fn format(value: &f64) -> String {
+        format_number(*value)
+    }
+}
+
+/// A compact, human-readable rendering of a number: up to four significant
+/// digits, scientific notation outside [1e-3, 1e5).
+#[must_use]
+pub fn format_number(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.2e}");
+        // 1.00e-4 -> 1e-4, 2.50e6 -> 2.5e6
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = trim_zeros(m);
+        return format!("{m}e{e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    trim_zeros(&format!("{v:.decimals$}"))
+}
+
+fn trim_zeros(s: &str) -> String {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_scale_goes_log_over_decades_only() {
+        assert!(Axis::fit([1.0, 1000.0], Scale::Auto).unwrap().is_log());
+        assert!(!Axis::fit([1.0, 50.0], Scale::Auto).unwrap().is_log());
+        assert!(!Axis::fit([0.0, 1000.0], Scale::Auto).unwrap().is_log());
+        assert!(Axis::fit([f64::NAN], Scale::Auto).is_err());
+        assert!(Axis::fit([-1.0, 0.0], Scale::Log).is_err());
+    }
+
+    #[test]
+    fn data_lie_inside_the_axis() {
+        for scale in [Scale::Linear, Scale::Log] {
+            let ax = Axis::fit([3.0, 7.0, 4000.0], scale).unwrap();
+            for v in [3.0, 7.0, 4000.0] {
+                let t = ax.fraction(v);
+                assert!((0.0..=1.0).contains(&t), "{scale:?} {v} -> {t}");
+            }
+        }
+        let flat = Axis::fit([2.0, 2.0], Scale::Linear).unwrap();
+        assert!((0.0..=1.0).contains(&flat.fraction(2.0)));
+    }
+
+    #[test]
+    fn ticks_are_inside_and_increasing() {
+        for (vals, scale) in [
+            (vec![0.1, 0.9], Scale::Linear),
+            (vec![1e-6, 1.0], Scale::Log),
+            (vec![3.0, 9.0], Scale::Log),
+            (vec![-5.0, 12.0], Scale::Linear),
+        ] {
+            let ax = Axis::fit(vals, scale).unwrap();
+            let t = ax.ticks(10);
+            assert!(t.len() >= 2, "{t:?}");
+            assert!(t.windows(2).all(|w| w[0] < w[1]));
+            let r = ax.range();
+            assert!(
+                t.iter()
+                    .all(|v| *v >= r.start && *v <= r.end * (1.0 + 1e-9))
+            );
+        }
+    }
+
+    #[test]
+    fn numbers_format_compactly() {
+        assert_eq!(format_number(0.0), "0");
+        assert_eq!(format_number(1000.0), "1000");
+        assert_eq!(format_number(0.25), "0.25");
+        assert_eq!(format_number(1e-4), "1e-4");
+        assert_eq!(format_number(2.5e6), "2.5e6");
+        assert_eq!(format_number(12.3456), "12.35");
+    }
+}
