@@ -20,6 +20,8 @@
 
 mod axis;
 mod bars;
+pub mod choose;
+pub mod comparison;
 mod lines;
 mod pareto;
 mod scatter;

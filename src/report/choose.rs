@@ -1,0 +1,385 @@
+//! Choosing a backend under constraints: the smallest objective among the
+//! measured configurations that satisfy every constraint, with the reason
+//! (which constraint binds) and the runner-up.
+
+use super::comparison::Measurement;
+use super::format_number;
+use crate::MrvisError;
+
+/// A measured quantity a user can constrain or minimise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Serialised bytes per cluster.
+    Bytes,
+    /// Nanoseconds per lookup.
+    Ns,
+    /// Median bound inflation (stored ÷ exact).
+    Inflation,
+}
+
+impl Quantity {
+    /// The value of this quantity in a measurement.
+    #[must_use]
+    pub fn of(self, m: &Measurement) -> f64 {
+        match self {
+            Quantity::Bytes => m.bytes_per_cluster,
+            Quantity::Ns => m.ns_per_lookup,
+            Quantity::Inflation => m.inflation,
+        }
+    }
+
+    /// A human name with its unit.
+    #[must_use]
+    pub fn describe(self) -> &'static str {
+        match self {
+            Quantity::Bytes => "bytes/cluster",
+            Quantity::Ns => "ns/lookup",
+            Quantity::Inflation => "bound inflation",
+        }
+    }
+
+    /// The command-line flag that sets an upper limit on this quantity.
+    #[must_use]
+    pub fn flag(self) -> &'static str {
+        match self {
+            Quantity::Bytes => "--max-bytes",
+            Quantity::Ns => "--max-ns",
+            Quantity::Inflation => "--max-inflation",
+        }
+    }
+}
+
+/// An upper limit on one quantity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constraint {
+    /// The quantity limited.
+    pub quantity: Quantity,
+    /// Its largest acceptable value.
+    pub max: f64,
+}
+
+impl Constraint {
+    fn holds(&self, m: &Measurement) -> bool {
+        self.quantity.of(m) <= self.max
+    }
+}
+
+/// The recommendation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice<'a> {
+    /// The configuration recommended.
+    pub best: &'a Measurement,
+    /// The next best feasible configuration, if any.
+    pub runner_up: Option<&'a Measurement>,
+    /// What was minimised.
+    pub objective: Quantity,
+    /// The constraints that bind, each with the configuration that would be
+    /// chosen without it (strictly better in the objective).
+    pub binding: Vec<(Constraint, &'a Measurement)>,
+    /// The constraints given.
+    pub constraints: Vec<Constraint>,
+}
+
+/// The default objective: bound inflation unless it is constrained, then
+/// bytes, then time.
+#[must_use]
+pub fn default_objective(constraints: &[Constraint]) -> Quantity {
+    [Quantity::Inflation, Quantity::Bytes, Quantity::Ns]
+        .into_iter()
+        .find(|q| constraints.iter().all(|c| c.quantity != *q))
+        .unwrap_or(Quantity::Inflation)
+}
+
+/// Ranking: the objective first, then inflation, bytes, time.
+fn key(m: &Measurement, objective: Quantity) -> [f64; 4] {
+    [
+        objective.of(m),
+        m.inflation,
+        m.bytes_per_cluster,
+        m.ns_per_lookup,
+    ]
+}
+
+fn ranked<'a>(
+    rows: &'a [Measurement],
+    constraints: &[Constraint],
+    objective: Quantity,
+) -> Vec<&'a Measurement> {
+    let mut ok: Vec<&Measurement> = rows
+        .iter()
+        // A configuration whose bounds failed against the exact reference is
+        // never recommended.
+        .filter(|m| m.worst_error_ratio.is_none_or(|r| r <= 1.0))
+        .filter(|m| constraints.iter().all(|c| c.holds(m)))
+        .filter(|m| key(m, objective).iter().all(|v| !v.is_nan()))
+        .collect();
+    ok.sort_by(|a, b| {
+        let (ka, kb) = (key(a, objective), key(b, objective));
+        ka.iter()
+            .zip(&kb)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    ok
+}
+
+/// Recommends the configuration minimising `objective` (default:
+/// [`default_objective`]) among those meeting every constraint.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] when a limit is not a finite positive number
+/// or no configuration meets every constraint (the message names the
+/// closest one).
+pub fn choose<'a>(
+    rows: &'a [Measurement],
+    constraints: &[Constraint],
+    objective: Option<Quantity>,
+) -> Result<Choice<'a>, MrvisError> {
+    for c in constraints {
+        if !(c.max.is_finite() && c.max > 0.0) {
+            return Err(MrvisError::BadParameter {
+                name: "constraint",
+                reason: format!(
+                    "{} must be a positive number, found {}",
+                    c.quantity.flag(),
+                    c.max
+                ),
+            });
+        }
+    }
+    let objective = objective.unwrap_or_else(|| default_objective(constraints));
+    let feasible = ranked(rows, constraints, objective);
+    let Some(&best) = feasible.first() else {
+        // The closest: smallest total relative excess over the limits.
+        let excess = |m: &Measurement| -> f64 {
+            constraints
+                .iter()
+                .map(|c| (c.quantity.of(m) / c.max - 1.0).max(0.0))
+                .sum()
+        };
+        let closest = rows
+            .iter()
+            .min_by(|a, b| excess(a).total_cmp(&excess(b)))
+            .map_or_else(
+                || "none was measured".to_string(),
+                |m| format!("the closest is {}", summary(m)),
+            );
+        let limits: Vec<String> = constraints
+            .iter()
+            .map(|c| format!("{} ≤ {}", c.quantity.describe(), format_number(c.max)))
+            .collect();
+        return Err(MrvisError::BadParameter {
+            name: "constraint",
+            reason: format!(
+                "no configuration satisfies {}; {closest}",
+                limits.join(" and ")
+            ),
+        });
+    };
+    let runner_up = feasible.get(1).copied();
+    let mut binding = Vec::new();
+    for (i, c) in constraints.iter().enumerate() {
+        let others: Vec<Constraint> = constraints
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, c)| *c)
+            .collect();
+        if let Some(&free) = ranked(rows, &others, objective).first()
+            && objective.of(free) < objective.of(best)
+        {
+            binding.push((*c, free));
+        }
+    }
+    Ok(Choice {
+        best,
+        runner_up,
+        objective,
+        binding,
+        constraints: constraints.to_vec(),
+    })
+}
+
+/// `name (bytes, ns, inflation)` for messages.
+#[must_use]
+pub fn summary(m: &Measurement) -> String {
+    format!(
+        "{} ({} bytes/cluster, {} ns/lookup, inflation {})",
+        m.name(),
+        format_number(m.bytes_per_cluster),
+        format_number(m.ns_per_lookup),
+        format_number(m.inflation)
+    )
+}
+
+impl Choice<'_> {
+    /// A few lines a person can read: the recommendation, the objective,
+    /// which constraint binds and what relaxing it would give, the runner-up.
+    #[must_use]
+    pub fn explain(&self) -> String {
+        let mut s = format!("recommended: {}\n", summary(self.best));
+        s.push_str(&format!("  --codec {}\n", codec_arg(self.best)));
+        let limits: Vec<String> = self
+            .constraints
+            .iter()
+            .map(|c| format!("{} ≤ {}", c.quantity.describe(), format_number(c.max)))
+            .collect();
+        s.push_str(&format!(
+            "objective: smallest {}{}\n",
+            self.objective.describe(),
+            if limits.is_empty() {
+                String::new()
+            } else {
+                format!(" subject to {}", limits.join(" and "))
+            }
+        ));
+        if self.binding.is_empty() {
+            s.push_str("binding: no constraint binds; this is also the best without any limit\n");
+        } else {
+            for (c, free) in &self.binding {
+                s.push_str(&format!(
+                    "binding: {} ≤ {} — without it the choice would be {}\n",
+                    c.quantity.describe(),
+                    format_number(c.max),
+                    summary(free)
+                ));
+            }
+        }
+        match self.runner_up {
+            Some(r) => s.push_str(&format!("runner-up: {}\n", summary(r))),
+            None => s.push_str("runner-up: none (no other configuration meets the limits)\n"),
+        }
+        s
+    }
+}
+
+/// The `--codec` argument that reproduces a measurement.
+#[must_use]
+pub fn codec_arg(m: &Measurement) -> String {
+    if m.params.is_empty() {
+        m.backend.clone()
+    } else {
+        format!("{}:{}", m.backend, m.params)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn m(backend: &str, bytes: f64, ns: f64, infl: f64) -> Measurement {
+        Measurement {
+            backend: backend.into(),
+            params: String::new(),
+            bytes_per_cluster: bytes,
+            ns_per_lookup: ns,
+            inflation: infl,
+            worst_inflation: infl,
+            eval_us: None,
+            worst_error_ratio: None,
+        }
+    }
+
+    fn rows() -> Vec<Measurement> {
+        vec![
+            m("exact", 4096.0, 3.0, 1.0),
+            m("dense8", 300.0, 4.0, 1.05),
+            m("dense4", 160.0, 4.0, 1.3),
+            m("haar", 100.0, 20.0, 1.6),
+        ]
+    }
+
+    #[test]
+    fn max_bytes_minimises_inflation_and_names_the_binding_limit() {
+        let r = rows();
+        let c = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Bytes,
+                max: 350.0,
+            }],
+            None,
+        )
+        .unwrap();
+        assert_eq!(c.best.backend, "dense8");
+        assert_eq!(c.runner_up.unwrap().backend, "dense4");
+        assert_eq!(c.objective, Quantity::Inflation);
+        assert_eq!(c.binding.len(), 1);
+        assert_eq!(c.binding[0].1.backend, "exact");
+        let text = c.explain();
+        assert!(text.contains("binding: bytes/cluster ≤ 350"), "{text}");
+        assert!(text.contains("runner-up: dense4"), "{text}");
+    }
+
+    #[test]
+    fn max_inflation_minimises_bytes() {
+        let r = rows();
+        let c = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Inflation,
+                max: 1.4,
+            }],
+            None,
+        )
+        .unwrap();
+        assert_eq!(c.best.backend, "dense4");
+        assert_eq!(c.binding[0].1.backend, "haar");
+    }
+
+    #[test]
+    fn a_loose_limit_does_not_bind() {
+        let r = rows();
+        let c = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Ns,
+                max: 100.0,
+            }],
+            None,
+        )
+        .unwrap();
+        assert_eq!(c.best.backend, "exact");
+        assert!(c.binding.is_empty());
+        assert!(c.explain().contains("no constraint binds"));
+    }
+
+    #[test]
+    fn failed_configurations_are_never_chosen() {
+        let mut r = rows();
+        r[0].worst_error_ratio = Some(1.5);
+        let c = choose(&r, &[], None).unwrap();
+        assert_eq!(c.best.backend, "dense8");
+    }
+
+    #[test]
+    fn infeasible_and_bad_limits_are_errors() {
+        let r = rows();
+        let e = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Bytes,
+                max: 10.0,
+            }],
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("no configuration satisfies") && e.contains("closest is haar"),
+            "{e}"
+        );
+        let e = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Ns,
+                max: -1.0,
+            }],
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("--max-ns"), "{e}");
+    }
+}
