@@ -20,12 +20,14 @@
 
 mod axis;
 mod bars;
+pub mod check;
 pub mod choose;
 pub mod comparison;
 mod lines;
 mod pareto;
 mod scatter;
 mod table;
+pub mod timing;
 
 pub use axis::{Axis, Scale, format_number};
 pub use bars::{BarChart, BarSeries};
