@@ -26,6 +26,7 @@ pub mod comparison;
 mod lines;
 mod pareto;
 mod scatter;
+pub mod sweep;
 mod table;
 pub mod timing;
 
