@@ -1,4 +1,5 @@
 //! Placeholder until its issue's work lands.
+#![allow(missing_docs)] // criterion_group! generates undocumented public functions
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn placeholder(c: &mut Criterion) {
