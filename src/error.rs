@@ -35,6 +35,10 @@ pub enum MrvisError {
     /// Storage (encoding, decoding, container) failed.
     #[error(transparent)]
     Storage(#[from] mrvis_storage::StorageError),
+    /// A check found a violation (a stored function below its exact
+    /// enclosure, an error above its bound); the message is the report.
+    #[error("validation failed: {0}")]
+    Validation(String),
     /// I/O failed on a named file.
     #[error("{path}: {source}")]
     Io {

@@ -219,7 +219,7 @@ impl Choice<'_> {
     #[must_use]
     pub fn explain(&self) -> String {
         let mut s = format!("recommended: {}\n", summary(self.best));
-        s.push_str(&format!("  --codec {}\n", codec_arg(self.best)));
+        s.push_str(&format!("  use: --codec {}\n", self.best.codec));
         let limits: Vec<String> = self
             .constraints
             .iter()
@@ -254,16 +254,6 @@ impl Choice<'_> {
     }
 }
 
-/// The `--codec` argument that reproduces a measurement.
-#[must_use]
-pub fn codec_arg(m: &Measurement) -> String {
-    if m.params.is_empty() {
-        m.backend.clone()
-    } else {
-        format!("{}:{}", m.backend, m.params)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -272,6 +262,7 @@ mod tests {
         Measurement {
             backend: backend.into(),
             params: String::new(),
+            codec: backend.into(),
             bytes_per_cluster: bytes,
             ns_per_lookup: ns,
             inflation: infl,

@@ -11,8 +11,10 @@ use serde::Serialize;
 pub struct Measurement {
     /// Backend name (`exact`, `dense`, `haar`, `daubechies`, `harmonic`).
     pub backend: String,
-    /// The parameters, as the user would type them (`--codec` syntax).
+    /// The parameters in words (e.g. `8 bits`, `slack 0.004`); may be empty.
     pub params: String,
+    /// The `--codec` argument that reproduces this configuration.
+    pub codec: String,
     /// Serialised bytes of all directional functions, per cluster.
     pub bytes_per_cluster: f64,
     /// Median nanoseconds per `upper(θ)` lookup.
@@ -100,9 +102,9 @@ fn by_backend(rows: &[Measurement], y: impl Fn(&Measurement) -> f64) -> Vec<Scat
 pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
         title: format!("Access time against memory ({scene})"),
-        x_label: "bytes per cluster (serialised)".into(),
+        x_label: "bytes per cluster (serialised, log scale)".into(),
         y_label: "ns per upper(θ) lookup (median)".into(),
-        x_scale: Scale::Auto,
+        x_scale: Scale::Log,
         y_scale: Scale::Auto,
         series: by_backend(rows, |m| m.ns_per_lookup),
         mark_pareto: true,
@@ -115,9 +117,9 @@ pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
 pub fn inflation_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
         title: format!("Bound inflation against memory ({scene})"),
-        x_label: "bytes per cluster (serialised)".into(),
+        x_label: "bytes per cluster (serialised, log scale)".into(),
         y_label: "bound from stored ÷ bound from exact values (median)".into(),
-        x_scale: Scale::Auto,
+        x_scale: Scale::Log,
         y_scale: Scale::Auto,
         series: by_backend(rows, |m| m.inflation),
         mark_pareto: true,
@@ -132,6 +134,7 @@ mod tests {
         Measurement {
             backend: backend.into(),
             params: params.into(),
+            codec: backend.into(),
             bytes_per_cluster: bytes,
             ns_per_lookup: ns,
             inflation: infl,

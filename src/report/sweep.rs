@@ -7,6 +7,8 @@ use serde::Serialize;
 /// One evaluation of the sweep at one ε.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SweepRow {
+    /// The bound form of the refinement test (`tight` or `paper`).
+    pub bound_form: String,
     /// The error budget asked for.
     pub eps: f64,
     /// The evaluator's estimate F̃.
@@ -17,7 +19,7 @@ pub struct SweepRow {
     pub exact: f64,
     /// The unoccluded form factor F0.
     pub unoccluded: f64,
-    /// Evaluator wall time, microseconds.
+    /// Evaluator wall time, microseconds (median of repeats).
     pub elapsed_us: f64,
     /// Clusters the evaluator visited.
     pub clusters: u64,
@@ -44,6 +46,7 @@ impl SweepRow {
 #[must_use]
 pub fn sweep_table(rows: &[SweepRow]) -> Table {
     let mut t = Table::new([
+        "bound_form",
         "eps",
         "form_factor",
         "exact",
@@ -57,11 +60,12 @@ pub fn sweep_table(rows: &[SweepRow]) -> Table {
     ]);
     for r in rows {
         t.push_row([
-            format!("{:e}", r.eps),
+            r.bound_form.clone(),
+            format!("{:.6e}", r.eps),
             format!("{:.12}", r.form_factor),
             format!("{:.12}", r.exact),
-            format!("{:e}", r.error()),
-            format!("{:e}", r.bound),
+            format!("{:.6e}", r.error()),
+            format!("{:.6e}", r.bound),
             format!("{:.12}", r.unoccluded),
             format!("{:.1}", r.elapsed_us),
             r.clusters.to_string(),
@@ -74,41 +78,75 @@ pub fn sweep_table(rows: &[SweepRow]) -> Table {
 }
 
 /// Chart (c): |error|, bound and the line y = ε against ε (top); evaluator
-/// time (middle) and clusters used (bottom) against ε. Zero errors are
-/// drawn at the floor of the log axis.
+/// time (middle) and clusters used (bottom) against ε; one set of lines per
+/// bound form present in `rows`. Zero errors are drawn at the floor of the
+/// log axis.
 #[must_use]
 pub fn sweep_chart(rows: &[SweepRow], title: &str) -> LineChart {
-    let pts = |f: &dyn Fn(&SweepRow) -> f64| -> Vec<(f64, f64)> {
-        rows.iter().map(|r| (r.eps, f(r))).collect()
+    let mut forms: Vec<&str> = Vec::new();
+    for r in rows {
+        if !forms.contains(&r.bound_form.as_str()) {
+            forms.push(&r.bound_form);
+        }
+    }
+    let pts = |form: &str, f: &dyn Fn(&SweepRow) -> f64| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter(|r| r.bound_form == form)
+            .map(|r| (r.eps, f(r)))
+            .collect()
     };
-    let line = |name: &str, points: Vec<(f64, f64)>, dashed: bool| LineSeries {
-        name: name.into(),
+    let line = |name: String, points: Vec<(f64, f64)>, dashed: bool| LineSeries {
+        name,
         points,
         dashed,
     };
+    let mut errors = Vec::new();
+    let mut times = Vec::new();
+    let mut clusters = Vec::new();
+    for form in &forms {
+        errors.push(line(
+            format!("|F̃ − F|, {form} bound"),
+            pts(form, &|r| r.error()),
+            false,
+        ));
+        errors.push(line(
+            format!("reported bound, {form}"),
+            pts(form, &|r| r.bound),
+            false,
+        ));
+        times.push(line(
+            format!("time, {form}"),
+            pts(form, &|r| r.elapsed_us),
+            false,
+        ));
+        clusters.push(line(
+            format!("clusters, {form}"),
+            pts(form, &|r| r.clusters as f64),
+            false,
+        ));
+    }
+    if let Some(form) = forms.first() {
+        errors.push(line("ε".into(), pts(form, &|r| r.eps), true));
+    }
     LineChart {
         title: title.into(),
         x_label: "ε (error budget)".into(),
         x_scale: Scale::Auto,
         panels: vec![
             Panel {
-                y_label: "error".into(),
-                y_scale: Scale::Auto,
-                series: vec![
-                    line("|F̃ − F| (true error)", pts(&|r| r.error()), false),
-                    line("reported bound", pts(&|r| r.bound), false),
-                    line("ε", pts(&|r| r.eps), true),
-                ],
+                y_label: "error (log scale; 0 drawn below the axis)".into(),
+                y_scale: Scale::Log,
+                series: errors,
             },
             Panel {
                 y_label: "evaluator time (µs)".into(),
                 y_scale: Scale::Auto,
-                series: vec![line("time", pts(&|r| r.elapsed_us), false)],
+                series: times,
             },
             Panel {
                 y_label: "clusters visited".into(),
                 y_scale: Scale::Auto,
-                series: vec![line("clusters", pts(&|r| r.clusters as f64), false)],
+                series: clusters,
             },
         ],
     }
@@ -153,9 +191,9 @@ pub fn bounds_table(rows: &[BoundRow]) -> Table {
             r.name.clone(),
             r.description.clone(),
             r.paper_bound
-                .map_or_else(|| "n/a".into(), |b| format!("{b:e}")),
-            format!("{:e}", r.tight_bound),
-            format!("{:e}", r.true_error),
+                .map_or_else(|| "n/a".into(), |b| format!("{b:.3e}")),
+            format!("{:.3e}", r.tight_bound),
+            format!("{:.3e}", r.true_error),
             r.paper_bound
                 .map_or_else(|| "n/a".into(), |b| ratio(b, r.true_error)),
             ratio(r.tight_bound, r.true_error),
@@ -201,6 +239,7 @@ mod tests {
 
     fn row(eps: f64, err: f64, bound: f64) -> SweepRow {
         SweepRow {
+            bound_form: "tight".into(),
             eps,
             form_factor: 0.5 + err,
             bound,
@@ -218,7 +257,7 @@ mod tests {
         assert!(!row(0.01, 0.006, 0.005).holds(), "error above bound");
         assert!(!row(0.01, 0.001, 0.02).holds(), "bound above eps");
         let csv = sweep_table(&[row(0.01, 0.001, 0.005)]).to_csv();
-        assert!(csv.starts_with("eps,form_factor,exact,abs_error,bound"));
+        assert!(csv.starts_with("bound_form,eps,form_factor,exact,abs_error,bound"));
         assert!(csv.lines().nth(1).unwrap().ends_with(",true,true"));
     }
 
@@ -229,7 +268,7 @@ mod tests {
             .map(|&e| row(e, e * 0.01, e * 0.5))
             .collect();
         let svg = sweep_chart(&rows, "sweep").render_svg().unwrap();
-        assert!(svg.contains("reported bound") && svg.contains("clusters visited"));
+        assert!(svg.contains("reported bound, tight") && svg.contains("clusters visited"));
         let b = [
             BoundRow {
                 name: "c1".into(),

@@ -33,7 +33,7 @@ pub fn median_ns_per_call(calls: usize, repeats: usize, mut body: impl FnMut(usi
 /// function `i mod functions.len()` at angle `i mod angles.len()`, so the
 /// working set is every function (as a query walking the hierarchy sees it).
 pub fn upper_ns<F: DirectionalFunction<Domain = Circle>>(
-    functions: &[F],
+    functions: &[&F],
     angles: &[f64],
     calls: usize,
     repeats: usize,
