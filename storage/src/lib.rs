@@ -9,12 +9,18 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod backend;
+pub mod codec;
 pub mod domain;
 pub mod enclosure;
 pub mod error;
 pub mod function;
+pub mod quantize;
 pub mod wire;
 
+pub use codec::{
+    AnyFunction, CodecSpec, Envelope, Plan, Precision, Target, encode, plan, plan_budget,
+};
 pub use domain::{ArcWindow, CellSpan, Circle, Domain};
 pub use enclosure::Enclosure;
 pub use error::StorageError;

@@ -1,0 +1,393 @@
+//! Periodised Daubechies wavelets (D4 = db2, D6 = db3) with sparse,
+//! quantised coefficients and conservative per-block offsets.
+//!
+//! - **Stores:** like [`haar`](super::haar): kept indices (delta varints),
+//!   quantised *scaled* coefficients `v_t = c_t · √(m_t / N)` (`c_t`
+//!   orthonormal, `m_t` the number of coefficients at `t`'s level, so `v_t`
+//!   is about the coefficient's amplitude on the cells), the filter length,
+//!   and [`BlockOffsets`].
+//! - **Transform:** periodised orthonormal DWT, levels while the length is
+//!   at least the filter length `L` (so `N ≥ L` gives ≥ 1 level; smaller N
+//!   stores the samples themselves). Layout `[approximation | details
+//!   coarse → fine]`; the level at length `ℓ` puts its `ℓ/2` details at
+//!   `[ℓ/2, ℓ)`.
+//! - **Bytes:** as Haar (+1 for the filter length).
+//!
+//!   **Resident:** decoded at load time into per-cell `f32` tables of the
+//!   upper and (two-sided) lower envelope, rounded outward, + the window
+//!   table: `8 N` bytes two-sided. A point query is then as fast as dense
+//!   `f32`; the compression is for storage and transfer, not for RAM.
+//! - **Fails (loses):** needs `N` a power of two. Discontinuities spread
+//!   over `L − 1` coefficients per level (worse than Haar on pure steps);
+//!   resident memory is that of dense f32.
+
+use super::haar::{WaveletParams, delta, log2_cells, sorted_kept, undelta};
+use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
+use crate::codec::Envelope;
+use crate::quantize::{QuantCoeffs, f32_down, f32_up, min_max};
+use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use serde::{Deserialize, Serialize};
+
+const S3: f64 = 1.732_050_807_568_877_2;
+/// db2 scaling filter (Daubechies 1992, Table 6.1), h_k = (1±√3, 3±√3)/(4√2).
+const D4: [f64; 4] = [
+    (1.0 + S3) / (4.0 * std::f64::consts::SQRT_2),
+    (3.0 + S3) / (4.0 * std::f64::consts::SQRT_2),
+    (3.0 - S3) / (4.0 * std::f64::consts::SQRT_2),
+    (1.0 - S3) / (4.0 * std::f64::consts::SQRT_2),
+];
+/// db3 scaling filter (Daubechies 1992, Table 6.1).
+const D6: [f64; 6] = [
+    0.332_670_552_950_956_9,
+    0.806_891_509_313_338_8,
+    0.459_877_502_119_331_3,
+    -0.135_011_020_010_390_8,
+    -0.085_441_273_882_241_5,
+    0.035_226_291_882_100_7,
+];
+
+fn filter(taps: u8) -> Result<&'static [f64], StorageError> {
+    match taps {
+        4 => Ok(&D4),
+        6 => Ok(&D6),
+        _ => Err(StorageError::BadParameter {
+            name: "taps",
+            reason: format!("Daubechies filter length must be 4 (D4) or 6 (D6), found {taps}"),
+        }),
+    }
+}
+
+/// Transform lengths, finest first: `N, N/2, …` while `≥ L`.
+fn lengths(n: usize, l: usize) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut len = n;
+    while len >= l && len >= 2 {
+        v.push(len);
+        len /= 2;
+    }
+    v
+}
+
+/// Forward periodised DWT (orthonormal coefficients, layout in module docs).
+#[must_use]
+pub fn forward(s: &[f64], h: &[f64]) -> Vec<f64> {
+    let n = s.len();
+    let l = h.len();
+    let mut out = s.to_vec();
+    for len in lengths(n, l) {
+        let half = len / 2;
+        let cur = out[..len].to_vec();
+        for i in 0..half {
+            let (mut a, mut d) = (0.0, 0.0);
+            for (k, &hk) in h.iter().enumerate() {
+                // g_k = (−1)^k h_{L−1−k} (quadrature mirror).
+                let gk = if k % 2 == 0 {
+                    h[l - 1 - k]
+                } else {
+                    -h[l - 1 - k]
+                };
+                let x = cur[(2 * i + k) % len];
+                a += hk * x;
+                d += gk * x;
+            }
+            out[i] = a;
+            out[half + i] = d;
+        }
+    }
+    out
+}
+
+/// Inverse of [`forward`].
+#[must_use]
+pub fn inverse(c: &[f64], h: &[f64]) -> Vec<f64> {
+    let n = c.len();
+    let l = h.len();
+    let mut out = c.to_vec();
+    for len in lengths(n, l).into_iter().rev() {
+        let half = len / 2;
+        let mut x = vec![0.0; len];
+        for i in 0..half {
+            let (a, d) = (out[i], out[half + i]);
+            for (k, &hk) in h.iter().enumerate() {
+                let gk = if k % 2 == 0 {
+                    h[l - 1 - k]
+                } else {
+                    -h[l - 1 - k]
+                };
+                x[(2 * i + k) % len] += hk * a + gk * d;
+            }
+        }
+        out[..len].copy_from_slice(&x);
+    }
+    out
+}
+
+/// `√(m_t / N)`: the scale from orthonormal coefficient to amplitude.
+pub(crate) fn scale(n: usize, l: usize, t: usize) -> f64 {
+    let lens = lengths(n, l);
+    let coarsest = lens.last().map_or(n, |&x| x / 2);
+    let m = if t < coarsest {
+        coarsest
+    } else {
+        // t in [len/2, len) for the level of length len.
+        let mut m = coarsest;
+        for &len in &lens {
+            if t >= len / 2 && t < len {
+                m = len / 2;
+            }
+        }
+        m
+    };
+    (m as f64 / n as f64).sqrt()
+}
+
+/// The serialised form of a [`DaubechiesFunction`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DaubechiesWire {
+    domain: Circle,
+    taps: u8,
+    kept: Vec<u32>,
+    coeffs: QuantCoeffs,
+    offsets: BlockOffsets,
+    floor: Option<f64>,
+}
+
+/// A Daubechies-compressed function; see the module documentation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "DaubechiesWire", into = "DaubechiesWire")]
+pub struct DaubechiesFunction {
+    wire: DaubechiesWire,
+    up: Vec<f32>,
+    lo: Vec<f32>,
+    index: WindowIndex,
+}
+
+impl From<DaubechiesFunction> for DaubechiesWire {
+    fn from(f: DaubechiesFunction) -> Self {
+        f.wire
+    }
+}
+
+/// The base reconstruction `g` of a wire value (deterministic: the same
+/// code runs when encoding and when loading).
+fn reconstruct(w: &DaubechiesWire, n: usize) -> Result<Vec<f64>, StorageError> {
+    let h = filter(w.taps)?;
+    let idx = undelta(&w.kept, n)?;
+    let mut c = vec![0.0; n];
+    for (r, &t) in idx.iter().enumerate() {
+        c[t] = w.coeffs.value(r) / scale(n, h.len(), t);
+    }
+    Ok(inverse(&c, h))
+}
+
+impl TryFrom<DaubechiesWire> for DaubechiesFunction {
+    type Error = StorageError;
+
+    fn try_from(mut wire: DaubechiesWire) -> Result<Self, StorageError> {
+        let domain = check_circle(&wire.domain)?;
+        let n = domain.cells();
+        log2_cells(n).map_err(|e| corrupt(e.to_string()))?;
+        filter(wire.taps).map_err(|e| corrupt(e.to_string()))?;
+        wire.coeffs.validate()?;
+        if wire.coeffs.len() != wire.kept.len() {
+            return Err(corrupt(format!(
+                "{} coefficient values for {} indices",
+                wire.coeffs.len(),
+                wire.kept.len()
+            )));
+        }
+        wire.offsets.validate(n)?;
+        if wire.offsets.two_sided() == wire.floor.is_some() {
+            return Err(corrupt("daubechies: floor present iff upper-only".into()));
+        }
+        if wire.floor.is_some_and(f64::is_nan) {
+            return Err(corrupt("daubechies floor is NaN".into()));
+        }
+        let g = reconstruct(&wire, n)?;
+        if g.iter().any(|v| !v.is_finite()) {
+            return Err(corrupt("daubechies reconstruction is not finite".into()));
+        }
+        wire.kept.shrink_to_fit();
+        wire.coeffs.shrink();
+        wire.offsets.shrink();
+        let up: Vec<f32> = (0..n).map(|c| f32_up(g[c] + wire.offsets.up(c))).collect();
+        let lo: Vec<f32> = if wire.floor.is_some() {
+            Vec::new()
+        } else {
+            (0..n)
+                .map(|c| f32_down(g[c] - wire.offsets.down(c)))
+                .collect()
+        };
+        let mut f = Self {
+            wire,
+            up,
+            lo,
+            index: WindowIndex::default(),
+        };
+        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
+        Ok(f)
+    }
+}
+
+impl DaubechiesFunction {
+    /// Encodes `enc` with filter length `taps` (4 or 6) and the given
+    /// parameters.
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] for a bad filter length, a cell count
+    /// that is not a power of two, out-of-range indices or bad widths.
+    pub fn build(
+        enc: &Enclosure<Circle>,
+        envelope: Envelope,
+        taps: u8,
+        p: &WaveletParams,
+    ) -> Result<Self, StorageError> {
+        let n = enc.len();
+        log2_cells(n)?;
+        let h = filter(taps)?;
+        let kept = sorted_kept(&p.kept, n)?;
+        let s = super::fit_signal(enc, envelope);
+        let c = forward(&s, h);
+        let vals: Vec<f64> = kept
+            .iter()
+            .map(|&t| c[t as usize] * scale(n, h.len(), t as usize))
+            .collect();
+        let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
+        let two = envelope == Envelope::TwoSided;
+        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let mut wire = DaubechiesWire {
+            domain: *enc.domain(),
+            taps,
+            kept: delta(&kept),
+            coeffs,
+            offsets: BlockOffsets::fit(p.block_shift, &[], None, 0)?,
+            floor,
+        };
+        let g = reconstruct(&wire, n)?;
+        let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
+        wire.offsets = BlockOffsets::fit(p.block_shift, &up, down.as_deref(), p.offset_bits)?;
+        let f = Self::try_from(wire)?;
+        super::verify_cells(&f, enc, two)?;
+        Ok(f)
+    }
+
+    /// Number of kept coefficients.
+    #[must_use]
+    pub fn kept(&self) -> usize {
+        self.wire.kept.len()
+    }
+
+    /// Filter length (4 or 6).
+    #[must_use]
+    pub fn taps(&self) -> u8 {
+        self.wire.taps
+    }
+
+    /// The stored offsets.
+    #[must_use]
+    pub fn offsets(&self) -> &BlockOffsets {
+        &self.wire.offsets
+    }
+
+    #[inline]
+    fn upper_cell(&self, c: usize) -> f64 {
+        self.up.get(c).map_or(f64::INFINITY, |&v| f64::from(v))
+    }
+
+    #[inline]
+    fn lower_cell(&self, c: usize) -> f64 {
+        match self.wire.floor {
+            Some(f) => f,
+            None => self.lo.get(c).map_or(f64::NEG_INFINITY, |&v| f64::from(v)),
+        }
+    }
+}
+
+/// Adds `v` (scaled) times basis function `t` to `g` (planning scan).
+pub(crate) fn add_basis(g: &mut [f64], taps: u8, t: usize, v: f64) -> Result<(), StorageError> {
+    let h = filter(taps)?;
+    let n = g.len();
+    let mut c = vec![0.0; n];
+    c[t] = v / scale(n, h.len(), t);
+    for (x, b) in g.iter_mut().zip(inverse(&c, h)) {
+        *x += b;
+    }
+    Ok(())
+}
+
+/// Scaled coefficients of `s` (the values [`DaubechiesFunction`] quantises).
+pub(crate) fn scaled_coefficients(s: &[f64], taps: u8) -> Result<Vec<f64>, StorageError> {
+    let h = filter(taps)?;
+    let n = s.len();
+    Ok(forward(s, h)
+        .iter()
+        .enumerate()
+        .map(|(t, &c)| c * scale(n, h.len(), t))
+        .collect())
+}
+
+impl DirectionalFunction for DaubechiesFunction {
+    type Domain = Circle;
+
+    fn domain(&self) -> &Circle {
+        &self.wire.domain
+    }
+
+    #[inline]
+    fn upper(&self, theta: f64) -> f64 {
+        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    #[inline]
+    fn lower(&self, theta: f64) -> f64 {
+        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    fn max_over(&self, w: ArcWindow) -> f64 {
+        let d = &self.wire.domain;
+        self.index
+            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
+    }
+
+    fn min_over(&self, w: ArcWindow) -> f64 {
+        if let Some(f) = self.wire.floor {
+            return f;
+        }
+        let d = &self.wire.domain;
+        self.index
+            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
+    }
+
+    fn serialized_bytes(&self) -> usize {
+        crate::wire::to_bytes(self).map_or(0, |b| b.len())
+    }
+
+    fn resident_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.wire.kept.capacity() * 4
+            + self.wire.coeffs.heap_bytes()
+            + self.wire.offsets.heap_bytes()
+            + (self.up.capacity() + self.lo.capacity()) * 4
+            + self.index.heap_bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perfect_reconstruction() {
+        for taps in [4u8, 6] {
+            let h = filter(taps).unwrap();
+            for n in [1usize, 2, 4, 8, 64] {
+                let s: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 2.5).collect();
+                let r = inverse(&forward(&s, h), h);
+                for (a, b) in r.iter().zip(&s) {
+                    assert!((a - b).abs() < 1e-10, "taps {taps} n {n}");
+                }
+            }
+        }
+        assert!(filter(5).is_err());
+    }
+}

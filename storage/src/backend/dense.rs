@@ -1,0 +1,331 @@
+//! Dense sampling: one stored value per (possibly merged) cell.
+//!
+//! - **Stores:** per merged cell, `hi` rounded up and (two-sided) `lo`
+//!   rounded down, either as `f32` (`bits = 0`) or as `bits`-wide integer
+//!   codes (1..=16) on an affine grid over the function's own range
+//!   ([`Quantized`]); optionally `2^merge_shift` consecutive cells merged into
+//!   one (max of `hi`, min of `lo`). An upper-only function stores no `lo`
+//!   and answers `lower` with the global minimum of `lo` (`floor`).
+//! - **Bytes (serialised):** domain (≤ 13) + shift (1) + tag (1) + values
+//!   (`4 M` per side for f32 plus a length varint; `⌈M · bits / 8⌉ + 18` per
+//!   side packed) + floor (1 or 9), with `M = ⌈N / 2^merge_shift⌉`.
+//!
+//!   **Resident:** `size_of::<DenseFunction>()` + the vectors' capacities +
+//!   the [`WindowIndex`] (2 f32 per 16 cells), which is rebuilt at load
+//!   time and not serialised.
+//! - **Access:** `upper`/`lower` = `cell_of_angle` + one load (+ an unaligned
+//!   4-byte read, shift, mask and one multiply-add when packed). Windows:
+//!   table for whole 16-cell blocks, direct loads for ≤ 30 end cells.
+//! - **Fails (loses):** a smooth function still costs `bits` per cell; the
+//!   step of a packed grid is `range / (2^bits − 1)`, so one outlier widens
+//!   every cell's slack. Merging cells trades slack for bytes only where the
+//!   function is flat.
+
+use super::{WindowIndex, check_circle, corrupt};
+use crate::codec::Envelope;
+use crate::quantize::{Quantized, f32_down, f32_up, min_max};
+use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use serde::{Deserialize, Serialize};
+
+/// The per-cell values of a [`DenseFunction`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum DenseValues {
+    /// `f32` rounded outward; `lo` is empty for an upper-only function.
+    F32 {
+        /// Upper ends, rounded up.
+        hi: Vec<f32>,
+        /// Lower ends, rounded down.
+        lo: Vec<f32>,
+    },
+    /// Bit-packed codes over the function's own range.
+    Packed {
+        /// Upper ends, quantised up.
+        hi: Quantized,
+        /// Lower ends, quantised down (`None` for upper-only).
+        lo: Option<Quantized>,
+    },
+}
+
+/// The serialised form of a [`DenseFunction`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DenseWire {
+    domain: Circle,
+    merge_shift: u8,
+    values: DenseValues,
+    floor: Option<f64>,
+}
+
+/// Dense per-cell storage; see the module documentation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "DenseWire", into = "DenseWire")]
+pub struct DenseFunction {
+    wire: DenseWire,
+    index: WindowIndex,
+}
+
+impl From<DenseFunction> for DenseWire {
+    fn from(f: DenseFunction) -> Self {
+        f.wire
+    }
+}
+
+impl TryFrom<DenseWire> for DenseFunction {
+    type Error = StorageError;
+
+    fn try_from(mut wire: DenseWire) -> Result<Self, StorageError> {
+        let domain = check_circle(&wire.domain)?;
+        if wire.merge_shift > 20 {
+            return Err(corrupt(format!("merge shift {} > 20", wire.merge_shift)));
+        }
+        let m = domain.cells().div_ceil(1 << wire.merge_shift);
+        let upper_only = wire.floor.is_some();
+        if let Some(f) = wire.floor {
+            if f.is_nan() {
+                return Err(corrupt("dense floor is NaN".into()));
+            }
+        }
+        match &mut wire.values {
+            DenseValues::F32 { hi, lo } => {
+                let lo_len = if upper_only { 0 } else { m };
+                if hi.len() != m || lo.len() != lo_len {
+                    return Err(corrupt(format!(
+                        "dense f32: {} / {} values for {m} cells",
+                        hi.len(),
+                        lo.len()
+                    )));
+                }
+                if hi.iter().chain(lo.iter()).any(|v| v.is_nan()) {
+                    return Err(corrupt("dense f32 value is NaN".into()));
+                }
+                hi.shrink_to_fit();
+                lo.shrink_to_fit();
+            }
+            DenseValues::Packed { hi, lo } => {
+                hi.validate()?;
+                hi.shrink();
+                if hi.len() != m || lo.is_some() == upper_only {
+                    return Err(corrupt(format!(
+                        "dense packed: {} codes for {m} cells",
+                        hi.len()
+                    )));
+                }
+                if let Some(lo) = lo {
+                    lo.validate()?;
+                    lo.shrink();
+                    if lo.len() != m {
+                        return Err(corrupt(format!(
+                            "dense packed: {} lower codes for {m} cells",
+                            lo.len()
+                        )));
+                    }
+                }
+            }
+        }
+        let mut f = Self {
+            wire,
+            index: WindowIndex::default(),
+        };
+        let n = domain.cells();
+        let index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
+        f.index = index;
+        Ok(f)
+    }
+}
+
+impl DenseFunction {
+    /// Encodes `enc` with `bits` per value (0 = f32, else 1..=16) after
+    /// merging `downsample` cells into one (a power of two, ≥ 1).
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] for `bits > 16` or a `downsample` that
+    /// is not a power of two in `1..=2^20`; [`StorageError::BadInput`] if the
+    /// range is too wide to quantise.
+    pub fn build(
+        enc: &Enclosure<Circle>,
+        envelope: Envelope,
+        bits: u8,
+        downsample: u32,
+    ) -> Result<Self, StorageError> {
+        if bits > 16 {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: format!("must be 0 (f32) or 1..=16, found {bits}"),
+            });
+        }
+        if !downsample.is_power_of_two() || downsample > (1 << 20) {
+            return Err(StorageError::BadParameter {
+                name: "downsample",
+                reason: format!("must be a power of two in 1..=2^20, found {downsample}"),
+            });
+        }
+        let shift = downsample.trailing_zeros() as u8;
+        let f = 1usize << shift;
+        // Merge cells: max of hi, min of lo (issue 3, dense).
+        let mhi: Vec<f64> = enc
+            .hi()
+            .chunks(f)
+            .map(|c| c.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)))
+            .collect();
+        let mlo: Vec<f64> = enc
+            .lo()
+            .chunks(f)
+            .map(|c| c.iter().fold(f64::INFINITY, |a, &v| a.min(v)))
+            .collect();
+        let two = envelope == Envelope::TwoSided;
+        let values = if bits == 0 {
+            DenseValues::F32 {
+                hi: mhi.iter().map(|&v| f32_up(v)).collect(),
+                lo: if two {
+                    mlo.iter().map(|&v| f32_down(v)).collect()
+                } else {
+                    Vec::new()
+                },
+            }
+        } else {
+            DenseValues::Packed {
+                hi: Quantized::upper(&mhi, bits)?,
+                lo: if two {
+                    Some(Quantized::lower(&mlo, bits)?)
+                } else {
+                    None
+                },
+            }
+        };
+        let floor = (!two).then(|| min_max(enc.lo()).0);
+        Self::try_from(DenseWire {
+            domain: *enc.domain(),
+            merge_shift: shift,
+            values,
+            floor,
+        })
+    }
+
+    /// Bits per value (0 = f32).
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        match &self.wire.values {
+            DenseValues::F32 { .. } => 0,
+            DenseValues::Packed { hi, .. } => hi.bits(),
+        }
+    }
+
+    /// Number of original cells merged into one stored value.
+    #[must_use]
+    pub fn downsample(&self) -> u32 {
+        1 << self.wire.merge_shift
+    }
+
+    /// Whether `lower` is the trivially safe global floor.
+    #[must_use]
+    pub fn upper_only(&self) -> bool {
+        self.wire.floor.is_some()
+    }
+
+    #[inline]
+    fn upper_cell(&self, c: usize) -> f64 {
+        let m = c >> self.wire.merge_shift;
+        match &self.wire.values {
+            DenseValues::F32 { hi, .. } => hi.get(m).map_or(f64::INFINITY, |&v| f64::from(v)),
+            DenseValues::Packed { hi, .. } => hi.decode(m),
+        }
+    }
+
+    #[inline]
+    fn lower_cell(&self, c: usize) -> f64 {
+        if let Some(f) = self.wire.floor {
+            return f;
+        }
+        let m = c >> self.wire.merge_shift;
+        match &self.wire.values {
+            DenseValues::F32 { lo, .. } => lo.get(m).map_or(f64::NEG_INFINITY, |&v| f64::from(v)),
+            DenseValues::Packed { lo, .. } => {
+                lo.as_ref().map_or(f64::NEG_INFINITY, |q| q.decode(m))
+            }
+        }
+    }
+}
+
+impl DirectionalFunction for DenseFunction {
+    type Domain = Circle;
+
+    fn domain(&self) -> &Circle {
+        &self.wire.domain
+    }
+
+    #[inline]
+    fn upper(&self, theta: f64) -> f64 {
+        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    #[inline]
+    fn lower(&self, theta: f64) -> f64 {
+        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    fn max_over(&self, w: ArcWindow) -> f64 {
+        let d = &self.wire.domain;
+        self.index
+            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
+    }
+
+    fn min_over(&self, w: ArcWindow) -> f64 {
+        if let Some(f) = self.wire.floor {
+            return f;
+        }
+        let d = &self.wire.domain;
+        self.index
+            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
+    }
+
+    fn serialized_bytes(&self) -> usize {
+        crate::wire::to_bytes(self).map_or(0, |b| b.len())
+    }
+
+    fn resident_bytes(&self) -> usize {
+        let values = match &self.wire.values {
+            DenseValues::F32 { hi, lo } => (hi.capacity() + lo.capacity()) * 4,
+            DenseValues::Packed { hi, lo } => {
+                hi.heap_bytes() + lo.as_ref().map_or(0, Quantized::heap_bytes)
+            }
+        };
+        std::mem::size_of::<Self>() + values + self.index.heap_bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn enc() -> Enclosure<Circle> {
+        let d = Circle::half_turn(64).unwrap();
+        let hi: Vec<f64> = (0..64)
+            .map(|c| 0.5 + 0.4 * (c as f64 * 0.3).sin())
+            .collect();
+        let lo: Vec<f64> = hi.iter().map(|h| h - 0.01).collect();
+        Enclosure::try_new(d, lo, hi).unwrap()
+    }
+
+    #[test]
+    fn f32_resident_bytes_exact() {
+        let f = DenseFunction::build(&enc(), Envelope::TwoSided, 0, 1).unwrap();
+        let want = std::mem::size_of::<DenseFunction>() + 64 * 4 * 2 + (64 / 16) * 2 * 4;
+        assert_eq!(f.resident_bytes(), want);
+        let bytes = crate::wire::to_bytes(&f).unwrap();
+        let (g, _): (DenseFunction, usize) = crate::wire::from_bytes(&bytes).unwrap();
+        assert_eq!(g.resident_bytes(), want);
+        assert_eq!(f.serialized_bytes(), bytes.len());
+    }
+
+    #[test]
+    fn merged_cells_cover_their_members() {
+        let e = enc();
+        let f = DenseFunction::build(&e, Envelope::TwoSided, 5, 4).unwrap();
+        let d = e.domain();
+        for c in 0..64 {
+            let t = (c as f64 + 0.5) * d.cell_width();
+            assert!(f.upper(t) >= e.hi()[c] && f.lower(t) <= e.lo()[c]);
+        }
+        assert!(DenseFunction::build(&e, Envelope::TwoSided, 17, 1).is_err());
+        assert!(DenseFunction::build(&e, Envelope::TwoSided, 4, 3).is_err());
+    }
+}

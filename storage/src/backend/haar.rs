@@ -1,0 +1,436 @@
+//! Periodic Haar wavelets with sparse, quantised coefficients and
+//! conservative per-block offsets.
+//!
+//! - **Stores:** the indices of the kept coefficients (ascending,
+//!   delta-coded varints: one byte per index while gaps are < 251), their
+//!   values quantised to multiples of `coeff_step` (zig-zag varints: one
+//!   byte while `|k| ≤ 125`), and [`BlockOffsets`] that fold the
+//!   reconstruction and quantisation errors in one-sidedly. The fitted
+//!   signal is `hi` (upper-only) or the midpoint `(lo + hi)/2` (two-sided).
+//! - **Transform:** on `N = 2^J` cells, coefficient `t = 2^j + k`
+//!   (`0 ≤ j < J`, `0 ≤ k < 2^j`) is the orthonormal Haar detail
+//!   `ψ_{j,k}` expressed as an *amplitude*: it adds `+A_t` on the first half
+//!   of cells `[k N/2^j, (k+1) N/2^j)` and `−A_t` on the second half; `t = 0`
+//!   is the mean. `A_t = (mean of first half − mean of second half)/2`,
+//!   which is the orthonormal coefficient divided by `√(N/2^j)`.
+//! - **Bytes:** ≈ 13 (domain) + 2K (indices, values) + 10 (step, lengths),
+//!   plus offsets (`≈ 20 + ⌈blocks · bits/8⌉` per side) and 1–9 (floor).
+//!
+//!   **Resident:** the struct + a bitmap of `N` bits with per-word ranks +
+//!   `K` `f64` amplitudes + the window table.
+//! - **Access:** `upper` = `cell_of_angle` + `J + 1` bitmap tests, a rank
+//!   (popcount) per kept coefficient on the path, one offset decode.
+//! - **Fails (loses):** needs `N` a power of two. Smooth functions need many
+//!   fine-scale coefficients (Haar is piecewise constant): there the
+//!   harmonic or Daubechies fit wins. Each isolated step costs about `J`
+//!   coefficients.
+
+use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
+use crate::codec::Envelope;
+use crate::quantize::{QuantCoeffs, min_max};
+use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of a sparse wavelet encoding (Haar or Daubechies), as chosen
+/// by a [`Plan`](crate::codec::Plan).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WaveletParams {
+    /// Kept coefficient indices (any order; stored ascending).
+    pub kept: Vec<u32>,
+    /// Quantisation step of the kept amplitudes.
+    pub coeff_step: f64,
+    /// log₂ of the offset block length.
+    pub block_shift: u8,
+    /// Bits per stored offset.
+    pub offset_bits: u8,
+}
+
+/// The serialised form of a [`HaarFunction`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HaarWire {
+    domain: Circle,
+    kept: Vec<u32>,
+    coeffs: QuantCoeffs,
+    offsets: BlockOffsets,
+    floor: Option<f64>,
+}
+
+/// A Haar-compressed directional function; see the module documentation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "HaarWire", into = "HaarWire")]
+pub struct HaarFunction {
+    wire: HaarWire,
+    levels: u32,
+    words: Vec<u64>,
+    rank: Vec<u32>,
+    amps: Vec<f64>,
+    index: WindowIndex,
+}
+
+impl From<HaarFunction> for HaarWire {
+    fn from(f: HaarFunction) -> Self {
+        f.wire
+    }
+}
+
+/// Delta-decodes ascending indices, checking them against `n`.
+pub(crate) fn undelta(deltas: &[u32], n: usize) -> Result<Vec<usize>, StorageError> {
+    let mut out = Vec::with_capacity(deltas.len());
+    let mut prev: Option<usize> = None;
+    for &d in deltas {
+        let t = match prev {
+            None => d as usize,
+            Some(p) => {
+                if d == 0 {
+                    return Err(corrupt("repeated coefficient index".into()));
+                }
+                p.checked_add(d as usize)
+                    .ok_or_else(|| corrupt("coefficient index overflow".into()))?
+            }
+        };
+        if t >= n {
+            return Err(corrupt(format!("coefficient index {t} ≥ {n}")));
+        }
+        out.push(t);
+        prev = Some(t);
+    }
+    Ok(out)
+}
+
+/// Delta-codes sorted, distinct indices.
+pub(crate) fn delta(sorted: &[u32]) -> Vec<u32> {
+    let mut prev = None;
+    sorted
+        .iter()
+        .map(|&t| {
+            let d = prev.map_or(t, |p| t - p);
+            prev = Some(t);
+            d
+        })
+        .collect()
+}
+
+/// Sorted, deduplicated copy of `kept`, checked against `n`.
+pub(crate) fn sorted_kept(kept: &[u32], n: usize) -> Result<Vec<u32>, StorageError> {
+    let mut k = kept.to_vec();
+    k.sort_unstable();
+    k.dedup();
+    if let Some(&t) = k.last() {
+        if t as usize >= n {
+            return Err(StorageError::BadParameter {
+                name: "kept",
+                reason: format!("coefficient index {t} ≥ {n} cells"),
+            });
+        }
+    }
+    Ok(k)
+}
+
+/// log₂ N, or an error if `N` is not a power of two.
+pub(crate) fn log2_cells(n: usize) -> Result<u32, StorageError> {
+    if n.is_power_of_two() {
+        Ok(n.trailing_zeros())
+    } else {
+        Err(StorageError::BadParameter {
+            name: "cells",
+            reason: format!("wavelet backends need a power-of-two cell count, found {n}"),
+        })
+    }
+}
+
+/// Forward periodic Haar transform in amplitude form (module docs).
+#[must_use]
+pub fn forward(s: &[f64]) -> Vec<f64> {
+    let n = s.len();
+    let mut a = vec![0.0; n];
+    let mut cur = s.to_vec();
+    let mut len = n;
+    while len > 1 {
+        let half = len / 2;
+        let mut next = vec![0.0; half];
+        for k in 0..half {
+            let (x, y) = (cur[2 * k], cur[2 * k + 1]);
+            next[k] = 0.5 * (x + y);
+            a[half + k] = 0.5 * (x - y);
+        }
+        cur = next;
+        len = half;
+    }
+    if n > 0 {
+        a[0] = cur[0];
+    }
+    a
+}
+
+/// Adds `v · ψ_t` (amplitude form) to `g`.
+pub(crate) fn add_basis(g: &mut [f64], t: usize, v: f64) {
+    let n = g.len();
+    if t == 0 {
+        g.iter_mut().for_each(|x| *x += v);
+        return;
+    }
+    let j = usize::BITS - 1 - t.leading_zeros();
+    let k = t - (1 << j);
+    let len = n >> j;
+    let start = k * len;
+    for x in &mut g[start..start + len / 2] {
+        *x += v;
+    }
+    for x in &mut g[start + len / 2..start + len] {
+        *x -= v;
+    }
+}
+
+/// Squared L2 norm of an amplitude-form basis function (for ordering).
+pub(crate) fn support(n: usize, t: usize) -> usize {
+    if t == 0 {
+        n
+    } else {
+        n >> (usize::BITS - 1 - t.leading_zeros())
+    }
+}
+
+impl TryFrom<HaarWire> for HaarFunction {
+    type Error = StorageError;
+
+    fn try_from(mut wire: HaarWire) -> Result<Self, StorageError> {
+        let domain = check_circle(&wire.domain)?;
+        let n = domain.cells();
+        let levels = log2_cells(n).map_err(|e| corrupt(e.to_string()))?;
+        let idx = undelta(&wire.kept, n)?;
+        wire.coeffs.validate()?;
+        if wire.coeffs.len() != idx.len() {
+            return Err(corrupt(format!(
+                "{} coefficient values for {} indices",
+                wire.coeffs.len(),
+                idx.len()
+            )));
+        }
+        wire.offsets.validate(n)?;
+        if wire.offsets.two_sided() == wire.floor.is_some() {
+            return Err(corrupt("haar: floor present iff upper-only".into()));
+        }
+        if wire.floor.is_some_and(f64::is_nan) {
+            return Err(corrupt("haar floor is NaN".into()));
+        }
+        wire.kept.shrink_to_fit();
+        wire.offsets.shrink();
+        wire.coeffs.shrink();
+        let words_len = n.div_ceil(64);
+        let mut words = vec![0u64; words_len];
+        for &t in &idx {
+            words[t / 64] |= 1 << (t % 64);
+        }
+        let mut rank = Vec::with_capacity(words_len);
+        let mut acc = 0u32;
+        for w in &words {
+            rank.push(acc);
+            acc += w.count_ones();
+        }
+        let amps = wire.coeffs.values();
+        let mut f = Self {
+            wire,
+            levels,
+            words,
+            rank,
+            amps,
+            index: WindowIndex::default(),
+        };
+        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
+        Ok(f)
+    }
+}
+
+impl HaarFunction {
+    /// Encodes `enc` with the given parameters (the fit, the per-block
+    /// offsets and the floor are computed here, from `enc`).
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] if `N` is not a power of two, an index
+    /// is out of range, or the step/bit widths are invalid.
+    pub fn build(
+        enc: &Enclosure<Circle>,
+        envelope: Envelope,
+        p: &WaveletParams,
+    ) -> Result<Self, StorageError> {
+        let n = enc.len();
+        log2_cells(n)?;
+        let kept = sorted_kept(&p.kept, n)?;
+        let s = super::fit_signal(enc, envelope);
+        let a = forward(&s);
+        let vals: Vec<f64> = kept.iter().map(|&t| a[t as usize]).collect();
+        let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
+        let two = envelope == Envelope::TwoSided;
+        let floor = (!two).then(|| min_max(enc.lo()).0);
+        // Offsets come last: first the base g, through the query path.
+        let placeholder = BlockOffsets::fit(
+            p.block_shift,
+            &vec![0.0; n],
+            two.then_some(&vec![0.0; n][..]),
+            0,
+        )?;
+        let mut f = Self::try_from(HaarWire {
+            domain: *enc.domain(),
+            kept: delta(&kept),
+            coeffs,
+            offsets: placeholder,
+            floor,
+        })?;
+        let g: Vec<f64> = (0..n).map(|c| f.base(c)).collect();
+        let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
+        let mut wire = f.wire.clone();
+        wire.offsets = BlockOffsets::fit(p.block_shift, &up, down.as_deref(), p.offset_bits)?;
+        f = Self::try_from(wire)?;
+        super::verify_cells(&f, enc, two)?;
+        Ok(f)
+    }
+
+    /// Number of kept coefficients.
+    #[must_use]
+    pub fn kept(&self) -> usize {
+        self.amps.len()
+    }
+
+    /// The stored offsets.
+    #[must_use]
+    pub fn offsets(&self) -> &BlockOffsets {
+        &self.wire.offsets
+    }
+
+    #[inline]
+    fn coef(&self, t: usize) -> Option<f64> {
+        let w = self.words.get(t / 64).copied().unwrap_or(0);
+        let bit = t % 64;
+        if (w >> bit) & 1 == 0 {
+            return None;
+        }
+        let r = self.rank.get(t / 64).copied().unwrap_or(0) as usize
+            + (w & ((1u64 << bit) - 1)).count_ones() as usize;
+        self.amps.get(r).copied()
+    }
+
+    /// The reconstruction `g` at cell `c` (fixed summation order: mean,
+    /// then levels coarse to fine).
+    #[inline]
+    fn base(&self, c: usize) -> f64 {
+        let j_max = self.levels;
+        let mut g = self.coef(0).unwrap_or(0.0);
+        for j in 0..j_max {
+            let t = (1usize << j) | (c >> (j_max - j));
+            if let Some(v) = self.coef(t) {
+                if (c >> (j_max - j - 1)) & 1 == 0 {
+                    g += v;
+                } else {
+                    g -= v;
+                }
+            }
+        }
+        g
+    }
+
+    #[inline]
+    fn upper_cell(&self, c: usize) -> f64 {
+        self.base(c) + self.wire.offsets.up(c)
+    }
+
+    #[inline]
+    fn lower_cell(&self, c: usize) -> f64 {
+        match self.wire.floor {
+            Some(f) => f,
+            None => self.base(c) - self.wire.offsets.down(c),
+        }
+    }
+}
+
+impl DirectionalFunction for HaarFunction {
+    type Domain = Circle;
+
+    fn domain(&self) -> &Circle {
+        &self.wire.domain
+    }
+
+    #[inline]
+    fn upper(&self, theta: f64) -> f64 {
+        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    #[inline]
+    fn lower(&self, theta: f64) -> f64 {
+        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+    }
+
+    fn max_over(&self, w: ArcWindow) -> f64 {
+        let d = &self.wire.domain;
+        self.index
+            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
+    }
+
+    fn min_over(&self, w: ArcWindow) -> f64 {
+        if let Some(f) = self.wire.floor {
+            return f;
+        }
+        let d = &self.wire.domain;
+        self.index
+            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
+    }
+
+    fn serialized_bytes(&self) -> usize {
+        crate::wire::to_bytes(self).map_or(0, |b| b.len())
+    }
+
+    fn resident_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.wire.kept.capacity() * 4
+            + self.wire.coeffs.heap_bytes()
+            + self.wire.offsets.heap_bytes()
+            + self.words.capacity() * 8
+            + self.rank.capacity() * 4
+            + self.amps.capacity() * 8
+            + self.index.heap_bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forward_then_add_basis_reconstructs() {
+        let s: Vec<f64> = (0..16).map(|i| ((i * 7) % 5) as f64 * 0.3 - 0.2).collect();
+        let a = forward(&s);
+        let mut g = vec![0.0; 16];
+        for (t, &v) in a.iter().enumerate() {
+            add_basis(&mut g, t, v);
+        }
+        for (x, y) in g.iter().zip(&s) {
+            assert!((x - y).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn all_coefficients_give_tiny_slack() {
+        let d = Circle::half_turn(32).unwrap();
+        let v: Vec<f64> = (0..32).map(|i| if i % 7 < 3 { 0.2 } else { 0.9 }).collect();
+        let e = Enclosure::exact(d, v).unwrap();
+        let p = WaveletParams {
+            kept: (0..32).collect(),
+            coeff_step: 1e-9,
+            block_shift: 5,
+            offset_bits: 0,
+        };
+        let f = HaarFunction::build(&e, Envelope::TwoSided, &p).unwrap();
+        for c in 0..32 {
+            let t = (c as f64 + 0.5) * d.cell_width();
+            assert!(f.upper(t) >= e.hi()[c] && f.upper(t) - e.hi()[c] < 1e-7);
+            assert!(f.lower(t) <= e.lo()[c]);
+        }
+        assert!(
+            HaarFunction::build(
+                &Enclosure::exact(Circle::half_turn(12).unwrap(), vec![0.0; 12]).unwrap(),
+                Envelope::TwoSided,
+                &p
+            )
+            .is_err()
+        );
+    }
+}

@@ -1,0 +1,455 @@
+//! Storage backends for directional functions on the circle (DESIGN.md §3,
+//! §4): one file per backend, each implementing
+//! [`DirectionalFunction<Domain = Circle>`](crate::DirectionalFunction).
+//!
+//! | backend | stores | point query | window query |
+//! |---|---|---|---|
+//! | [`exact`] | the enclosure itself (2 × f64 per cell) | 1 load | loop over the cells |
+//! | [`dense`] | f32 or bit-packed per (merged) cell | 1 load (+ unpack) | block table + ends |
+//! | [`haar`] | sparse Haar coefficients + per-block offsets | ≤ log₂N + 1 rank look-ups | block table + ends |
+//! | [`daubechies`] | sparse D4/D6 coefficients + per-block offsets | decoded to a table at load | block table + ends |
+//! | [`harmonic`] | truncated Fourier series + per-block offsets | Clenshaw, 2K mul-adds + sin/cos | block table + ends |
+//!
+//! Shared machinery lives here: per-block conservative offsets
+//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
+//! planning scan used by the compressed backends.
+
+pub mod daubechies;
+pub mod dense;
+pub mod exact;
+pub mod haar;
+pub mod harmonic;
+
+use crate::quantize::{Quantized, f32_down, f32_up, min_max};
+use crate::{CellSpan, Circle, StorageError};
+use serde::{Deserialize, Serialize};
+
+/// log₂ of the number of cells per entry of the [`WindowIndex`].
+pub const WINDOW_BLOCK_SHIFT: u32 = 4;
+
+/// Re-checks a deserialised [`Circle`] (its fields are private, so a file
+/// could hold zero cells or a NaN period).
+pub(crate) fn check_circle(d: &Circle) -> Result<Circle, StorageError> {
+    Circle::new(d.cells(), d.period()).map_err(|e| StorageError::Corrupt {
+        offset: 0,
+        reason: format!("domain: {e}"),
+    })
+}
+
+pub(crate) fn corrupt(reason: String) -> StorageError {
+    StorageError::Corrupt { offset: 0, reason }
+}
+
+/// Block extremes of a stored function's per-cell envelopes, built when the
+/// function is constructed or loaded (it is **not** serialised; it is
+/// counted in `resident_bytes`). One `f32` maximum and one minimum per
+/// `2^WINDOW_BLOCK_SHIFT` cells, rounded outward. A window query reads the
+/// table for whole blocks and evaluates the per-cell envelope for the at
+/// most `2 · (16 − 1)` cells at its ends.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WindowIndex {
+    max: Vec<f32>,
+    min: Vec<f32>,
+}
+
+impl WindowIndex {
+    /// Builds the table from per-cell envelopes (`up(c) ≥ hi[c]`, `lo(c) ≤ lo[c]`).
+    pub fn build(n: usize, up: impl Fn(usize) -> f64, lo: impl Fn(usize) -> f64) -> Self {
+        let b = 1usize << WINDOW_BLOCK_SHIFT;
+        let blocks = n.div_ceil(b);
+        let mut max = Vec::with_capacity(blocks);
+        let mut min = Vec::with_capacity(blocks);
+        for k in 0..blocks {
+            let cells = k * b..((k + 1) * b).min(n);
+            let (mut a, mut z) = (f64::INFINITY, f64::NEG_INFINITY);
+            for c in cells {
+                z = z.max(up(c));
+                a = a.min(lo(c));
+            }
+            max.push(f32_up(z));
+            min.push(f32_down(a));
+        }
+        Self { max, min }
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        (self.max.capacity() + self.min.capacity()) * std::mem::size_of::<f32>()
+    }
+
+    fn linear<const MAX: bool>(&self, a: usize, b: usize, cell: &impl Fn(usize) -> f64) -> f64 {
+        let bs = 1usize << WINDOW_BLOCK_SHIFT;
+        let pick = |m: f64, v: f64| if MAX { m.max(v) } else { m.min(v) };
+        let mut m = if MAX {
+            f64::NEG_INFINITY
+        } else {
+            f64::INFINITY
+        };
+        let mut i = a;
+        while i < b && i % bs != 0 {
+            m = pick(m, cell(i));
+            i += 1;
+        }
+        while i + bs <= b {
+            let t = if MAX {
+                self.max.get(i / bs)
+            } else {
+                self.min.get(i / bs)
+            };
+            m = pick(
+                m,
+                t.map_or(
+                    if MAX {
+                        f64::INFINITY
+                    } else {
+                        f64::NEG_INFINITY
+                    },
+                    |&v| f64::from(v),
+                ),
+            );
+            i += bs;
+        }
+        while i < b {
+            m = pick(m, cell(i));
+            i += 1;
+        }
+        m
+    }
+
+    fn span<const MAX: bool>(&self, n: usize, s: CellSpan, cell: impl Fn(usize) -> f64) -> f64 {
+        let first = s.first.min(n.saturating_sub(1));
+        let len = s.len.min(n);
+        if first + len <= n {
+            self.linear::<MAX>(first, first + len, &cell)
+        } else {
+            let x = self.linear::<MAX>(first, n, &cell);
+            let y = self.linear::<MAX>(0, first + len - n, &cell);
+            if MAX { x.max(y) } else { x.min(y) }
+        }
+    }
+
+    /// The maximum of `up` over the cells of `s` (law 3), using the table.
+    pub fn max_over(&self, n: usize, s: CellSpan, up: impl Fn(usize) -> f64) -> f64 {
+        self.span::<true>(n, s, up)
+    }
+
+    /// The minimum of `lo` over the cells of `s` (law 4), using the table.
+    pub fn min_over(&self, n: usize, s: CellSpan, lo: impl Fn(usize) -> f64) -> f64 {
+        self.span::<false>(n, s, lo)
+    }
+}
+
+/// Conservative per-block offsets: cells are grouped in blocks of
+/// `2^shift`; block `b` stores an upward offset `up[b]` and (two-sided only)
+/// a downward offset `down[b]`, each quantised with [`Quantized::upper`]
+/// (so the stored offset is never below the required one).
+///
+/// A backend with base approximation `g` answers `upper = g + up[block]`
+/// and `lower = g − down[block]`. With `up[b] ≥ max_{c∈b}(hi_c − g_c)` (taken
+/// rounded up, see [`crate::quantize::sub_up`]) the rounded sum `g_c + up[b]`
+/// is `≥ hi_c` because round-to-nearest is monotone and `hi_c` is a float.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlockOffsets {
+    shift: u8,
+    up: Quantized,
+    down: Option<Quantized>,
+}
+
+impl BlockOffsets {
+    /// Per-block maxima of the per-cell requirements, quantised upward with
+    /// `bits` bits.
+    ///
+    /// # Errors
+    /// As [`Quantized::upper`]; [`StorageError::BadParameter`] if `shift > 20`.
+    pub fn fit(
+        shift: u8,
+        req_up: &[f64],
+        req_down: Option<&[f64]>,
+        bits: u8,
+    ) -> Result<Self, StorageError> {
+        if shift > 20 {
+            return Err(StorageError::BadParameter {
+                name: "block_shift",
+                reason: format!("must be in 0..=20, found {shift}"),
+            });
+        }
+        let up = Quantized::upper(&block_max(req_up, shift), bits)?;
+        let down = match req_down {
+            Some(r) => Some(Quantized::upper(&block_max(r, shift), bits)?),
+            None => None,
+        };
+        Ok(Self { shift, up, down })
+    }
+
+    /// The upward offset of `cell`.
+    #[inline]
+    #[must_use]
+    pub fn up(&self, cell: usize) -> f64 {
+        self.up.decode(cell >> self.shift)
+    }
+
+    /// The downward offset of `cell` (`+∞` for an upper-only function).
+    #[inline]
+    #[must_use]
+    pub fn down(&self, cell: usize) -> f64 {
+        match &self.down {
+            Some(d) => d.decode(cell >> self.shift),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Whether a downward offset is stored.
+    #[must_use]
+    pub fn two_sided(&self) -> bool {
+        self.down.is_some()
+    }
+
+    /// log₂ of the block length.
+    #[must_use]
+    pub fn shift(&self) -> u8 {
+        self.shift
+    }
+
+    /// Bits per stored offset.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.up.bits()
+    }
+
+    /// Decoded offsets `(up, down)` per block, for printing plans.
+    #[must_use]
+    pub fn decoded(&self) -> (Vec<f64>, Vec<f64>) {
+        let up = (0..self.up.len()).map(|b| self.up.decode(b)).collect();
+        let down = self
+            .down
+            .as_ref()
+            .map(|d| (0..d.len()).map(|b| d.decode(b)).collect())
+            .unwrap_or_default();
+        (up, down)
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.up.heap_bytes() + self.down.as_ref().map_or(0, Quantized::heap_bytes)
+    }
+
+    pub(crate) fn shrink(&mut self) {
+        self.up.shrink();
+        if let Some(d) = &mut self.down {
+            d.shrink();
+        }
+    }
+
+    /// Checks a deserialised value against `n` cells.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] on any inconsistency.
+    pub fn validate(&self, n: usize) -> Result<(), StorageError> {
+        if self.shift > 20 {
+            return Err(corrupt(format!("block shift {} > 20", self.shift)));
+        }
+        let blocks = n.div_ceil(1 << self.shift);
+        self.up.validate()?;
+        if self.up.len() != blocks {
+            return Err(corrupt(format!(
+                "{} upward offsets for {blocks} blocks",
+                self.up.len()
+            )));
+        }
+        if let Some(d) = &self.down {
+            d.validate()?;
+            if d.len() != blocks {
+                return Err(corrupt(format!(
+                    "{} downward offsets for {blocks} blocks",
+                    d.len()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Per-block maxima of per-cell values, blocks of `2^shift` cells.
+#[must_use]
+pub fn block_max(v: &[f64], shift: u8) -> Vec<f64> {
+    v.chunks(1 << shift)
+        .map(|ch| ch.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)))
+        .collect()
+}
+
+/// The outcome of one state of a planning scan: how far the per-block
+/// offsets leave each cell from its enclosure, before offset quantisation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ScanEval {
+    /// max over cells of the slack left by exact (unquantised) offsets.
+    pub within: f64,
+    /// min over cells of `allowed − within slack` (room for quantisation).
+    pub headroom: f64,
+    /// Range of the block offsets (up and down) to be quantised.
+    pub range: f64,
+    /// Number of blocks.
+    pub blocks: usize,
+}
+
+/// Evaluates a base approximation `g` with a per-cell deviation bound `dev`
+/// (0 for cell-constant backends; the between-sample variation for the
+/// harmonic fit) against the enclosure for blocks of `2^shift` cells.
+///
+/// Requirement per cell `r_c = hi_c − g_c + dev_c` (up) and
+/// `g_c + dev_c − lo_c` (down); block offset = max r over the block; the
+/// slack at a cell is at most `offset − r_c + 2 dev_c`.
+pub(crate) fn scan_eval(
+    g: &[f64],
+    dev: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    two_sided: bool,
+    shift: u8,
+    allowed: &[f64],
+) -> ScanEval {
+    let n = g.len();
+    let bs = 1usize << shift;
+    let mut within = 0.0f64;
+    let mut headroom = f64::INFINITY;
+    let (mut umin, mut umax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut dmin, mut dmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut blocks = 0;
+    let mut start = 0;
+    while start < n {
+        let end = (start + bs).min(n);
+        blocks += 1;
+        let mut up = f64::NEG_INFINITY;
+        let mut dn = f64::NEG_INFINITY;
+        for c in start..end {
+            up = up.max(hi[c] - g[c] + dev[c]);
+            if two_sided {
+                dn = dn.max(g[c] + dev[c] - lo[c]);
+            }
+        }
+        umin = umin.min(up);
+        umax = umax.max(up);
+        if two_sided {
+            dmin = dmin.min(dn);
+            dmax = dmax.max(dn);
+        }
+        for c in start..end {
+            let mut s = up - (hi[c] - g[c] + dev[c]) + 2.0 * dev[c];
+            if two_sided {
+                s = s.max(dn - (g[c] + dev[c] - lo[c]) + 2.0 * dev[c]);
+            }
+            within = within.max(s);
+            headroom = headroom.min(allowed[c] - s);
+        }
+        start = end;
+    }
+    let mut range = umax - umin;
+    if two_sided {
+        range = range.max(dmax - dmin);
+    }
+    ScanEval {
+        within,
+        headroom,
+        range,
+        blocks,
+    }
+}
+
+/// Fewest offset bits whose quantisation step `range / (2^bits − 1)` is at
+/// most `room` (`None` if even 16 bits are too coarse or there is no room).
+pub(crate) fn offset_bits_for(range: f64, room: f64) -> Option<u8> {
+    if room.is_nan() || room < 0.0 {
+        return None;
+    }
+    if range <= 0.0 {
+        return Some(0);
+    }
+    if room == 0.0 {
+        return None;
+    }
+    (1..=16u8).find(|&b| range / f64::from((1u32 << b) - 1) * (1.0 + 1e-9) <= room)
+}
+
+/// Offset bits that fit in `bytes` bytes for `blocks` blocks × `sides`.
+pub(crate) fn offset_bits_in(bytes: usize, blocks: usize, sides: usize) -> u8 {
+    let per = (bytes * 8) / (blocks * sides).max(1);
+    per.min(16) as u8
+}
+
+/// Per-cell requirements for [`BlockOffsets::fit`] from a base `g` and
+/// deviation `dev`, each rounded up (so the offsets cover the exact reals).
+pub(crate) fn requirements(
+    g: &[f64],
+    dev: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    two_sided: bool,
+) -> (Vec<f64>, Option<Vec<f64>>) {
+    use crate::quantize::{next_up, sub_up};
+    let up: Vec<f64> = (0..g.len())
+        .map(|c| next_up(sub_up(hi[c], g[c]) + dev[c]))
+        .collect();
+    let down = two_sided.then(|| {
+        (0..g.len())
+            .map(|c| next_up(sub_up(g[c], lo[c]) + dev[c]))
+            .collect()
+    });
+    (up, down)
+}
+
+/// The slack a target allows on each cell.
+pub(crate) fn allowed_slack(precision: crate::codec::Precision, hi: &[f64]) -> Vec<f64> {
+    use crate::codec::Precision;
+    match precision {
+        Precision::Absolute(s) => vec![s; hi.len()],
+        Precision::Relative(r) => {
+            let (_, m) = min_max(&hi.iter().map(|v| v.abs()).collect::<Vec<_>>());
+            let floor = crate::codec::RELATIVE_FLOOR * m.max(0.0);
+            hi.iter().map(|v| r * v.abs().max(floor)).collect()
+        }
+    }
+}
+
+/// The signal a compressed backend fits: `hi` for an upper-only function,
+/// the midpoint `(lo + hi)/2` for a two-sided one.
+pub(crate) fn fit_signal(
+    enc: &crate::Enclosure<Circle>,
+    envelope: crate::codec::Envelope,
+) -> Vec<f64> {
+    match envelope {
+        crate::codec::Envelope::UpperOnly => enc.hi().to_vec(),
+        crate::codec::Envelope::TwoSided => enc
+            .lo()
+            .iter()
+            .zip(enc.hi())
+            .map(|(l, h)| 0.5 * l + 0.5 * h)
+            .collect(),
+    }
+}
+
+/// Defence in depth after every build: the laws at every cell centre, via
+/// the public query path. A failure is a bug in this crate, reported as an
+/// error rather than a silently wrong function.
+pub(crate) fn verify_cells<F: crate::DirectionalFunction<Domain = Circle>>(
+    f: &F,
+    enc: &crate::Enclosure<Circle>,
+    two_sided: bool,
+) -> Result<(), StorageError> {
+    let d = enc.domain();
+    let w = d.cell_width();
+    for c in 0..enc.len() {
+        let t = (c as f64 + 0.5) * w;
+        let (u, l) = (f.upper(t), f.lower(t));
+        let ok = u >= enc.hi()[c] && l <= enc.lo()[c] && !(two_sided && l.is_nan());
+        if !ok {
+            return Err(StorageError::BadInput(format!(
+                "internal: encoded function breaks the envelope at cell {c}: \
+                 lower {l} / upper {u} vs [{}, {}]",
+                enc.lo()[c],
+                enc.hi()[c]
+            )));
+        }
+    }
+    Ok(())
+}

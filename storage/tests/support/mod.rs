@@ -1,0 +1,387 @@
+//! Shared test support for the storage crate: seeded synthetic enclosures
+//! and THE conformance function every backend is run through
+//! (STYLE.md: "one shared conformance function runs every backend").
+#![allow(dead_code)]
+
+use mrvis_storage::codec::{Envelope, Precision, Target};
+use mrvis_storage::{
+    AnyFunction, ArcWindow, CodecSpec, DirectionalFunction, Enclosure, StorageError,
+};
+use mrvis_storage::{Circle, wire};
+use serde::{Serialize, de::DeserializeOwned};
+
+/// SplitMix64: a tiny seeded generator (no dependency needed).
+#[derive(Clone, Debug)]
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.f64()
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// The kinds of synthetic input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A few low harmonics, values in (0, 1).
+    Smooth,
+    /// τ̄ of a random canopy of opaque leaves in the unit box.
+    Canopy(usize),
+    /// Piecewise constant with many steps.
+    Steps,
+    /// Low baseline with narrow spikes.
+    Spiky,
+    /// Sawtooth repeating 4 times per period.
+    Periodic,
+    /// Constant 0.37.
+    Constant,
+    /// All 0.
+    Zero,
+    /// All 1.
+    One,
+    /// Random values with random widths (lo < hi).
+    RandomWidth,
+    /// An R2-like upper envelope ≥ 0 on a larger scale, zero in places.
+    Scaled,
+}
+
+pub const ALL_KINDS: [Kind; 10] = [
+    Kind::Smooth,
+    Kind::Canopy(60),
+    Kind::Steps,
+    Kind::Spiky,
+    Kind::Periodic,
+    Kind::Constant,
+    Kind::Zero,
+    Kind::One,
+    Kind::RandomWidth,
+    Kind::Scaled,
+];
+
+/// Blocked length of the union of intervals, clipped to [a, b].
+fn union_len(mut iv: Vec<(f64, f64)>, a: f64, b: f64) -> f64 {
+    iv.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut total = 0.0;
+    let mut cur: Option<(f64, f64)> = None;
+    for (l, h) in iv {
+        let (l, h) = (l.max(a), h.min(b));
+        if h <= l {
+            continue;
+        }
+        match cur {
+            Some((cl, ch)) if l <= ch => cur = Some((cl, ch.max(h))),
+            Some((cl, ch)) => {
+                total += ch - cl;
+                cur = Some((l, h));
+            }
+            None => cur = Some((l, h)),
+        }
+    }
+    if let Some((cl, ch)) = cur {
+        total += ch - cl;
+    }
+    total
+}
+
+/// Directional transmittance of opaque segments inside the unit box.
+fn canopy_tau(segs: &[[f64; 4]], theta: f64) -> f64 {
+    let (c, s) = (theta.cos(), theta.sin());
+    let proj = |x: f64, y: f64| x * c + y * s;
+    let corners = [
+        proj(0.0, 0.0),
+        proj(1.0, 0.0),
+        proj(0.0, 1.0),
+        proj(1.0, 1.0),
+    ];
+    let a = corners.iter().cloned().fold(f64::INFINITY, f64::min);
+    let b = corners.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let iv = segs
+        .iter()
+        .map(|g| {
+            let (p, q) = (proj(g[0], g[1]), proj(g[2], g[3]));
+            (p.min(q), p.max(q))
+        })
+        .collect();
+    1.0 - union_len(iv, a, b) / (b - a)
+}
+
+/// A seeded synthetic enclosure of `kind` on `n` cells of the half turn.
+pub fn enclosure(kind: Kind, n: usize, seed: u64) -> Enclosure<Circle> {
+    let d = Circle::half_turn(n).unwrap();
+    let w = d.cell_width();
+    let mut r = Rng(seed ^ (n as u64) << 32);
+    let (lo, hi): (Vec<f64>, Vec<f64>) = match kind {
+        Kind::Smooth | Kind::Canopy(_) | Kind::Periodic | Kind::Spiky | Kind::Scaled => {
+            let amps: Vec<(f64, f64)> = (1..=4)
+                .map(|k| {
+                    (
+                        r.range(-0.12, 0.12) / k as f64,
+                        r.range(-0.12, 0.12) / k as f64,
+                    )
+                })
+                .collect();
+            let segs: Vec<[f64; 4]> = match kind {
+                Kind::Canopy(m) => (0..m)
+                    .map(|_| {
+                        let (x, y) = (r.range(0.05, 0.95), r.range(0.05, 0.95));
+                        let phi = r.range(0.0, std::f64::consts::PI);
+                        let l = r.range(0.01, 0.06);
+                        [x, y, x + l * phi.cos(), y + l * phi.sin()]
+                    })
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let spikes: Vec<(f64, f64)> = (0..6)
+                .map(|_| (r.range(0.0, std::f64::consts::PI), r.range(0.3, 0.9)))
+                .collect();
+            let f = |t: f64| -> f64 {
+                match kind {
+                    Kind::Smooth => {
+                        0.5 + amps
+                            .iter()
+                            .enumerate()
+                            .map(|(k, (a, b))| {
+                                let x = 2.0 * (k + 1) as f64 * t;
+                                a * x.cos() + b * x.sin()
+                            })
+                            .sum::<f64>()
+                    }
+                    Kind::Canopy(_) => canopy_tau(&segs, t),
+                    Kind::Periodic => (4.0 * t / std::f64::consts::PI).fract(),
+                    Kind::Spiky => {
+                        0.05 + spikes
+                            .iter()
+                            .map(|&(c, h)| {
+                                let dd = (t - c).abs().min(std::f64::consts::PI - (t - c).abs());
+                                if dd < 0.02 {
+                                    h * (1.0 - dd / 0.02)
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .sum::<f64>()
+                    }
+                    _ => {
+                        let v = 20.0 * (3.0 * t).sin() + 5.0 * (7.0 * t).cos();
+                        v.max(0.0)
+                    }
+                }
+            };
+            (0..n)
+                .map(|c| {
+                    let (a, b) = d.cell_range(c);
+                    let vals = [
+                        f(a),
+                        f(0.5 * (a + b)),
+                        f(b),
+                        f(0.25 * a + 0.75 * b),
+                        f(0.75 * a + 0.25 * b),
+                    ];
+                    let lo = vals.iter().cloned().fold(f64::INFINITY, f64::min);
+                    let hi = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                    let m = 1e-9 * (1.0 + hi.abs());
+                    let lo = if kind == Kind::Scaled {
+                        (lo - m).max(0.0)
+                    } else {
+                        lo - m
+                    };
+                    (lo, hi + m)
+                })
+                .unzip()
+        }
+        Kind::Steps => {
+            let mut v = r.f64();
+            (0..n)
+                .map(|_| {
+                    if r.f64() < 0.08 {
+                        v = r.f64();
+                    }
+                    (v, v)
+                })
+                .unzip()
+        }
+        Kind::Constant => (vec![0.37; n], vec![0.37; n]),
+        Kind::Zero => (vec![0.0; n], vec![0.0; n]),
+        Kind::One => (vec![1.0; n], vec![1.0; n]),
+        Kind::RandomWidth => (0..n)
+            .map(|_| {
+                let a = r.range(-1.0, 2.0);
+                let wdt = r.range(0.0, 0.3);
+                (a, a + wdt)
+            })
+            .unzip(),
+    };
+    let _ = w;
+    Enclosure::try_new(d, lo, hi).unwrap()
+}
+
+/// Angles that probe cell `c`: both edges exactly, ±1 ulp, the centre, a
+/// random interior point, and all of these shifted by ±π, +2π, −3π.
+pub fn probe_angles(d: &Circle, c: usize, r: &mut Rng) -> Vec<f64> {
+    let (a, b) = d.cell_range(c);
+    let up = |x: f64| {
+        f64::from_bits(if x >= 0.0 {
+            x.to_bits() + 1
+        } else {
+            x.to_bits() - 1
+        })
+    };
+    let down = |x: f64| -up(-x);
+    let base = [
+        a,
+        up(a),
+        if a > 0.0 { down(a) } else { a },
+        0.5 * (a + b),
+        b,
+        down(b),
+        up(b),
+        r.range(a, b),
+    ];
+    let p = d.period();
+    let mut out = Vec::with_capacity(base.len() * 5);
+    for t in base {
+        out.extend([t, t + p, t - p, t + 2.0 * p, t - 3.0 * p]);
+    }
+    out
+}
+
+/// A random window: any start in [−2π, 2π], lengths from zero to more than
+/// the period (including exactly one period).
+pub fn random_window(d: &Circle, r: &mut Rng) -> ArcWindow {
+    let start = r.range(-2.0 * d.period(), 2.0 * d.period());
+    let w = d.cell_width();
+    let len = match r.below(7) {
+        0 => 0.0,
+        1 => r.range(0.0, w),
+        2 => r.range(w, 5.0 * w),
+        3 => r.range(0.0, d.period()),
+        4 => d.period(),
+        5 => r.range(d.period(), 3.0 * d.period()),
+        _ => (r.below(d.cells() + 1)) as f64 * w,
+    };
+    ArcWindow::new(start, start + len)
+}
+
+/// THE conformance check: the laws of `DirectionalFunction` against the
+/// enclosure `enc` at probe angles of every cell and on random windows,
+/// the exact serialised size, and a round trip through the wire format
+/// that must answer identically.
+pub fn check_function<F>(f: &F, enc: &Enclosure<Circle>, seed: u64, what: &str)
+where
+    F: DirectionalFunction<Domain = Circle> + Serialize + DeserializeOwned,
+{
+    let d = *enc.domain();
+    assert_eq!(f.domain(), &d, "{what}: domain");
+    let mut r = Rng(seed);
+    let bytes = wire::to_bytes(f).unwrap();
+    assert_eq!(
+        f.serialized_bytes(),
+        bytes.len(),
+        "{what}: serialized_bytes"
+    );
+    assert!(
+        f.resident_bytes() >= std::mem::size_of::<F>(),
+        "{what}: resident"
+    );
+    let (g, used): (F, usize) = wire::from_bytes(&bytes).unwrap();
+    assert_eq!(used, bytes.len(), "{what}: decode length");
+    assert_eq!(g.serialized_bytes(), bytes.len(), "{what}: decoded size");
+    let same = |x: f64, y: f64| x.to_bits() == y.to_bits();
+    for c in 0..d.cells() {
+        for t in probe_angles(&d, c, &mut r) {
+            let cell = d.cell_of_angle(t);
+            let (u, l) = (f.upper(t), f.lower(t));
+            assert!(!u.is_nan() && !l.is_nan(), "{what}: NaN at θ = {t}");
+            assert!(
+                u >= enc.hi()[cell],
+                "{what}: upper({t:e}) = {u:e} < hi[{cell}] = {:e}",
+                enc.hi()[cell]
+            );
+            assert!(
+                l <= enc.lo()[cell],
+                "{what}: lower({t:e}) = {l:e} > lo[{cell}] = {:e}",
+                enc.lo()[cell]
+            );
+            assert!(
+                same(u, g.upper(t)) && same(l, g.lower(t)),
+                "{what}: round trip at {t}"
+            );
+        }
+    }
+    for _ in 0..200 {
+        let w = random_window(&d, &mut r);
+        let span = d.span(w);
+        let (mut hmax, mut lmin) = (f64::NEG_INFINITY, f64::INFINITY);
+        for c in span.cells(d.cells()) {
+            hmax = hmax.max(enc.hi()[c]);
+            lmin = lmin.min(enc.lo()[c]);
+        }
+        let (mx, mn) = (f.max_over(w), f.min_over(w));
+        assert!(!mx.is_nan() && !mn.is_nan(), "{what}: NaN window");
+        assert!(mx >= hmax, "{what}: max_over({w:?}) = {mx} < {hmax}");
+        assert!(mn <= lmin, "{what}: min_over({w:?}) = {mn} > {lmin}");
+        // A window answer is at least as large as the point answer inside it.
+        assert!(
+            same(mx, g.max_over(w)) && same(mn, g.min_over(w)),
+            "{what}: round trip window"
+        );
+    }
+}
+
+/// Conformance of a planned + encoded function, also through [`AnyFunction`].
+pub fn check_spec(
+    spec: &CodecSpec,
+    enc: &Enclosure<Circle>,
+    env: Envelope,
+    seed: u64,
+) -> Result<AnyFunction, StorageError> {
+    let plan = mrvis_storage::plan(spec, enc, env)?;
+    let f = mrvis_storage::encode(&plan, enc)?;
+    let what = format!("{spec:?} / {env:?} / {} cells", enc.len());
+    assert_eq!(
+        f.serialized_bytes(),
+        plan.predicted_bytes,
+        "{what}: predicted bytes"
+    );
+    if let Target::Slack(p) = target_of(spec) {
+        let slack = f.slack_per_cell(enc, env).unwrap();
+        for (c, s) in slack.iter().enumerate() {
+            let allowed = match p {
+                Precision::Absolute(a) => a,
+                Precision::Relative(rr) => {
+                    let m = enc.hi().iter().fold(0.0f64, |a, h| a.max(h.abs()));
+                    rr * enc.hi()[c]
+                        .abs()
+                        .max(mrvis_storage::codec::RELATIVE_FLOOR * m)
+                }
+            };
+            assert!(*s <= allowed, "{what}: slack {s} > {allowed} at cell {c}");
+        }
+    }
+    check_function(&f, enc, seed, &what);
+    Ok(f)
+}
+
+fn target_of(spec: &CodecSpec) -> Target {
+    match spec {
+        CodecSpec::Haar { target, .. }
+        | CodecSpec::Daubechies { target, .. }
+        | CodecSpec::Harmonic { target, .. } => *target,
+        CodecSpec::DenseFor { precision, .. } => Target::Slack(*precision),
+        _ => Target::Coefficients(0),
+    }
+}
