@@ -801,10 +801,10 @@ fn search(
     }
     let max_shift = n.next_power_of_two().trailing_zeros() as u8;
     if let Some(s) = fixed_shift {
-        if s > max_shift {
+        if s > 20 {
             return Err(StorageError::BadParameter {
                 name: "block_shift",
-                reason: format!("must be ≤ log₂ N = {max_shift}, found {s}"),
+                reason: format!("must be in 0..=20, found {s}"),
             });
         }
     }
@@ -862,7 +862,8 @@ fn search(
             .collect(),
     };
     let shifts: Vec<u8> = match fixed_shift {
-        Some(s) => vec![s],
+        // A block longer than the function is one block.
+        Some(s) => vec![s.min(max_shift)],
         None => (0..=max_shift).collect(),
     };
     let k_grid: Vec<usize> = {

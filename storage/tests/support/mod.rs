@@ -385,3 +385,101 @@ fn target_of(spec: &CodecSpec) -> Target {
         _ => Target::Coefficients(0),
     }
 }
+
+/// proptest strategies shared by the law tests.
+pub mod strategies {
+    use mrvis_storage::codec::Envelope;
+    use mrvis_storage::{Circle, Enclosure};
+    use proptest::prelude::*;
+
+    /// A random enclosure: `n` cells (powers of two up to 128, or any size
+    /// in 1..=100 when `pow2` is false), a random walk or step signal with
+    /// random widths (some zero), on a random scale and offset.
+    pub fn enclosure(pow2: bool) -> impl Strategy<Value = Enclosure<Circle>> {
+        let n = if pow2 {
+            (0u32..=7).prop_map(|k| 1usize << k).boxed()
+        } else {
+            (1usize..=100).boxed()
+        };
+        (
+            n,
+            any::<u64>(),
+            0u8..4,
+            prop_oneof![Just(1.0), Just(1e-3), Just(40.0)],
+            -1.0f64..1.0,
+        )
+            .prop_map(|(n, seed, mode, scale, shift)| {
+                let mut r = super::Rng(seed);
+                let mut v = r.f64();
+                let (lo, hi) = (0..n)
+                    .map(|_| {
+                        match mode {
+                            0 => v += r.range(-0.1, 0.1),
+                            1 => {
+                                if r.f64() < 0.1 {
+                                    v = r.f64();
+                                }
+                            }
+                            2 => v = r.f64(),
+                            _ => {}
+                        }
+                        let w = if r.f64() < 0.3 {
+                            0.0
+                        } else {
+                            r.range(0.0, 0.05)
+                        };
+                        (scale * (v + shift), scale * (v + shift + w))
+                    })
+                    .unzip();
+                Enclosure::try_new(Circle::half_turn(n).unwrap(), lo, hi).unwrap()
+            })
+    }
+
+    /// Either envelope.
+    pub fn envelope() -> impl Strategy<Value = Envelope> {
+        prop_oneof![Just(Envelope::TwoSided), Just(Envelope::UpperOnly)]
+    }
+
+    /// A probe: (cell fraction, where in the cell, ulp nudge, wrap count).
+    /// `kind` 0 = interior at `frac`, 1 = left edge, 2 = right edge.
+    pub fn probe() -> impl Strategy<Value = (f64, u8, i8, i32)> {
+        (0.0f64..1.0, 0u8..3, -1i8..=1, -3i32..=3)
+    }
+
+    /// A window: (start fraction of the period, length in periods).
+    pub fn window() -> impl Strategy<Value = (f64, f64)> {
+        (
+            -2.0f64..2.0,
+            prop_oneof![Just(0.0), 0.0f64..0.05, 0.0f64..1.0, Just(1.0), 1.0f64..3.0],
+        )
+    }
+
+    /// The angle a probe designates for `enc`'s domain.
+    pub fn angle(d: &Circle, (frac, kind, nudge, wrap): (f64, u8, i8, i32)) -> f64 {
+        let n = d.cells();
+        let c = ((frac * n as f64) as usize).min(n - 1);
+        let (a, b) = d.cell_range(c);
+        let mut t = match kind {
+            0 => a + (b - a) * (frac * n as f64).fract(),
+            1 => a,
+            _ => b,
+        };
+        let step = |x: f64, up: bool| {
+            if x == 0.0 {
+                if up {
+                    f64::from_bits(1)
+                } else {
+                    -f64::from_bits(1)
+                }
+            } else if (x > 0.0) == up {
+                f64::from_bits(x.to_bits() + 1)
+            } else {
+                f64::from_bits(x.to_bits() - 1)
+            }
+        };
+        if nudge != 0 {
+            t = step(t, nudge > 0);
+        }
+        t + f64::from(wrap) * d.period()
+    }
+}
