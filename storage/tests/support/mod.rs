@@ -415,11 +415,7 @@ pub mod strategies {
                     .map(|_| {
                         match mode {
                             0 => v += r.range(-0.1, 0.1),
-                            1 => {
-                                if r.f64() < 0.1 {
-                                    v = r.f64();
-                                }
-                            }
+                            1 if r.f64() < 0.1 => v = r.f64(),
                             2 => v = r.f64(),
                             _ => {}
                         }
