@@ -1,9 +1,135 @@
-//! Placeholder until its issue's work lands.
-use criterion::{Criterion, criterion_group, criterion_main};
+//! Access time of the storage backends (issue 3, performance): ns per
+//! `upper()` and per `max_over()` at N = 64, 256, 1024, beside a plain
+//! `Vec<f32>` index (the baseline: the same `cell_of_angle` + one load).
+//! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
+//! at its default slack target (0.004); harmonic with K = 16 harmonics.
+// criterion_group!/criterion_main! generate undocumented public functions.
+#![allow(missing_docs)]
 
-fn placeholder(c: &mut Criterion) {
-    c.bench_function("placeholder", |b| b.iter(|| std::hint::black_box(1 + 1)));
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use mrvis_storage::codec::{Envelope, Target};
+use mrvis_storage::synthetic::{SplitMix, canopy};
+use mrvis_storage::{ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
+use std::hint::black_box;
+
+const QUERIES: usize = 1024;
+
+fn backends(
+    n: usize,
+) -> (
+    Circle,
+    Vec<f32>,
+    Vec<(&'static str, mrvis_storage::AnyFunction)>,
+) {
+    let enc = canopy(300, n, 7).expect("synthetic canopy");
+    let d = *enc.domain();
+    let baseline: Vec<f32> = enc.hi().iter().map(|&v| v as f32).collect();
+    let specs: Vec<(&str, CodecSpec)> = vec![
+        ("exact", CodecSpec::Exact),
+        (
+            "dense-f32",
+            CodecSpec::Dense {
+                bits: 0,
+                downsample: 1,
+            },
+        ),
+        (
+            "dense-8bit",
+            CodecSpec::Dense {
+                bits: 8,
+                downsample: 1,
+            },
+        ),
+        ("haar", "haar".parse().expect("codec")),
+        ("d4", "d4".parse().expect("codec")),
+        (
+            "harmonic-k16",
+            CodecSpec::Harmonic {
+                target: Target::Coefficients(16),
+                block_shift: None,
+                coeff_step: None,
+            },
+        ),
+    ];
+    let fs = specs
+        .into_iter()
+        .map(|(name, spec)| {
+            let p = plan(&spec, &enc, Envelope::TwoSided).expect("plan");
+            (name, encode(&p, &enc).expect("encode"))
+        })
+        .collect();
+    (d, baseline, fs)
 }
 
-criterion_group!(benches, placeholder);
+fn angles(d: &Circle, seed: u64) -> Vec<f64> {
+    let mut r = SplitMix(seed);
+    (0..QUERIES).map(|_| r.range(0.0, d.period())).collect()
+}
+
+fn windows(d: &Circle, seed: u64) -> Vec<ArcWindow> {
+    let mut r = SplitMix(seed);
+    // Windows of 1–8 cells (the R1 ladder's typical query), random starts.
+    (0..QUERIES)
+        .map(|_| {
+            let a = r.range(0.0, d.period());
+            ArcWindow::new(a, a + r.range(0.0, 8.0) * d.cell_width())
+        })
+        .collect()
+}
+
+fn upper(c: &mut Criterion) {
+    let mut g = c.benchmark_group("upper");
+    for n in [64usize, 256, 1024] {
+        let (d, base, fs) = backends(n);
+        let th = angles(&d, 1);
+        g.bench_with_input(BenchmarkId::new("vec-f32-baseline", n), &th, |b, th| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % QUERIES;
+                let c = d.cell_of_angle(black_box(th[i]));
+                f64::from(base[c])
+            });
+        });
+        for (name, f) in &fs {
+            g.bench_with_input(BenchmarkId::new(*name, n), &th, |b, th| {
+                let mut i = 0;
+                b.iter(|| {
+                    i = (i + 1) % QUERIES;
+                    f.upper(black_box(th[i]))
+                });
+            });
+        }
+    }
+    g.finish();
+}
+
+fn max_over(c: &mut Criterion) {
+    let mut g = c.benchmark_group("max_over");
+    for n in [64usize, 256, 1024] {
+        let (d, base, fs) = backends(n);
+        let ws = windows(&d, 2);
+        g.bench_with_input(BenchmarkId::new("vec-f32-baseline", n), &ws, |b, ws| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % QUERIES;
+                let s = d.span(black_box(ws[i]));
+                s.cells(n)
+                    .map(|c| f64::from(base[c]))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            });
+        });
+        for (name, f) in &fs {
+            g.bench_with_input(BenchmarkId::new(*name, n), &ws, |b, ws| {
+                let mut i = 0;
+                b.iter(|| {
+                    i = (i + 1) % QUERIES;
+                    f.max_over(black_box(ws[i]))
+                });
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, upper, max_over);
 criterion_main!(benches);

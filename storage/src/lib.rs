@@ -16,6 +16,8 @@ pub mod enclosure;
 pub mod error;
 pub mod function;
 pub mod quantize;
+pub mod report;
+pub mod synthetic;
 pub mod wire;
 
 pub use codec::{
