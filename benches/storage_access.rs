@@ -45,6 +45,7 @@ fn backends(
         (
             "harmonic-k16",
             CodecSpec::Harmonic {
+                continuous: false,
                 target: Target::Coefficients(16),
                 block_shift: None,
                 coeff_step: None,

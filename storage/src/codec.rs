@@ -115,6 +115,9 @@ pub enum CodecSpec {
     Harmonic {
         /// What to meet (`Coefficients(K)` = K harmonics).
         target: Target,
+        /// Evaluate at the query angle (`true`) rather than at the cell
+        /// centre (`false`, the default); see [`crate::backend::harmonic`].
+        continuous: bool,
         /// Offset block length log₂ (`None`: searched).
         block_shift: Option<u8>,
         /// Coefficient quantisation step (`None`: searched).
@@ -162,8 +165,9 @@ impl CodecSpec {
                 block_shift: None,
                 coeff_step: None,
             },
-            "harmonic" => Self::Harmonic {
+            "harmonic" | "harmonic-continuous" => Self::Harmonic {
                 target: slack,
+                continuous: name == "harmonic-continuous",
                 block_shift: None,
                 coeff_step: None,
             },
@@ -172,7 +176,7 @@ impl CodecSpec {
                     name: "codec",
                     reason: format!(
                         "unknown codec `{name}`; expected one of exact, dense, dense-f32, \
-                         dense-auto, haar, daubechies, d4, d6, harmonic"
+                         dense-auto, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
                     ),
                 });
             }
@@ -215,9 +219,11 @@ impl CodecSpec {
             Self::Harmonic {
                 block_shift,
                 coeff_step,
+                continuous,
                 ..
             } => Self::Harmonic {
                 target,
+                continuous,
                 block_shift,
                 coeff_step,
             },
@@ -640,12 +646,13 @@ pub fn plan(
         ),
         CodecSpec::Harmonic {
             target,
+            continuous,
             block_shift,
             coeff_step,
         } => search(
             enc,
             envelope,
-            Model::Harmonic,
+            Model::Harmonic(*continuous),
             *target,
             *block_shift,
             *coeff_step,
@@ -700,7 +707,7 @@ fn plan_dense_for(
 enum Model {
     Haar,
     Daubechies(u8),
-    Harmonic,
+    Harmonic(bool),
 }
 
 /// One evaluated point of a scan.
@@ -752,7 +759,7 @@ fn coef_bytes(model: Model, kept: &[u32], ks: &[i64]) -> usize {
     let vals: usize = ks.iter().map(|&k| zigzag_len(k)).sum();
     let len = varint_len(ks.len() as u64);
     match model {
-        Model::Harmonic => len + vals + 8 + 5,
+        Model::Harmonic(_) => len + vals + 8 + 5,
         _ => {
             let mut s = kept.to_vec();
             s.sort_unstable();
@@ -776,7 +783,7 @@ fn search(
 ) -> Result<Plan, StorageError> {
     let n = enc.len();
     let d = *enc.domain();
-    if model != Model::Harmonic {
+    if !matches!(model, Model::Harmonic(_)) {
         haar::log2_cells(n)?;
     }
     match target {
@@ -819,17 +826,17 @@ fn search(
     let coefs: Vec<f64> = match model {
         Model::Haar => haar::forward(&s),
         Model::Daubechies(t) => daubechies::scaled_coefficients(&s, t)?,
-        Model::Harmonic => {
+        Model::Harmonic(_) => {
             let kmax = n.saturating_sub(1) / 2;
             harmonic::fit(&d, &s, kmax)
         }
     };
     let units = match model {
-        Model::Harmonic => coefs.len().div_ceil(2),
+        Model::Harmonic(_) => coefs.len().div_ceil(2),
         _ => n,
     };
     let orders: Vec<Vec<usize>> = match model {
-        Model::Harmonic => vec![(0..units).collect()],
+        Model::Harmonic(_) => vec![(0..units).collect()],
         _ => {
             let sup = |t: usize| match model {
                 Model::Haar => haar::support(n, t) as f64,
@@ -878,7 +885,7 @@ fn search(
         }
         if let Target::Coefficients(c) = target {
             // Harmonic: K harmonics are K + 1 units (a₀ first).
-            let c = c as usize + usize::from(model == Model::Harmonic);
+            let c = c as usize + usize::from(matches!(model, Model::Harmonic(_)));
             v = vec![c.min(units)];
         }
         v
@@ -905,7 +912,7 @@ fn search(
                     let u = order[next];
                     next += 1;
                     match model {
-                        Model::Harmonic => {
+                        Model::Harmonic(_) => {
                             let take = |i: usize| coefs.get(i).map_or(0.0, |&c| (c / q).round());
                             if u == 0 {
                                 let k0 = take(0);
@@ -939,14 +946,14 @@ fn search(
                             match model {
                                 Model::Haar => haar::add_basis(&mut st.g, u, v),
                                 Model::Daubechies(t) => daubechies::add_basis(&mut st.g, t, u, v)?,
-                                Model::Harmonic => {}
+                                Model::Harmonic(_) => {}
                             }
                             kept.push(u as u32);
                             ks.push(k as i64);
                         }
                     }
                 }
-                if model == Model::Harmonic {
+                if model == Model::Harmonic(true) {
                     let kk2 = (kept.len() + 1) as f64;
                     let m = 64.0 * kk2 * kk2 * f64::EPSILON * st.abs_sum;
                     let m2 = st.m2 * omega * omega;
@@ -1024,11 +1031,12 @@ fn search(
         seen.push(key);
         tried += 1;
         let choice = match model {
-            Model::Harmonic => PlanChoice::Harmonic(HarmonicParams {
+            Model::Harmonic(continuous) => PlanChoice::Harmonic(HarmonicParams {
                 terms: c.units.len().saturating_sub(1) as u32,
                 coeff_step: c.step,
                 block_shift: c.shift,
                 offset_bits: c.bits,
+                continuous,
             }),
             _ => {
                 let params = WaveletParams {
@@ -1040,7 +1048,7 @@ fn search(
                 match model {
                     Model::Haar => PlanChoice::Haar(params),
                     Model::Daubechies(taps) => PlanChoice::Daubechies { taps, params },
-                    Model::Harmonic => unreachable!("handled above"),
+                    Model::Harmonic(_) => unreachable!("handled above"),
                 }
             }
         };

@@ -60,6 +60,7 @@ pub fn table_codecs() -> Vec<TableCodec> {
             coeff_step: None,
         }),
         ("harmonic", |s| CodecSpec::Harmonic {
+            continuous: false,
             target: slack(s),
             block_shift: None,
             coeff_step: None,

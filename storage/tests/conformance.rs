@@ -76,11 +76,14 @@ fn specs() -> Vec<CodecSpec> {
         slack(0.05),
         Target::Bytes(80),
     ] {
-        v.push(CodecSpec::Harmonic {
-            target: t,
-            block_shift: None,
-            coeff_step: None,
-        });
+        for continuous in [false, true] {
+            v.push(CodecSpec::Harmonic {
+                continuous,
+                target: t,
+                block_shift: None,
+                coeff_step: None,
+            });
+        }
     }
     v
 }
@@ -159,6 +162,7 @@ fn large_n_named_codecs() {
             check_spec(&spec, &enc, Envelope::TwoSided, 2).unwrap();
         }
         let spec = CodecSpec::Harmonic {
+            continuous: false,
             target: Target::Coefficients(16),
             block_shift: None,
             coeff_step: None,

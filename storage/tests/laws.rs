@@ -89,6 +89,8 @@ laws! {
     haar_bytes: true, CodecSpec::Haar { target: Target::Bytes(70), block_shift: None, coeff_step: None };
     d4_slack: true, CodecSpec::Daubechies { taps: 4, target: slack(0.02), block_shift: None, coeff_step: None };
     d6_coeffs: true, CodecSpec::Daubechies { taps: 6, target: Target::Coefficients(6), block_shift: Some(2), coeff_step: None };
-    harmonic_coeffs: false, CodecSpec::Harmonic { target: Target::Coefficients(3), block_shift: None, coeff_step: None };
-    harmonic_slack: false, CodecSpec::Harmonic { target: slack(0.05), block_shift: None, coeff_step: None };
+    harmonic_coeffs: false, CodecSpec::Harmonic { continuous: false, target: Target::Coefficients(3), block_shift: None, coeff_step: None };
+    harmonic_continuous: false, CodecSpec::Harmonic { continuous: true, target: Target::Coefficients(5), block_shift: None, coeff_step: None };
+    harmonic_continuous_slack: false, CodecSpec::Harmonic { continuous: true, target: slack(0.1), block_shift: Some(1), coeff_step: None };
+    harmonic_slack: false, CodecSpec::Harmonic { continuous: false, target: slack(0.05), block_shift: None, coeff_step: None };
 }

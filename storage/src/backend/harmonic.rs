@@ -11,7 +11,17 @@
 //! `a_k = (2/N) Σ s_c cos kωt_c`, `b_k = (2/N) Σ s_c sin kωt_c`, `a₀ = mean`.
 //! The coefficients are quantised to multiples of `coeff_step`.
 //!
-//! # Why the offsets hold between samples
+//! # Two evaluation modes
+//! By default (`continuous = false`) a query at θ evaluates the series at
+//! the centre `t_c` of θ's cell: the answer is constant on the cell, the
+//! offsets are computed from exactly the values queries return, and the
+//! laws are checked at every cell when the function is built. With
+//! `continuous = true` the series is evaluated at θ itself, which needs the
+//! between-sample argument below and costs slack `≈ |f′| · w`; it exists
+//! to measure that cost honestly (the contract is per cell, so it buys
+//! nothing).
+//!
+//! # Why the continuous offsets hold between samples
 //! A query at θ in cell `c` evaluates `f` at θ itself. With `h = w/2`
 //! (`w` the cell width, widened by 10⁻⁹ relative for the rounding of the
 //! cell mapping), Taylor's theorem with remainder gives, for `|θ − t_c| ≤ h`,
@@ -57,12 +67,18 @@ pub struct HarmonicParams {
     pub block_shift: u8,
     /// Bits per stored offset.
     pub offset_bits: u8,
+    /// Evaluate the series at the query angle itself (`true`, offsets by
+    /// the Taylor/Bernstein bound of the module docs) or at the centre of
+    /// the query's cell (`false`: the answer is constant per cell, the
+    /// offsets are exact and checked at every cell, no derivative term).
+    pub continuous: bool,
 }
 
 /// The serialised form of a [`HarmonicFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicWire {
     domain: Circle,
+    continuous: bool,
     terms: u32,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
@@ -204,6 +220,7 @@ impl HarmonicFunction {
         let floor = (!two).then(|| min_max(enc.lo()).0);
         let mut wire = HarmonicWire {
             domain: d,
+            continuous: p.continuous,
             terms: p.terms,
             coeffs,
             offsets: BlockOffsets::fit(
@@ -236,8 +253,12 @@ impl HarmonicFunction {
         for c in 0..n {
             let t = (c as f64 + 0.5) * w;
             g.push(self.eval(t));
-            let fp = self.derivative(t);
-            dev.push((fp.abs() * (1.0 + 1e-9)) * h + 0.5 * m2 * h * h + 2.0 * m);
+            if self.wire.continuous {
+                let fp = self.derivative(t);
+                dev.push((fp.abs() * (1.0 + 1e-9)) * h + 0.5 * m2 * h * h + 2.0 * m);
+            } else {
+                dev.push(0.0);
+            }
         }
         (g, dev)
     }
@@ -269,6 +290,24 @@ impl HarmonicFunction {
         self.a0 + (u1 * c1 - u2) + v1 * s1
     }
 
+    /// Where the series is evaluated for a query at `theta` in cell `c`.
+    #[inline]
+    fn point(&self, theta: f64, c: usize) -> f64 {
+        let d = &self.wire.domain;
+        if self.wire.continuous {
+            d.wrap(theta)
+        } else {
+            (c as f64 + 0.5) * d.cell_width()
+        }
+    }
+
+    /// Whether the series is evaluated at the query angle (else at the
+    /// cell centre).
+    #[must_use]
+    pub fn continuous(&self) -> bool {
+        self.wire.continuous
+    }
+
     /// Number of harmonics `K`.
     #[must_use]
     pub fn terms(&self) -> u32 {
@@ -296,7 +335,7 @@ impl DirectionalFunction for HarmonicFunction {
         }
         let d = &self.wire.domain;
         let c = d.cell_of_angle(theta);
-        self.eval(d.wrap(theta)) + self.wire.offsets.up(c)
+        self.eval(self.point(theta, c)) + self.wire.offsets.up(c)
     }
 
     #[inline]
@@ -309,7 +348,7 @@ impl DirectionalFunction for HarmonicFunction {
         }
         let d = &self.wire.domain;
         let c = d.cell_of_angle(theta);
-        self.eval(d.wrap(theta)) - self.wire.offsets.down(c)
+        self.eval(self.point(theta, c)) - self.wire.offsets.down(c)
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {
