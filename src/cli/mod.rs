@@ -3,6 +3,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod exact;
+pub mod generate;
+
 /// Error-bounded visibility through cluster hierarchies.
 #[derive(Parser, Debug)]
 #[command(name = "mrvis", version, about, long_about = None)]
@@ -15,6 +18,10 @@ struct Cli {
 enum Command {
     /// Run the main job on an embedded default scene.
     Demo,
+    /// The exact reference form factor between two segments through a scene.
+    Exact(exact::ExactArgs),
+    /// Generate a scene (canopy, periodic grille, paper setup).
+    Generate(generate::GenerateArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to exit codes:
@@ -23,6 +30,8 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), mrvis::MrvisError> = match cli.command {
         Command::Demo => Ok(()),
+        Command::Exact(a) => exact::run(&a),
+        Command::Generate(a) => generate::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -122,6 +122,63 @@ pub fn visible_measure(beam: &Beam, clipped: &[Segment]) -> (f64, u64) {
     (sweep.total + sweep.comp, sweep.events)
 }
 
+/// The same integral as [`visible_measure`] by the direct method: every
+/// pairwise crossing of the `2n + 4` end points is a break
+/// ([`integrate::integrate_pieces`]), and on each piece the union of the
+/// projected occluders is rebuilt by sorting, in `O(m³ log m)` in all. An
+/// independent cross-check of the kinetic sweep for tests and benches.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] above [`integrate::MAX_POINTS`] end points.
+pub fn visible_measure_direct(beam: &Beam, clipped: &[Segment]) -> Result<f64, MrvisError> {
+    let Some(range) = beam.theta_range() else {
+        return Ok(0.0);
+    };
+    let (s1, s2) = (beam.s1(), beam.s2());
+    let mut pts = vec![s1.a, s1.b, s2.a, s2.b];
+    for o in clipped {
+        pts.push(o.a);
+        pts.push(o.b);
+    }
+    let mut ivs: Vec<(f64, usize, f64, usize)> = Vec::with_capacity(clipped.len());
+    integrate::integrate_pieces(&pts, range, &[], |_, proj, w| {
+        // W(θ) = [max lower end, min upper end] of the two windows (DESIGN.md §2.2).
+        let (l1, h1) = if proj[0] <= proj[1] { (0, 1) } else { (1, 0) };
+        let (l2, h2) = if proj[2] <= proj[3] { (2, 3) } else { (3, 2) };
+        let wl = if proj[l1] >= proj[l2] { l1 } else { l2 };
+        let wh = if proj[h1] <= proj[h2] { h1 } else { h2 };
+        if proj[wh] <= proj[wl] {
+            return;
+        }
+        ivs.clear();
+        for i in 0..clipped.len() {
+            let (a, b) = (4 + 2 * i, 5 + 2 * i);
+            let (lo, hi) = if proj[a] <= proj[b] { (a, b) } else { (b, a) };
+            ivs.push((proj[lo], lo, proj[hi], hi));
+        }
+        ivs.sort_by(|x, y| x.0.total_cmp(&y.0));
+        // Walk the union; `reach` is the point whose projection ends the
+        // covered stretch so far, starting at W's lower end.
+        let mut reach = wl;
+        for &(lo_v, lo_i, hi_v, hi_i) in &ivs {
+            if lo_v >= proj[wh] {
+                break;
+            }
+            if lo_v > proj[reach] {
+                w[lo_i] += 1.0;
+                w[reach] -= 1.0;
+            }
+            if hi_v > proj[reach] {
+                reach = hi_i;
+            }
+        }
+        if proj[wh] > proj[reach] {
+            w[wh] += 1.0;
+            w[reach] -= 1.0;
+        }
+    })
+}
+
 /// Owner of a point: S1 (0), S2 (1) or occluder `i` (`i + 2`).
 const OWNER_S1: u32 = 0;
 const OWNER_S2: u32 = 1;

@@ -1,0 +1,84 @@
+//! `mrvis exact`: the exact reference form factor for a scene and two segments.
+
+use clap::Args;
+use std::path::PathBuf;
+
+use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::{DVec2, MrvisError, Segment};
+
+/// Arguments of `mrvis exact`.
+#[derive(Args, Debug)]
+pub struct ExactArgs {
+    /// Scene file (one occluder `x0 y0 x1 y1` per line); without it, no occluders.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// The segment S1 (the form factor is normalised by its length), `x0,y0,x1,y1`.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    s1: Segment,
+    /// The segment S2, `x0,y0,x1,y1`.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    s2: Segment,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Parses `x0,y0,x1,y1` (finite numbers, non-zero length); negative numbers
+/// work as written (`-1,0,-1,2`).
+pub fn parse_segment(s: &str) -> Result<Segment, String> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    if v.len() != 4 {
+        return Err(format!(
+            "expected x0,y0,x1,y1 (4 numbers), found {} in \"{s}\"",
+            v.len()
+        ));
+    }
+    let mut x = [0.0; 4];
+    for (k, f) in v.iter().enumerate() {
+        x[k] = f
+            .parse::<f64>()
+            .map_err(|_| format!("\"{f}\" is not a number"))?;
+        if !x[k].is_finite() {
+            return Err(format!("\"{f}\" is not finite"));
+        }
+    }
+    Segment::try_new(DVec2::new(x[0], x[1]), DVec2::new(x[2], x[3])).map_err(|e| e.to_string())
+}
+
+/// Runs the command.
+pub fn run(args: &ExactArgs) -> Result<(), MrvisError> {
+    let (occluders, scene_name) = match &args.scene {
+        Some(p) => (
+            mrvis::scene::load_scene(p)?.occluders,
+            p.display().to_string(),
+        ),
+        None => (Vec::new(), String::new()),
+    };
+    let r = exact_form_factor(args.s1, args.s2, &occluders)?;
+    if args.json {
+        let seg = |s: &Segment| [s.a.x, s.a.y, s.b.x, s.b.y];
+        let v = serde_json::json!({
+            "form_factor": r.form_factor,
+            "unoccluded": r.unoccluded,
+            "unoccluded_integrated": r.unoccluded_integrated,
+            "occluders": occluders.len(),
+            "occluders_in_beam": r.occluders_in_beam,
+            "events": r.events,
+            "pieces": r.pieces,
+            "scene": scene_name,
+            "s1": seg(&args.s1),
+            "s2": seg(&args.s2),
+        });
+        println!("{v}");
+    } else {
+        println!("form factor F   = {:.15}", r.form_factor);
+        println!("unoccluded F0   = {:.15} (crossed strings)", r.unoccluded);
+        println!(
+            "occluders       = {} ({} in the beam after clipping)",
+            occluders.len(),
+            r.occluders_in_beam
+        );
+        println!("sweep events    = {}", r.events);
+    }
+    Ok(())
+}
