@@ -8,5 +8,7 @@
 //! - [`precompute`]: per-cell angular enclosures for every cluster, parallel
 //!   over cells.
 
+pub mod enclosure;
 pub mod functions;
+pub mod precompute;
 pub mod slice;
