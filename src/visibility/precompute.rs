@@ -25,7 +25,7 @@ use super::enclosure::{
     AngleRange, ROUNDING, discrepancy_upper, down, occluder_outer_inner, r1_upper, r2_bounds,
     transmittance_bounds, up,
 };
-use super::slice::{measure, union_in_place};
+use super::slice::measure;
 use crate::hierarchy::Hierarchy;
 use crate::{DVec2, Interval, MrvisError};
 
@@ -114,10 +114,13 @@ const R1_0: usize = 7;
 
 #[derive(Clone, Copy)]
 struct NodeGeom {
-    centre: DVec2,
     extent: DVec2,
     radius: f64,
+    count: f64,
     children: Option<[u32; 2]>,
+    /// `c_left − c` and `c_right − c` for an internal node (zero for a leaf).
+    to_left: DVec2,
+    to_right: DVec2,
     start: usize,
     end: usize,
 }
@@ -147,14 +150,15 @@ impl ListStack {
     /// Replaces the two top lists (top = left child, below = right child)
     /// by their union, each interval `[l, h]` of the left list mapped to
     /// `[l + dl.0, h + dl.1]` and of the right list to `[l + dr.0, h + dr.1]`,
-    /// clipped to `clip`; empty intervals are dropped.
+    /// clipped to `clip`; empty intervals are dropped. Returns the measure
+    /// of the merged list.
     fn merge_top_two(
         &mut self,
         dl: (f64, f64),
         dr: (f64, f64),
         clip: Interval,
         scratch: &mut Vec<Interval>,
-    ) {
+    ) -> f64 {
         let sl = self.starts.pop().expect("left list");
         let sr = self.starts.pop().expect("right list");
         let (right, left) = self.data[sr..].split_at(sl - sr);
@@ -201,6 +205,7 @@ impl ListStack {
         self.data.truncate(sr);
         self.starts.push(sr);
         self.data.extend_from_slice(scratch);
+        measure(scratch)
     }
 }
 
@@ -215,14 +220,13 @@ struct Workspace {
 
 /// Computes one cell: `out` has `nodes × row` entries.
 fn compute_cell(
-    h: &Hierarchy,
     geom: &[NodeGeom],
+    points: &[(DVec2, DVec2)],
     ranges: &[AngleRange],
     row: usize,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
-    let occ = h.occluders();
     for (k, range) in ranges.iter().enumerate() {
         ws.outer.clear();
         ws.inner.clear();
@@ -233,45 +237,46 @@ fn compute_cell(
             // B(θ) ⊆ P(θ) ⊆ [−r_max, r_max]; Inner ⊆ ∩_θ P(θ) = [−r_min, r_min].
             let hull = Interval::new(-rmax - m, rmax + m);
             let core = Interval::new(-rmin + m, rmin - m);
-            match g.children {
+            let (bo, bi) = match g.children {
                 None => {
                     ws.leaf_outer.clear();
                     ws.leaf_inner.clear();
-                    for s in &occ[g.start..g.end] {
-                        let (o, i) = occluder_outer_inner(range, s.a - g.centre, s.b - g.centre, m);
+                    for &(u, v) in &points[g.start..g.end] {
+                        let (o, i) = occluder_outer_inner(range, u, v, m);
                         ws.leaf_outer.push(o.intersect(&hull));
                         ws.leaf_inner.push(i.intersect(&core));
                     }
-                    union_in_place(&mut ws.leaf_outer);
-                    union_in_place(&mut ws.leaf_inner);
+                    let bo = small_union(&mut ws.leaf_outer);
+                    let bi = small_union(&mut ws.leaf_inner);
                     ws.outer.push(&ws.leaf_outer);
                     ws.inner.push(&ws.leaf_inner);
+                    (bo, bi)
                 }
-                Some([l, r]) => {
+                Some(_) => {
                     // Shift of a child's frame: s(θ) = (c_child − c)·n(θ) ∈ [s_lo, s_hi].
-                    let (ll, lh) = range.sinusoid_range(geom[l as usize].centre - g.centre);
-                    let (rl, rh) = range.sinusoid_range(geom[r as usize].centre - g.centre);
-                    ws.outer.merge_top_two(
+                    let (ll, lh) = range.sinusoid_range(g.to_left);
+                    let (rl, rh) = range.sinusoid_range(g.to_right);
+                    let bo = ws.outer.merge_top_two(
                         (ll - m, lh + m),
                         (rl - m, rh + m),
                         hull,
                         &mut ws.scratch,
                     );
-                    ws.inner.merge_top_two(
+                    let bi = ws.inner.merge_top_two(
                         (lh + m, ll - m),
                         (rh + m, rl - m),
                         core,
                         &mut ws.scratch,
                     );
+                    (bo, bi)
                 }
-            }
+            };
             let outer = ws.outer.top();
             let inner = ws.inner.top();
-            let count = (g.end - g.start) as f64;
             let slack =
-                ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + count + 2.0);
-            let bo = up(measure(outer) + slack);
-            let bi = down(measure(inner) - slack).max(0.0);
+                ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + g.count + 2.0);
+            let bo = up(bo + slack);
+            let bi = down(bi - slack).max(0.0);
             let o = &mut out[id * row..(id + 1) * row];
             if k == 0 {
                 let pmin = down(2.0 * (rmin - m)).max(0.0);
@@ -290,6 +295,35 @@ fn compute_cell(
             }
         }
     }
+}
+
+/// Union of a few intervals in place (insertion sort by lower end, then
+/// join); empty ones are dropped. Returns the measure.
+fn small_union(v: &mut Vec<Interval>) -> f64 {
+    v.retain(|iv| iv.hi > iv.lo);
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1].lo > x.lo {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
+    let mut w = 0usize;
+    for r in 0..v.len() {
+        let iv = v[r];
+        if w > 0 && iv.lo <= v[w - 1].hi {
+            if iv.hi > v[w - 1].hi {
+                v[w - 1].hi = iv.hi;
+            }
+        } else {
+            v[w] = iv;
+            w += 1;
+        }
+    }
+    v.truncate(w);
+    measure(v)
 }
 
 /// Precomputes the enclosures of every cluster of `h` over the cells of
@@ -325,18 +359,40 @@ pub fn precompute(
     let r1_deltas: Vec<f64> = (0..params.r1_levels)
         .map(|j| (1u64 << j) as f64 * width)
         .collect();
-    let geom: Vec<NodeGeom> = h
-        .nodes()
+    let nodes = h.nodes();
+    let geom: Vec<NodeGeom> = nodes
         .iter()
-        .map(|nd| NodeGeom {
-            centre: nd.bbox.center(),
-            extent: nd.bbox.extent(),
-            radius: 0.5 * nd.bbox.extent().length(),
-            children: nd.children,
-            start: nd.range.start as usize,
-            end: nd.range.end as usize,
+        .map(|nd| {
+            let c = nd.bbox.center();
+            let (to_left, to_right) = match nd.children {
+                Some([l, r]) => (
+                    nodes[l as usize].bbox.center() - c,
+                    nodes[r as usize].bbox.center() - c,
+                ),
+                None => (DVec2::ZERO, DVec2::ZERO),
+            };
+            NodeGeom {
+                extent: nd.bbox.extent(),
+                radius: 0.5 * nd.bbox.extent().length(),
+                count: nd.len() as f64,
+                children: nd.children,
+                to_left,
+                to_right,
+                start: nd.range.start as usize,
+                end: nd.range.end as usize,
+            }
         })
         .collect();
+    // Centred end points of every occluder in its leaf's frame, computed as
+    // `p − c` exactly as the exact functions do ([`super::slice::centred_projection`]).
+    let mut points = vec![(DVec2::ZERO, DVec2::ZERO); h.occluders().len()];
+    for nd in nodes.iter().filter(|nd| nd.is_leaf()) {
+        let c = nd.bbox.center();
+        let r = nd.range.start as usize..nd.range.end as usize;
+        for (p, s) in points[r.clone()].iter_mut().zip(&h.occluders()[r]) {
+            *p = (s.a - c, s.b - c);
+        }
+    }
     let nn = geom.len();
     let row = R1_0 + params.r1_levels;
     // Result arrays: per node, per function, lo and hi over cells.
@@ -360,7 +416,7 @@ pub fn precompute(
                     .map(|d| cell_angle_range(&domain, c, d))
                     .collect();
                 let mut out = vec![0.0; nn * row];
-                compute_cell(h, &geom, &ranges, row, &mut out, ws);
+                compute_cell(&geom, &points, &ranges, row, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
@@ -368,22 +424,21 @@ pub fn precompute(
                 out
             })
             .collect();
-        for (ci, out) in rows.iter().enumerate() {
-            let c = first + ci;
-            for id in 0..nn {
+        // Node-major scatter: each destination vector is written contiguously.
+        for id in 0..nn {
+            let (l, u) = (&mut lo[id], &mut hi[id]);
+            for (ci, out) in rows.iter().enumerate() {
+                let c = first + ci;
                 let o = &out[id * row..(id + 1) * row];
-                let (l, u) = (&mut lo[id], &mut hi[id]);
                 // Slot order: τ̄, R2, D, |P|, R1_0.. .
                 l[0][c] = o[TAU_LO];
                 u[0][c] = o[TAU_HI];
                 l[1][c] = o[R2_LO];
                 u[1][c] = o[R2_HI];
-                l[2][c] = 0.0;
                 u[2][c] = o[D_HI];
                 l[3][c] = o[P_LO];
                 u[3][c] = o[P_HI];
                 for j in 0..params.r1_levels {
-                    l[4 + j][c] = 0.0;
                     u[4 + j][c] = o[R1_0 + j];
                 }
             }
