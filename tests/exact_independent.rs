@@ -39,6 +39,9 @@ fn compare(name: &str, s1: Segment, s2: Segment, occ: &[Segment]) -> f64 {
         .unwrap_or_else(|e| panic!("{name}: library error {e}"))
         .form_factor;
     let d = (lib - r.form_factor).abs();
+    if std::env::var_os("MRVIS_REVIEW_VERBOSE").is_some() {
+        eprintln!("  {name}: F = {lib:.15}, reference {:.15}, |Δ| = {d:.2e}, {} occluders, {} pieces", r.form_factor, occ.len(), r.pieces);
+    }
     assert!(
         r.error_estimate < 1e-11,
         "{name}: reference error estimate {} too large",
@@ -212,4 +215,293 @@ fn reference_matches_hand_solved_single_occluders() {
     assert!((r - f0).abs() < REF_ACC, "outside: {r} vs {f0}");
     worst = worst.max(compare("hand outside", s1, s2, &occ));
     report("hand-solved single occluders (library)", worst, 5);
+}
+
+// ---------------------------------------------------------------------------
+// 2. The library against the reference, case family by case family
+// ---------------------------------------------------------------------------
+
+/// Facing pairs used by several families: parallel, tilted, non-parallel,
+/// different lengths, offset.
+fn pairs() -> Vec<(Segment, Segment)> {
+    vec![
+        (seg(0.0, 0.0, 4.0, 0.0), seg(0.0, 3.0, 4.0, 3.0)),
+        (seg(0.0, 0.0, 4.0, 0.0), seg(1.0, 2.5, 3.5, 4.0)),
+        (seg(-1.0, -0.5, 3.0, 0.7), seg(4.0, 5.0, -0.5, 3.0)),
+        (seg(0.0, 0.0, 1.0, 0.0), seg(3.0, 1.0, 2.0, 4.0)),
+    ]
+}
+
+#[test]
+fn clumped_canopies() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    for (k, (s1, s2)) in pairs().into_iter().enumerate() {
+        for seed in 0..3u64 {
+            let mut rng = Rng::new(1000 + 10 * k as u64 + seed);
+            let occ = clumped_canopy(&mut rng, s1, s2, 45, 1 + (seed as usize % 3) * 2, 0.5, 0.25);
+            worst = worst.max(compare(&format!("canopy pair {k} seed {seed}"), s1, s2, &occ));
+            n += 1;
+        }
+    }
+    report("clumped canopies", worst, n);
+}
+
+/// The paper's Fig. 2 grille: two groups of regularly spaced parallel slats.
+fn grille(x0: f64, x1: f64, y: f64, count: usize, slat: f64, angle: f64, gap_y: f64) -> Vec<Segment> {
+    let mut out = Vec::new();
+    for g in 0..2 {
+        let yy = y + g as f64 * gap_y;
+        for i in 0..count {
+            let x = x0 + (x1 - x0) * (i as f64 + 0.5) / count as f64;
+            out.push(leaf(DVec2::new(x, yy), angle + g as f64 * 0.0, slat));
+        }
+    }
+    out
+}
+
+#[test]
+fn grilles() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(0.0, 0.0, 4.0, 0.0), seg(0.0, 3.0, 4.0, 3.0));
+    for &(count, slat, angle) in &[(10, 0.3, 0.0), (12, 0.35, PI / 2.0), (8, 0.5, PI / 4.0), (20, 0.19, 0.3), (15, 0.2666, PI / 2.0)] {
+        let occ = grille(0.0, 4.0, 1.0, count, slat, angle, 1.0);
+        worst = worst.max(compare(&format!("grille {count} {slat} {angle}"), s1, s2, &occ));
+        n += 1;
+    }
+    // Hand-made slats exactly parallel to the beam direction (vertical between
+    // horizontal plates), some touching S1 or S2, some with collinear ends.
+    let mut occ = Vec::new();
+    for i in 0..9 {
+        let x = 0.4 * (i as f64 + 1.0);
+        occ.push(seg(x, 0.5, x, 2.5));
+    }
+    worst = worst.max(compare("vertical slats", s1, s2, &occ));
+    let occ: Vec<Segment> = (0..9).map(|i| seg(0.4 * (i as f64 + 1.0), 0.0, 0.4 * (i as f64 + 1.0), 1.0 + 0.1 * i as f64)).collect();
+    worst = worst.max(compare("vertical slats from S1", s1, s2, &occ));
+    let occ: Vec<Segment> = (0..9).map(|i| seg(0.4 * (i as f64 + 1.0), 1.0, 0.4 * (i as f64 + 1.0), 3.0)).collect();
+    worst = worst.max(compare("vertical slats to S2", s1, s2, &occ));
+    // Horizontal louvres (parallel to S1 and S2), staggered in two rows with overlap.
+    let mut occ = Vec::new();
+    for i in 0..10 {
+        let x = 0.4 * i as f64;
+        occ.push(seg(x, 1.0, x + 0.2, 1.0));
+        occ.push(seg(x + 0.2, 1.2, x + 0.4, 1.2));
+    }
+    worst = worst.max(compare("horizontal louvres", s1, s2, &occ));
+    // Slats parallel to a tilted beam: S2 shifted so the beam axis is oblique.
+    let (t1, t2) = (seg(0.0, 0.0, 2.0, 0.0), seg(3.0, 3.0, 5.0, 3.0));
+    let occ: Vec<Segment> = (0..6).map(|i| {
+        let b = DVec2::new(0.3 * i as f64 + 0.2, 0.0);
+        Segment::new(b + DVec2::new(0.5, 0.5), b + DVec2::new(2.5, 2.5))
+    }).collect();
+    worst = worst.max(compare("slats parallel to oblique beam", t1, t2, &occ));
+    n += 5;
+    report("grilles", worst, n);
+}
+
+#[test]
+fn non_parallel_tilted_and_touching_pairs() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let mut rng = Rng::new(77);
+    let cfgs = [
+        // non-parallel, tilted
+        (seg(0.0, 0.0, 3.0, 1.0), seg(0.5, 4.0, 2.0, 2.5)),
+        (seg(0.0, 0.0, 2.0, 0.0), seg(2.5, 0.5, 3.0, 3.0)),
+        // perpendicular plates sharing an end point, both orientations
+        (seg(0.0, 0.0, 3.0, 0.0), seg(0.0, 0.0, 0.0, 2.0)),
+        (seg(3.0, 0.0, 0.0, 0.0), seg(0.0, 2.0, 0.0, 0.0)),
+        // wedge sharing an end point at 30°
+        (seg(0.0, 0.0, 3.0, 0.0), seg(0.0, 0.0, 2.0 * (PI / 6.0).cos(), 2.0 * (PI / 6.0).sin())),
+        // T-like: the supporting line of S2 cuts S1 (the library splits S1)
+        (seg(-2.0, 0.0, 2.0, 0.0), seg(0.0, 0.5, 0.0, 3.0)),
+        (seg(-2.0, 0.0, 2.0, 0.0), seg(0.5, 0.5, -0.5, 2.0)),
+    ];
+    for (k, &(s1, s2)) in cfgs.iter().enumerate() {
+        let hull_pts = [s1.a, s1.b, s2.a, s2.b];
+        let lo = hull_pts.iter().fold(DVec2::splat(f64::MAX), |m, p| m.min(*p));
+        let hi = hull_pts.iter().fold(DVec2::splat(f64::MIN), |m, p| m.max(*p));
+        for seed in 0..2 {
+            let occ: Vec<Segment> = (0..40)
+                .map(|_| {
+                    let c = if seed == 0 {
+                        point_between(&mut rng, s1, s2, 0.05, 0.95)
+                    } else {
+                        DVec2::new(rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y))
+                    };
+                    leaf(c, rng.uniform(0.0, PI), rng.uniform(0.05, 0.5))
+                })
+                .collect();
+            worst = worst.max(compare(&format!("pair {k} seed {seed}"), s1, s2, &occ));
+            n += 1;
+        }
+        worst = worst.max(compare(&format!("pair {k} unoccluded"), s1, s2, &[]));
+        n += 1;
+    }
+    report("non-parallel / tilted / shared end / T pairs", worst, n);
+}
+
+#[test]
+fn occluders_very_close_to_s1() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(0.0, 0.0, 2.0, 0.0), seg(0.0, 1.5, 2.0, 1.5));
+    for &eps in &[1e-6, 1e-7, 1e-5] {
+        // parallel to S1, at distance eps, inside the hull
+        let occ = [seg(0.3, eps, 0.9, eps), seg(1.1, eps, 1.9, eps)];
+        worst = worst.max(compare(&format!("parallel at {eps}"), s1, s2, &occ));
+        // tilted, one end eps above S1
+        let occ = [seg(0.5, eps, 0.8, 0.3), seg(1.5, eps, 1.2, 0.01)];
+        worst = worst.max(compare(&format!("tilted end at {eps}"), s1, s2, &occ));
+        // parallel, eps above S1, extending beyond the ends of S1
+        let occ = [seg(-1.0, eps, 0.7, eps), seg(1.3, eps, 3.0, eps)];
+        worst = worst.max(compare(&format!("overhanging at {eps}"), s1, s2, &occ));
+        // eps below S1 (outside the hull): blocks nothing
+        let occ = [seg(0.3, -eps, 1.9, -eps)];
+        worst = worst.max(compare(&format!("below S1 at {eps}"), s1, s2, &occ));
+        n += 4;
+    }
+    // Tilted S1 with a canopy layer 1e-6 above it.
+    let (t1, t2) = (seg(0.0, 0.0, 2.0, 0.6), seg(0.3, 2.0, 2.2, 1.7));
+    let mut rng = Rng::new(4242);
+    let u = (t1.b - t1.a).normalize();
+    let nrm = DVec2::new(-u.y, u.x);
+    let occ: Vec<Segment> = (0..30)
+        .map(|_| {
+            let s = rng.uniform(0.05, 0.95);
+            let p = lerp(t1.a, t1.b, s) + nrm * 1e-6;
+            let l = rng.uniform(0.02, 0.1);
+            if rng.next_f64() < 0.5 {
+                Segment::new(p, p + u * l)
+            } else {
+                Segment::new(p, p + (u * 0.3 + nrm).normalize() * l)
+            }
+        })
+        .collect();
+    worst = worst.max(compare("tilted S1 with layer at 1e-6", t1, t2, &occ));
+    n += 1;
+    // Occluders lying exactly on S1 (block a null set by convention) and touching it.
+    let occ = [seg(0.2, 0.0, 0.8, 0.0), seg(1.0, 0.0, 1.2, 0.5), seg(1.5, 0.0, 1.5, 0.4)];
+    worst = worst.max(compare("on / touching S1", s1, s2, &occ));
+    n += 1;
+    report("occluders very close to S1", worst, n);
+}
+
+#[test]
+fn occluders_straddling_crossing_and_outside_the_hull() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    for (k, (s1, s2)) in pairs().into_iter().enumerate() {
+        let c = 0.25 * (s1.a + s1.b + s2.a + s2.b);
+        let r = (s1.a - c).length().max((s2.a - c).length()).max((s1.b - c).length()).max((s2.b - c).length());
+        let mut rng = Rng::new(900 + k as u64);
+        // Long random segments through the region: most straddle the hull
+        // boundary, many cross S1 or S2.
+        let occ: Vec<Segment> = (0..25)
+            .map(|_| {
+                let p = c + DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)) * r;
+                leaf(p, rng.uniform(0.0, PI), rng.uniform(0.5, 2.0) * r)
+            })
+            .collect();
+        worst = worst.max(compare(&format!("straddling pair {k}"), s1, s2, &occ));
+        // Segments crossing S1 and S2 specifically.
+        let occ: Vec<Segment> = (0..12)
+            .map(|i| {
+                let (s, base) = if i % 2 == 0 { (s1, s2) } else { (s2, s1) };
+                let p = lerp(s.a, s.b, rng.uniform(0.1, 0.9));
+                let q = lerp(base.a, base.b, rng.uniform(0.1, 0.9));
+                let d = (q - p).normalize();
+                let dir = rotate(d, rng.uniform(-0.6, 0.6), DVec2::ZERO);
+                Segment::new(p - dir * rng.uniform(0.05, 0.5), p + dir * rng.uniform(0.1, 1.0))
+            })
+            .collect();
+        worst = worst.max(compare(&format!("crossing S1/S2 pair {k}"), s1, s2, &occ));
+        // Entirely outside the hull: behind S1, behind S2, beside.
+        let out = |p: DVec2, rng: &mut Rng| leaf(p, rng.uniform(0.0, PI), 0.3);
+        let n1 = (s1.b - s1.a).perp().normalize();
+        let n1 = if n1.dot(c - s1.a) > 0.0 { -n1 } else { n1 };
+        let n2 = (s2.b - s2.a).perp().normalize();
+        let n2 = if n2.dot(c - s2.a) > 0.0 { -n2 } else { n2 };
+        let occ: Vec<Segment> = (0..10)
+            .flat_map(|_| {
+                let a = lerp(s1.a, s1.b, rng.next_f64()) + n1 * rng.uniform(0.2, 1.0);
+                let b = lerp(s2.a, s2.b, rng.next_f64()) + n2 * rng.uniform(0.2, 1.0);
+                [out(a, &mut rng), out(b, &mut rng)]
+            })
+            .collect();
+        let d = compare(&format!("outside pair {k}"), s1, s2, &occ);
+        let lib = exact_form_factor(s1, s2, &occ).unwrap();
+        assert!((lib.form_factor - lib.unoccluded).abs() <= AGREE, "outside pair {k}: F {} ≠ F0 {}", lib.form_factor, lib.unoccluded);
+        worst = worst.max(d);
+        n += 3;
+    }
+    report("straddling / crossing / outside", worst, n);
+}
+
+#[test]
+fn dense_walls() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let mut rng = Rng::new(31337);
+    for (k, (s1, s2)) in pairs().into_iter().enumerate() {
+        // A wall of overlapping short segments across the whole beam: F ≈ 0.
+        // Pair the ends along the uncrossed strings so the wall spans the beam.
+        let (e2a, e2b) = if (s1.a - s2.a).length() + (s1.b - s2.b).length() <= (s1.a - s2.b).length() + (s1.b - s2.a).length() {
+            (s2.a, s2.b)
+        } else {
+            (s2.b, s2.a)
+        };
+        let c1 = 0.5 * (s1.a + e2a);
+        let c2 = 0.5 * (s1.b + e2b);
+        let dir = (c2 - c1).normalize();
+        let lo = c1 - dir * 0.5;
+        let hi = c2 + dir * 0.5;
+        let m = 40;
+        let occ: Vec<Segment> = (0..m)
+            .map(|i| {
+                let p = lerp(lo, hi, i as f64 / (m - 1) as f64);
+                let len = 1.5 * (hi - lo).length() / m as f64;
+                leaf(p + DVec2::new(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02)), dir.y.atan2(dir.x) + rng.uniform(-0.3, 0.3), len)
+            })
+            .collect();
+        let d = compare(&format!("dense wall pair {k}"), s1, s2, &occ);
+        let f = exact_form_factor(s1, s2, &occ).unwrap().form_factor;
+        eprintln!("  dense wall pair {k}: F = {f:.3e}");
+        worst = worst.max(d);
+        // A dense random canopy (60 leaves).
+        let occ = clumped_canopy(&mut rng, s1, s2, 60, 1, 0.6, 0.6);
+        worst = worst.max(compare(&format!("dense canopy pair {k}"), s1, s2, &occ));
+        n += 2;
+    }
+    report("dense walls", worst, n);
+}
+
+#[test]
+fn negative_coordinates_translations_and_rotations() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(0.0, 0.0, 3.0, 0.5), seg(0.5, 2.5, 2.5, 3.0));
+    let mut rng = Rng::new(2024);
+    let occ = clumped_canopy(&mut rng, s1, s2, 40, 3, 0.4, 0.3);
+    let base = reference(s1, s2, &occ).form_factor;
+    for &(phi, shift) in &[
+        (0.0, DVec2::new(-5.0, -7.0)),
+        (0.0, DVec2::new(1e3, -1e3)),
+        (0.0, DVec2::new(-1234.5, 987.25)),
+        (1.1, DVec2::new(-1e3, -1e3)),
+        (PI / 2.0, DVec2::new(-2.0, 0.0)),
+        (2.9, DVec2::new(1e3, 1e3)),
+    ] {
+        let t1 = transform(s1, phi, shift);
+        let t2 = transform(s2, phi, shift);
+        let to: Vec<Segment> = occ.iter().map(|o| transform(*o, phi, shift)).collect();
+        let r = reference(t1, t2, &to).form_factor;
+        // The reference itself is invariant (rounding of the 1e3 shift only).
+        assert!((r - base).abs() < 1e-10, "reference not invariant: {r} vs {base}");
+        worst = worst.max(compare(&format!("moved φ={phi} shift={shift:?}"), t1, t2, &to));
+        n += 1;
+    }
+    report("negative coordinates / 1e3 translations / rotations", worst, n);
 }
