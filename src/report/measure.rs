@@ -15,7 +15,9 @@ use super::comparison::Measurement;
 use super::timing::upper_ns;
 use crate::formfactor::exact::exact_form_factor;
 use crate::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
-use crate::stored::{Prepared, StoreParams, StoredHierarchy, backend_name, encode_prepared, exact_prepared};
+use crate::stored::{
+    Prepared, StoreParams, StoredHierarchy, backend_name, encode_prepared, exact_prepared,
+};
 use crate::{Aabb, DVec2, MrvisError, Scene, Segment};
 use mrvis_storage::codec::{AnyFunction, CodecSpec};
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
@@ -32,6 +34,7 @@ pub const FULL_LADDER: &[&str] = &[
     "dense:6",
     "dense:4",
     "dense-auto:0.004",
+    "dense-rice:0.004",
     "haar:0.01",
     "haar:0.004",
     "haar:0.001",
@@ -51,6 +54,7 @@ pub const QUICK_LADDER: &[&str] = &[
     "dense:0",
     "dense:8",
     "dense:4",
+    "dense-rice:0.004",
     "haar:0.004",
     "d4:0.004",
     "harmonic:0.004",
@@ -82,12 +86,12 @@ pub struct MeasureParams {
 }
 
 impl Default for MeasureParams {
-    /// ε = 1 % of F0, 200 000 lookups × 7 repeats, up to 512 clusters.
+    /// ε = 1 % of F0, 50 000 lookups × 21 repeats, up to 512 clusters.
     fn default() -> Self {
         Self {
             eps_fraction: 0.01,
-            lookups: 200_000,
-            repeats: 7,
+            lookups: 50_000,
+            repeats: 21,
             max_clusters: 512,
         }
     }
@@ -134,7 +138,11 @@ pub fn default_queries(scene: &Scene) -> Result<Vec<Query>, MrvisError> {
         s2,
     };
     Ok(vec![
-        q("ground-sky", seg((x0, ground), (x1, ground))?, seg((x0, sky), (x1, sky))?),
+        q(
+            "ground-sky",
+            seg((x0, ground), (x1, ground))?,
+            seg((x0, sky), (x1, sky))?,
+        ),
         q(
             "left-ground to right-sky",
             seg((x0, ground), (x0 + 0.35 * w, ground))?,
@@ -190,8 +198,12 @@ pub fn describe_codec(codec: &str, spec: &CodecSpec) -> (String, String) {
         ("dense", None) => "8 bits".into(),
         ("dense-f32", _) => "f32".into(),
         ("dense-auto", v) => format!("auto, slack {}", v.unwrap_or_else(|| "default".into())),
+        ("dense-rice", v) => format!("rice, slack {}", v.unwrap_or_else(|| "default".into())),
+        ("harmonic-continuous", v) => format!("continuous, slack {}", v.unwrap_or_else(|| "default".into())),
         ("d6", v) => format!("D6, slack {}", v.unwrap_or_else(|| "default".into())),
-        ("d4", v) | ("daubechies", v) => format!("D4, slack {}", v.unwrap_or_else(|| "default".into())),
+        ("d4", v) | ("daubechies", v) => {
+            format!("D4, slack {}", v.unwrap_or_else(|| "default".into()))
+        }
         (_, Some(v)) => format!("slack {v}"),
         (_, None) => "default".into(),
     };
@@ -282,12 +294,13 @@ where
         let f0 = exact_form_factor(q.s1, q.s2, &[])?.unoccluded;
         let eps = (p.eps_fraction * f0).max(1e-12);
         let t = Instant::now();
-        let r = evaluate(stored, q.s1, q.s2, &EvalParams::new(eps, BoundForm::Tight)).map_err(|e| {
-            MrvisError::BadParameter {
-                name: "query",
-                reason: format!("evaluating `{}` failed: {e}", q.name),
-            }
-        })?;
+        let r =
+            evaluate(stored, q.s1, q.s2, &EvalParams::new(eps, BoundForm::Tight)).map_err(|e| {
+                MrvisError::BadParameter {
+                    name: "query",
+                    reason: format!("evaluating `{}` failed: {e}", q.name),
+                }
+            })?;
         times.push(t.elapsed().as_secs_f64() * 1e6);
         let err = (r.form_factor - f).abs();
         let ratio = if r.bound > 0.0 {
@@ -336,7 +349,16 @@ pub fn measure_all(
         let (backend, params) = describe_codec(codec, &spec);
         let t = Instant::now();
         let row = if matches!(spec, CodecSpec::Exact) {
-            measure_one(&exact, &exact, backend, params, codec.clone(), queries, truth, p)?
+            measure_one(
+                &exact,
+                &exact,
+                backend,
+                params,
+                codec.clone(),
+                queries,
+                truth,
+                p,
+            )?
         } else {
             let store = StoreParams {
                 codec: spec,
@@ -351,7 +373,16 @@ pub fn measure_all(
                 codecs.len(),
                 enc.as_secs_f64()
             ));
-            measure_one(&stored, &exact, backend, params, codec.clone(), queries, truth, p)?
+            measure_one(
+                &stored,
+                &exact,
+                backend,
+                params,
+                codec.clone(),
+                queries,
+                truth,
+                p,
+            )?
         };
         progress(&format!(
             "[{}/{}] {codec}: {:.0} bytes/cluster, {:.1} ns/lookup, inflation {:.3} ({:.1} s)",

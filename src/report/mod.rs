@@ -24,6 +24,7 @@ pub mod check;
 pub mod choose;
 pub mod comparison;
 mod lines;
+pub mod measure;
 mod pareto;
 mod scatter;
 pub mod sweep;

@@ -1,0 +1,243 @@
+//! `mrvis compare`: every backend and parameter ladder on the user's scene —
+//! the table (bytes/cluster, ns/lookup, bound inflation, evaluator time,
+//! worst |error|/bound) and charts (a) access time against memory and (b)
+//! bound inflation against bytes, both with the Pareto front marked.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+use mrvis::MrvisError;
+use mrvis::report::comparison::{Measurement, access_chart, comparison_table, inflation_chart};
+use mrvis::report::measure::{
+    FULL_LADDER, MeasureParams, QUICK_LADDER, Query, default_queries, exact_answers, measure_all,
+};
+use mrvis::scene::Scene;
+use mrvis::stored::{StoreParams, prepare};
+use mrvis_storage::codec::CodecSpec;
+
+/// Which configurations to measure and on what hierarchy (shared by
+/// `compare` and `choose`).
+#[derive(Args, Debug, Clone)]
+pub struct LadderArgs {
+    /// The scene file (one occluder `x0 y0 x1 y1` per line).
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Cells N on [0, π) (a power of two).
+    #[arg(long, default_value_t = 256)]
+    pub cells: usize,
+    /// Hierarchy leaf size (occluders per leaf).
+    #[arg(long, default_value_t = 8)]
+    pub leaf_size: usize,
+    /// Comma-separated `--codec` values to measure instead of the full ladder
+    /// (e.g. `exact,dense:8,haar:0.004`).
+    #[arg(long, value_delimiter = ',', conflicts_with = "quick")]
+    pub codecs: Option<Vec<String>>,
+    /// Measure one configuration per backend (exact, dense f32/8/4 bits,
+    /// dense-rice, haar, d4 and harmonic at slack 0.004) instead of the full ladder.
+    #[arg(long)]
+    pub quick: bool,
+    /// ε of the evaluator runs, in percent of each query's F0.
+    #[arg(long, default_value_t = 1.0)]
+    pub eps_percent: f64,
+}
+
+impl LadderArgs {
+    /// The codec strings to measure.
+    pub fn codecs(&self) -> Vec<String> {
+        match (&self.codecs, self.quick) {
+            (Some(c), _) => c.iter().map(|s| s.trim().to_string()).collect(),
+            (None, true) => QUICK_LADDER.iter().map(|s| s.to_string()).collect(),
+            (None, false) => FULL_LADDER.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+/// Prints a progress line on stderr.
+pub fn progress(line: &str) {
+    eprintln!("mrvis: {line}");
+}
+
+/// Loads the scene, builds and precomputes its hierarchy once, then
+/// encodes and measures every configuration on the default queries.
+///
+/// # Errors
+/// Scene, parameter, codec, evaluator and storage errors.
+pub fn run_ladder(
+    scene: &Scene,
+    cells: usize,
+    leaf_size: usize,
+    codecs: &[String],
+    queries: &[Query],
+    eps_percent: f64,
+) -> Result<Vec<Measurement>, MrvisError> {
+    if !(eps_percent.is_finite() && eps_percent > 0.0) {
+        return Err(MrvisError::BadParameter {
+            name: "eps-percent",
+            reason: format!("must be finite and positive, found {eps_percent}"),
+        });
+    }
+    if codecs.is_empty() {
+        return Err(MrvisError::BadParameter {
+            name: "codecs",
+            reason: "no codec to measure".into(),
+        });
+    }
+    // Reject a bad codec name before the expensive steps.
+    for c in codecs {
+        c.parse::<CodecSpec>()
+            .map_err(|e| MrvisError::BadParameter {
+                name: "codecs",
+                reason: format!("`{c}`: {e}"),
+            })?;
+    }
+    let mut base = StoreParams::new(CodecSpec::Exact);
+    base.cells = cells;
+    base.leaf_size = leaf_size;
+    let t = Instant::now();
+    let prepared = prepare(scene, &base, None)?;
+    progress(&format!(
+        "hierarchy of {} occluders: {} clusters, depth {}; enclosures on {cells} cells in {:.1} s",
+        scene.occluders.len(),
+        prepared.hierarchy.len(),
+        prepared.hierarchy.depth(),
+        t.elapsed().as_secs_f64()
+    ));
+    let t = Instant::now();
+    let truth = exact_answers(scene, queries)?;
+    progress(&format!(
+        "exact reference for {} queries in {:.2} s",
+        queries.len(),
+        t.elapsed().as_secs_f64()
+    ));
+    let params = MeasureParams {
+        eps_fraction: eps_percent / 100.0,
+        ..MeasureParams::default()
+    };
+    measure_all(
+        &prepared, &base, codecs, queries, &truth, &params, &progress,
+    )
+}
+
+/// Arguments of `mrvis compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub ladder: LadderArgs,
+    /// Folder for comparison.csv, comparison.txt, access-vs-memory.svg and
+    /// inflation-vs-bytes.svg (created if missing; files written atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the measurements as JSON (one array) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Creates `dir` if needed.
+///
+/// # Errors
+/// [`MrvisError::Io`] naming the folder.
+pub fn ensure_dir(dir: &Path) -> Result<(), MrvisError> {
+    std::fs::create_dir_all(dir).map_err(|source| MrvisError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// `dir/name`, refusing a path that is one of the `inputs` (outputs never
+/// replace an input file).
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] when the output would be an input.
+pub fn output_path(dir: &Path, name: &str, inputs: &[&Path]) -> Result<PathBuf, MrvisError> {
+    let out = dir.join(name);
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(o) = canon(&out) {
+        for i in inputs {
+            if canon(i).as_ref() == Some(&o) {
+                return Err(MrvisError::BadParameter {
+                    name: "out",
+                    reason: format!(
+                        "{} is an input file; choose another output folder",
+                        out.display()
+                    ),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Writes the table, CSV and charts (a), (b) of a comparison into `dir`.
+///
+/// # Errors
+/// I/O errors naming the file, chart errors.
+pub fn write_comparison(
+    rows: &[Measurement],
+    dir: &Path,
+    scene_name: &str,
+    inputs: &[&Path],
+) -> Result<Vec<PathBuf>, MrvisError> {
+    ensure_dir(dir)?;
+    let table = comparison_table(rows);
+    let mut written = Vec::new();
+    let p = output_path(dir, "comparison.csv", inputs)?;
+    table.write_csv(&p)?;
+    written.push(p);
+    let p = output_path(dir, "comparison.txt", inputs)?;
+    mrvis::report::write_text(&p, &table.render())?;
+    written.push(p);
+    let p = output_path(dir, "access-vs-memory.svg", inputs)?;
+    access_chart(rows, scene_name).write_svg(&p)?;
+    written.push(p);
+    let p = output_path(dir, "inflation-vs-bytes.svg", inputs)?;
+    inflation_chart(rows, scene_name).write_svg(&p)?;
+    written.push(p);
+    Ok(written)
+}
+
+/// The file name of a path, for chart titles.
+pub fn display_name(p: &Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// Runs `mrvis compare`.
+///
+/// # Errors
+/// Scene, parameter, codec, evaluator, storage and I/O errors.
+pub fn run(args: &CompareArgs) -> Result<(), MrvisError> {
+    let a = &args.ladder;
+    let scene = mrvis::scene::load_scene(&a.scene)?;
+    let queries = default_queries(&scene)?;
+    let rows = run_ladder(
+        &scene,
+        a.cells,
+        a.leaf_size,
+        &a.codecs(),
+        &queries,
+        a.eps_percent,
+    )?;
+    if args.json {
+        let text = serde_json::to_string_pretty(&rows)
+            .map_err(|e| MrvisError::Unsupported(format!("cannot write JSON: {e}")))?;
+        println!("{text}");
+    } else {
+        print!("{}", comparison_table(&rows).render());
+        println!(
+            "bytes/cluster: serialised bytes of τ̄, R2, D and the R1 ladder per cluster; \
+             inflation: tight bound from stored ÷ from exact values over {} queries × clusters; \
+             eval at ε = {}% of F0",
+            queries.len(),
+            a.eps_percent
+        );
+    }
+    if let Some(dir) = &args.out {
+        for p in write_comparison(&rows, dir, &display_name(&a.scene), &[&a.scene])? {
+            progress(&format!("wrote {}", p.display()));
+        }
+    }
+    Ok(())
+}

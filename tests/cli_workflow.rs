@@ -1,0 +1,188 @@
+//! Each command's happy path on tiny generated and hand-written inputs.
+
+mod cli_common;
+use cli_common::{files, mrvis, mrvis_in, scratch, stderr, stdout, tiny_scene, tiny_vis};
+
+#[test]
+fn inspect_shows_header_counts_bytes_and_depth() {
+    let d = scratch("inspect");
+    let vis = tiny_vis(&d, "haar", "t.mrvis");
+    let o = mrvis(&["inspect", vis.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let t = stdout(&o);
+    for needle in [
+        "format version  1",
+        "backend         haar",
+        "occluders=16",
+        "depth",
+        "R1 ladder",
+        "compression",
+        "checksums       ok",
+    ] {
+        assert!(t.contains(needle), "missing {needle:?} in\n{t}");
+    }
+    let o = mrvis(&["inspect", vis.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    assert_eq!(v["backend"], "haar");
+    assert_eq!(v["hierarchy"]["occluders"], 16);
+    assert_eq!(v["hierarchy"]["cells"], 64);
+    let total = v["function_bytes"]["total"].as_u64().unwrap();
+    let parts: u64 = ["transmittance", "r2", "discrepancy", "r1"]
+        .iter()
+        .map(|k| v["function_bytes"][k].as_u64().unwrap())
+        .sum();
+    assert_eq!(total, parts);
+    assert!(v["compression_ratio"].as_f64().unwrap() > 1.0);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn validate_accepts_a_file_built_from_its_scene() {
+    let d = scratch("validate-ok");
+    for codec in ["dense:4", "harmonic"] {
+        let vis = tiny_vis(&d, codec, "v.mrvis");
+        let scene = d.join("scene.txt");
+        let o = mrvis(&[
+            "validate",
+            "--vis",
+            vis.to_str().unwrap(),
+            "--scene",
+            scene.to_str().unwrap(),
+            "--queries",
+            "6",
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{codec}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+        assert!(stdout(&o).contains("OK:"), "{}", stdout(&o));
+        assert!(stdout(&o).contains("0 violations"));
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn compare_and_choose_on_a_hand_written_scene() {
+    let d = scratch("compare");
+    let scene = tiny_scene(&d);
+    let out = d.join("out");
+    let s = scene.to_str().unwrap();
+    let o = mrvis(&[
+        "compare",
+        "--scene",
+        s,
+        "--cells",
+        "64",
+        "--codecs",
+        "exact,dense:8,dense:4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let t = stdout(&o);
+    assert!(
+        t.contains("bytes/cluster") && t.contains("4 bits") && t.contains("exact"),
+        "{t}"
+    );
+    assert_eq!(
+        files(&out),
+        [
+            "access-vs-memory.svg",
+            "comparison.csv",
+            "comparison.txt",
+            "inflation-vs-bytes.svg"
+        ]
+    );
+    let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let svg = std::fs::read_to_string(out.join("access-vs-memory.svg")).unwrap();
+    assert!(svg.contains("Pareto front") && svg.contains("dense"));
+
+    let o = mrvis(&[
+        "choose",
+        "--scene",
+        s,
+        "--cells",
+        "64",
+        "--codecs",
+        "exact,dense:8,dense:4",
+        "--max-bytes",
+        "2500",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let t = stdout(&o);
+    assert!(t.contains("recommended: dense 8 bits"), "{t}");
+    assert!(t.contains("binding: bytes/cluster ≤ 2500"), "{t}");
+    assert!(t.contains("runner-up: dense 4 bits"), "{t}");
+    assert!(t.contains("use: --codec dense:8"), "{t}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn sweep_writes_csv_and_svg() {
+    let d = scratch("sweep");
+    let scene = tiny_scene(&d);
+    let out = d.join("sw");
+    let o = mrvis(&[
+        "sweep",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--s1",
+        "0,0,1,0",
+        "--s2",
+        "0,1,1,1",
+        "--cells",
+        "64",
+        "--points",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(files(&out), ["sweep.csv", "sweep.svg"]);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    // Header + 3 ε × 2 bound forms, every row within its bound.
+    assert_eq!(csv.lines().count(), 7, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(",true")), "{csv}");
+    let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
+    assert!(svg.contains("reported bound, tight") && svg.contains("reported bound, paper"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn demo_writes_every_chart_to_mrvis_out() {
+    let d = scratch("demo");
+    let o = mrvis_in(&d, &["demo", "--leaves", "24", "--cells", "64"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = d.join("mrvis-out");
+    assert_eq!(
+        files(&out),
+        [
+            "access-vs-memory.svg",
+            "bounds.csv",
+            "bounds.svg",
+            "comparison.csv",
+            "comparison.txt",
+            "inflation-vs-bytes.svg",
+            "scene.txt",
+            "sweep.csv",
+            "sweep.svg",
+        ]
+    );
+    let t = stdout(&o);
+    for backend in ["exact", "dense", "haar", "daubechies", "harmonic"] {
+        assert!(t.contains(backend), "table lacks {backend}:\n{t}");
+    }
+    assert!(stderr(&o).contains("step 3/3"), "progress on stderr");
+    let bounds = std::fs::read_to_string(out.join("bounds.svg")).unwrap();
+    assert!(
+        bounds.contains("paper bound")
+            && bounds.contains("tight bound")
+            && bounds.contains("true error")
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
