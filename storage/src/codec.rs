@@ -91,6 +91,16 @@ pub enum CodecSpec {
         /// Largest merge factor tried (power of two; 1 = no merging).
         max_downsample: u32,
     },
+    /// Dense with Rice-coded prediction residuals (entropy coding of the
+    /// packed codes, chosen lazily inside each cell's slack band): the
+    /// fewest serialised bytes meeting `precision`. Resident form and
+    /// access cost are those of bit-packed dense.
+    DenseRice {
+        /// The slack target.
+        precision: Precision,
+        /// Largest merge factor tried (power of two; 1 = no merging).
+        max_downsample: u32,
+    },
     /// Periodic Haar wavelets.
     Haar {
         /// What to meet.
@@ -133,6 +143,7 @@ impl CodecSpec {
     /// - `exact`: [`CodecSpec::Exact`];
     /// - `dense`: 8-bit packed, no merging; `dense-f32`: f32;
     /// - `dense-auto`: fewest bits for slack [`DEFAULT_SLACK`], merging up to 4;
+    /// - `dense-rice`: Rice-coded residuals for slack [`DEFAULT_SLACK`], merging up to 4;
     /// - `haar`, `daubechies` (= `d4`), `d6`, `harmonic`: slack
     ///   [`DEFAULT_SLACK`], block length and step searched.
     ///
@@ -151,6 +162,10 @@ impl CodecSpec {
                 downsample: 1,
             },
             "dense-auto" => Self::DenseFor {
+                precision: Precision::Absolute(DEFAULT_SLACK),
+                max_downsample: 4,
+            },
+            "dense-rice" => Self::DenseRice {
                 precision: Precision::Absolute(DEFAULT_SLACK),
                 max_downsample: 4,
             },
@@ -176,7 +191,7 @@ impl CodecSpec {
                     name: "codec",
                     reason: format!(
                         "unknown codec `{name}`; expected one of exact, dense, dense-f32, \
-                         dense-auto, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
+                         dense-auto, dense-rice, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
                     ),
                 });
             }
@@ -189,6 +204,13 @@ impl CodecSpec {
     pub fn with_target(&self, target: Target) -> Self {
         match self.clone() {
             Self::Exact => Self::Exact,
+            Self::DenseRice { max_downsample, .. } => match target {
+                Target::Slack(p) => Self::DenseRice {
+                    precision: p,
+                    max_downsample,
+                },
+                _ => self.clone(),
+            },
             Self::Dense { .. } | Self::DenseFor { .. } => match target {
                 Target::Slack(p) => Self::DenseFor {
                     precision: p,
@@ -285,6 +307,15 @@ pub enum PlanChoice {
         /// Cells merged per value.
         downsample: u32,
     },
+    /// Dense with Rice-coded residuals inside the slack band of `precision`.
+    DenseRice {
+        /// Grid bits.
+        bits: u8,
+        /// Cells merged per value.
+        downsample: u32,
+        /// The band each code was chosen in.
+        precision: Precision,
+    },
     /// Haar wavelets.
     Haar(WaveletParams),
     /// Daubechies wavelets.
@@ -333,6 +364,15 @@ impl fmt::Display for Plan {
                 } else {
                     format!("{bits}-bit")
                 },
+                self.cells
+            )?,
+            PlanChoice::DenseRice {
+                bits,
+                downsample,
+                precision,
+            } => write!(
+                f,
+                "dense rice-coded {bits}-bit grid ×{downsample}, band {precision:?} ({} cells, {env})",
                 self.cells
             )?,
             PlanChoice::Haar(p) | PlanChoice::Daubechies { params: p, .. } => {
@@ -538,6 +578,20 @@ fn build(
         PlanChoice::Dense { bits, downsample } => {
             AnyFunction::Dense(DenseFunction::build(enc, envelope, *bits, *downsample)?)
         }
+        PlanChoice::DenseRice {
+            bits,
+            downsample,
+            precision,
+        } => {
+            let allowed = allowed_slack(*precision, enc.hi());
+            AnyFunction::Dense(
+                DenseFunction::build_rice(enc, envelope, *bits, *downsample, &allowed)?
+                    .ok_or_else(|| StorageError::BadParameter {
+                        name: "bits",
+                        reason: format!("a {bits}-bit grid is too coarse for {precision:?}"),
+                    })?,
+            )
+        }
         PlanChoice::Haar(p) => AnyFunction::Haar(HaarFunction::build(enc, envelope, p)?),
         PlanChoice::Daubechies { taps, params } => {
             AnyFunction::Daubechies(DaubechiesFunction::build(enc, envelope, *taps, params)?)
@@ -619,6 +673,10 @@ pub fn plan(
             precision,
             max_downsample,
         } => plan_dense_for(enc, envelope, *precision, *max_downsample),
+        CodecSpec::DenseRice {
+            precision,
+            max_downsample,
+        } => plan_dense_rice(enc, envelope, *precision, *max_downsample),
         CodecSpec::Haar {
             target,
             block_shift,
@@ -699,6 +757,55 @@ fn plan_dense_for(
     best.ok_or_else(|| StorageError::BadParameter {
         name: "precision",
         reason: format!("dense cannot reach {precision:?} on this enclosure even with f32"),
+    })
+}
+
+fn plan_dense_rice(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    precision: Precision,
+    max_downsample: u32,
+) -> Result<Plan, StorageError> {
+    check_precision(precision)?;
+    if !max_downsample.is_power_of_two() {
+        return Err(StorageError::BadParameter {
+            name: "max_downsample",
+            reason: format!("must be a power of two, found {max_downsample}"),
+        });
+    }
+    let allowed = allowed_slack(precision, enc.hi());
+    let mut best: Option<Plan> = None;
+    let mut ds = 1u32;
+    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
+        let mut first_ok: Option<u8> = None;
+        for bits in 1..=16u8 {
+            if first_ok.is_some_and(|b| bits > b + 3) {
+                break;
+            }
+            let choice = PlanChoice::DenseRice {
+                bits,
+                downsample: ds,
+                precision,
+            };
+            let Some(f) = DenseFunction::build_rice(enc, envelope, bits, ds, &allowed)? else {
+                continue;
+            };
+            first_ok.get_or_insert(bits);
+            let f = AnyFunction::Dense(f);
+            let (p, slack) = finish(choice, &f, enc, envelope)?;
+            if meets(&slack, &allowed)
+                && best
+                    .as_ref()
+                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+            {
+                best = Some(p);
+            }
+        }
+        ds *= 2;
+    }
+    best.ok_or_else(|| StorageError::BadParameter {
+        name: "precision",
+        reason: format!("rice-coded dense cannot reach {precision:?} on this enclosure"),
     })
 }
 

@@ -529,3 +529,273 @@ mod tests {
         assert!(sub_up(b, a) >= 0.2);
     }
 }
+
+/// Bit writer for [`RiceCoded`].
+struct BitWriter {
+    bytes: Vec<u8>,
+    bit: usize,
+}
+
+impl BitWriter {
+    fn push(&mut self, v: bool) {
+        if self.bit % 8 == 0 {
+            self.bytes.push(0);
+        }
+        if v {
+            let last = self.bytes.len() - 1;
+            self.bytes[last] |= 1 << (self.bit % 8);
+        }
+        self.bit += 1;
+    }
+    fn push_bits(&mut self, v: u32, n: u8) {
+        for k in 0..n {
+            self.push((v >> k) & 1 == 1);
+        }
+    }
+}
+
+/// Bit reader for [`RiceCoded`]; every read is bounds-checked.
+struct BitReader<'a> {
+    bytes: &'a [u8],
+    bit: usize,
+}
+
+impl BitReader<'_> {
+    fn pull(&mut self) -> Option<bool> {
+        let b = self.bytes.get(self.bit / 8)?;
+        let v = (b >> (self.bit % 8)) & 1 == 1;
+        self.bit += 1;
+        Some(v)
+    }
+    fn pull_bits(&mut self, n: u8) -> Option<u32> {
+        let mut v = 0u32;
+        for k in 0..n {
+            if self.pull()? {
+                v |= 1 << k;
+            }
+        }
+        Some(v)
+    }
+}
+
+/// A [`Quantized`] sequence stored as Rice-coded prediction residuals of
+/// its codes (entropy coding of packed residuals, issue 3's size lever).
+///
+/// Codes `q_c` on the grid `base + q · step` are predicted from the
+/// previous ones (`order` 1: `q_{c−1}`; order 2: `2q_{c−1} − q_{c−2}`); the
+/// residual is zig-zag mapped and Rice coded with parameter `k` (unary
+/// quotient, then `k` low bits). Random access needs the prefix, so the
+/// codes are decoded once at load time into a [`Quantized`]; this form is
+/// for storage only.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RiceCoded {
+    base: f64,
+    step: f64,
+    bits: u8,
+    len: u32,
+    order: u8,
+    k: u8,
+    payload: Vec<u8>,
+}
+
+fn predict(order: u8, codes: &[i64], c: usize) -> i64 {
+    match (order, c) {
+        (_, 0) => 0,
+        (1, _) | (_, 1) => codes[c - 1],
+        _ => 2 * codes[c - 1] - codes[c - 2],
+    }
+}
+
+fn zigzag(r: i64) -> u64 {
+    ((r << 1) ^ (r >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    ((z >> 1) as i64) ^ -((z & 1) as i64)
+}
+
+impl RiceCoded {
+    /// Chooses codes on `grid`'s lattice so that every decoded value lies
+    /// in `[lo_c, hi_c]` (a band per cell; `lo_c ≤ hi_c`), each as close as
+    /// possible to its prediction ("lazy" quantisation: flat stretches cost
+    /// zero residuals), then Rice codes them with the best `k` and predictor
+    /// order.
+    ///
+    /// Returns `None` if some band holds no grid point.
+    #[must_use]
+    pub fn banded(grid: &Quantized, band_lo: &[f64], band_hi: &[f64]) -> Option<Self> {
+        let levels = if grid.bits() == 0 {
+            0
+        } else {
+            (1i64 << grid.bits()) - 1
+        };
+        let dec = |q: i64| grid.base + q as f64 * grid.step;
+        let n = band_lo.len();
+        let mut best: Option<Self> = None;
+        for order in [1u8, 2] {
+            let mut codes: Vec<i64> = Vec::with_capacity(n);
+            for c in 0..n {
+                // Feasible codes: decode(q) in [band_lo, band_hi].
+                let (a, b) = (band_lo[c], band_hi[c]);
+                let (qa, qb) = if grid.step > 0.0 {
+                    (
+                        ((a - grid.base) / grid.step).ceil(),
+                        ((b - grid.base) / grid.step).floor(),
+                    )
+                } else if grid.step < 0.0 {
+                    (
+                        ((b - grid.base) / grid.step).ceil(),
+                        ((a - grid.base) / grid.step).floor(),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                // The estimate is within one code of the exact ends: widen
+                // by one, then shrink with the exact decoder (monotone in q,
+                // so the feasible codes form one interval).
+                let mut qa = ((qa as i64) - 1).clamp(0, levels);
+                let mut qb = ((qb as i64) + 1).clamp(0, levels);
+                let ok = |q: i64| dec(q) >= a && dec(q) <= b;
+                while qa <= qb && !ok(qa) {
+                    qa += 1;
+                }
+                while qb >= qa && !ok(qb) {
+                    qb -= 1;
+                }
+                if qa > qb {
+                    return None;
+                }
+                let p = predict(order, &codes, c).clamp(qa, qb);
+                codes.push(p);
+            }
+            let res: Vec<u64> = (0..n)
+                .map(|c| zigzag(codes[c] - predict(order, &codes, c)))
+                .collect();
+            let (k, _) = (0..=16u8)
+                .map(|k| {
+                    let cost: u64 = res.iter().map(|&z| (z >> k) + 1 + u64::from(k)).sum();
+                    (k, cost)
+                })
+                .min_by_key(|&(_, c)| c)?;
+            let mut w = BitWriter {
+                bytes: Vec::new(),
+                bit: 0,
+            };
+            for &z in &res {
+                for _ in 0..(z >> k) {
+                    w.push(true);
+                }
+                w.push(false);
+                w.push_bits((z & ((1u64 << k) - 1)) as u32, k);
+            }
+            let cand = Self {
+                base: grid.base,
+                step: grid.step,
+                bits: grid.bits(),
+                len: n as u32,
+                order,
+                k,
+                payload: w.bytes,
+            };
+            if best
+                .as_ref()
+                .is_none_or(|b| cand.payload.len() < b.payload.len())
+            {
+                best = Some(cand);
+            }
+        }
+        best
+    }
+
+    /// Serialised payload bytes.
+    #[must_use]
+    pub fn payload_len(&self) -> usize {
+        self.payload.len()
+    }
+
+    /// Code width of the grid.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.bits
+    }
+
+    /// Number of values.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether there are no values.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Releases spare capacity.
+    pub fn shrink(&mut self) {
+        self.payload.shrink_to_fit();
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.payload.capacity()
+    }
+
+    /// Decodes into random-access form.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] if the payload ends early, a code leaves
+    /// the grid, or the parameters are invalid.
+    pub fn decode(&self) -> Result<Quantized, StorageError> {
+        let bad = |r: &str| StorageError::Corrupt {
+            offset: 0,
+            reason: format!("rice-coded values: {r}"),
+        };
+        if self.bits > 16 || self.k > 16 || !(self.order == 1 || self.order == 2) {
+            return Err(bad("bad parameters"));
+        }
+        let levels = if self.bits == 0 {
+            0
+        } else {
+            (1i64 << self.bits) - 1
+        };
+        let n = self.len as usize;
+        if n > 8 * self.payload.len() + 1 && n > 0 {
+            // Every code takes at least one bit.
+            return Err(bad("more codes than payload bits"));
+        }
+        let mut r = BitReader {
+            bytes: &self.payload,
+            bit: 0,
+        };
+        let mut codes: Vec<i64> = Vec::with_capacity(n);
+        for c in 0..n {
+            let mut q = 0u64;
+            while r.pull().ok_or_else(|| bad("truncated"))? {
+                q += 1;
+                if q > (1u64 << 20) {
+                    return Err(bad("residual too large"));
+                }
+            }
+            let low = r.pull_bits(self.k).ok_or_else(|| bad("truncated"))?;
+            let z = (q << self.k) | u64::from(low);
+            let v = predict(self.order, &codes, c) + unzigzag(z);
+            if v < 0 || v > levels {
+                return Err(bad("code off the grid"));
+            }
+            codes.push(v);
+        }
+        if r.bit.div_ceil(8) != self.payload.len() {
+            return Err(bad("trailing bytes"));
+        }
+        let codes: Vec<u32> = codes.iter().map(|&v| v as u32).collect();
+        let q = Quantized {
+            base: self.base,
+            step: self.step,
+            codes: PackedCodes::pack(self.bits, &codes)?,
+        };
+        q.validate()?;
+        Ok(q)
+    }
+}

@@ -42,6 +42,10 @@ pub fn table_codecs() -> Vec<TableCodec> {
             precision: Precision::Absolute(s),
             max_downsample: 8,
         }),
+        ("dense-rice", |s| CodecSpec::DenseRice {
+            precision: Precision::Absolute(s),
+            max_downsample: 8,
+        }),
         ("haar", |s| CodecSpec::Haar {
             target: slack(s),
             block_shift: None,

@@ -157,7 +157,15 @@ fn small_and_odd_cell_counts() {
 fn large_n_named_codecs() {
     for kind in [Kind::Canopy(300), Kind::Smooth] {
         let enc = enclosure(kind, 1024, 3);
-        for name in ["dense", "dense-f32", "dense-auto", "haar", "d4", "d6"] {
+        for name in [
+            "dense",
+            "dense-f32",
+            "dense-auto",
+            "dense-rice",
+            "haar",
+            "d4",
+            "d6",
+        ] {
             let spec: CodecSpec = name.parse().unwrap();
             check_spec(&spec, &enc, Envelope::TwoSided, 2).unwrap();
         }
@@ -185,7 +193,15 @@ fn exact_enclosure_is_its_own_baseline() {
 #[test]
 fn truncated_and_flipped_bytes_never_panic() {
     let mut r = support::Rng(99);
-    for name in ["dense", "dense-f32", "haar", "d4", "harmonic:0.1", "exact"] {
+    for name in [
+        "dense",
+        "dense-f32",
+        "dense-rice",
+        "haar",
+        "d4",
+        "harmonic:0.1",
+        "exact",
+    ] {
         let enc = enclosure(Kind::Canopy(60), 64, 4);
         let spec: CodecSpec = name.parse().unwrap();
         let f = mrvis_storage::encode(
@@ -222,7 +238,7 @@ fn truncated_and_flipped_bytes_never_panic() {
 fn slack_targets_give_fewest_bytes_monotonically() {
     // Looser targets never cost more bytes (the planner minimises bytes).
     let enc = enclosure(Kind::Canopy(300), 256, 11);
-    for name in ["dense-auto", "haar", "d4"] {
+    for name in ["dense-auto", "dense-rice", "haar", "d4"] {
         let mut last = usize::MAX;
         for s in [0.001, 0.004, 0.01, 0.05] {
             let spec: CodecSpec = format!("{name}:{s}").parse().unwrap();
@@ -275,6 +291,7 @@ fn codec_names_parse() {
         "dense",
         "dense-f32",
         "dense-auto",
+        "dense-rice",
         "haar",
         "daubechies",
         "d4",

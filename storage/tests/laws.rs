@@ -84,6 +84,8 @@ laws! {
     dense_packed: false, CodecSpec::Dense { bits: 3, downsample: 1 };
     dense_merged: false, CodecSpec::Dense { bits: 7, downsample: 4 };
     dense_for: false, CodecSpec::DenseFor { precision: Precision::Relative(0.05), max_downsample: 2 };
+    dense_rice: false, CodecSpec::DenseRice { precision: Precision::Absolute(0.01), max_downsample: 2 };
+    dense_rice_relative: false, CodecSpec::DenseRice { precision: Precision::Relative(0.1), max_downsample: 1 };
     haar_slack: true, CodecSpec::Haar { target: slack(0.01), block_shift: None, coeff_step: None };
     haar_coeffs: true, CodecSpec::Haar { target: Target::Coefficients(4), block_shift: None, coeff_step: None };
     haar_bytes: true, CodecSpec::Haar { target: Target::Bytes(70), block_shift: None, coeff_step: None };

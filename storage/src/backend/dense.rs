@@ -23,7 +23,7 @@
 
 use super::{WindowIndex, check_circle, corrupt};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, f32_down, f32_up, min_max};
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +36,15 @@ pub enum DenseValues {
         hi: Vec<f32>,
         /// Lower ends, rounded down.
         lo: Vec<f32>,
+    },
+    /// Rice-coded prediction residuals of bit-packed codes, chosen lazily
+    /// inside each cell's slack band ([`RiceCoded`]); decoded to packed
+    /// codes at load time.
+    Rice {
+        /// Upper ends.
+        hi: RiceCoded,
+        /// Lower ends (`None` for upper-only).
+        lo: Option<RiceCoded>,
     },
     /// Bit-packed codes over the function's own range.
     Packed {
@@ -60,6 +69,8 @@ pub struct DenseWire {
 #[serde(try_from = "DenseWire", into = "DenseWire")]
 pub struct DenseFunction {
     wire: DenseWire,
+    /// Rice form only: the codes decoded for random access (resident).
+    decoded: Option<(Quantized, Option<Quantized>)>,
     index: WindowIndex,
 }
 
@@ -100,6 +111,7 @@ impl TryFrom<DenseWire> for DenseFunction {
                 hi.shrink_to_fit();
                 lo.shrink_to_fit();
             }
+            DenseValues::Rice { .. } => {}
             DenseValues::Packed { hi, lo } => {
                 hi.validate()?;
                 hi.shrink();
@@ -121,8 +133,37 @@ impl TryFrom<DenseWire> for DenseFunction {
                 }
             }
         }
+        let decoded = match &mut wire.values {
+            DenseValues::Rice { hi, lo } => {
+                hi.shrink();
+                let h = hi.decode()?;
+                if h.len() != m || lo.is_some() == upper_only {
+                    return Err(corrupt(format!(
+                        "dense rice: {} codes for {m} cells",
+                        h.len()
+                    )));
+                }
+                let l = match lo {
+                    Some(lo) => {
+                        lo.shrink();
+                        let l = lo.decode()?;
+                        if l.len() != m {
+                            return Err(corrupt(format!(
+                                "dense rice: {} lower codes for {m} cells",
+                                l.len()
+                            )));
+                        }
+                        Some(l)
+                    }
+                    None => None,
+                };
+                Some((h, l))
+            }
+            _ => None,
+        };
         let mut f = Self {
             wire,
+            decoded,
             index: WindowIndex::default(),
         };
         let n = domain.cells();
@@ -200,12 +241,89 @@ impl DenseFunction {
         })
     }
 
+    /// Encodes `enc` with Rice-coded residuals: codes on a `bits`-wide grid
+    /// over the (merged) function's range, each chosen inside the band
+    /// `[hi, hi + allowed]` (and `[lo − allowed, lo]`) of all the cells it
+    /// covers, as close as possible to its prediction.
+    ///
+    /// Returns `Ok(None)` if the grid is too coarse for some band.
+    ///
+    /// # Errors
+    /// As [`DenseFunction::build`]; `bits` must be in 1..=16.
+    pub fn build_rice(
+        enc: &Enclosure<Circle>,
+        envelope: Envelope,
+        bits: u8,
+        downsample: u32,
+        allowed: &[f64],
+    ) -> Result<Option<Self>, StorageError> {
+        if bits == 0 || bits > 16 {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: format!("rice-coded dense needs 1..=16 bits, found {bits}"),
+            });
+        }
+        let packed = Self::build(enc, envelope, bits, downsample)?;
+        let f = 1usize << packed.wire.merge_shift;
+        let DenseValues::Packed { hi: qh, lo: ql } = &packed.wire.values else {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: "internal: packed grid expected".into(),
+            });
+        };
+        let band = |vals: &[f64], up: bool| -> (Vec<f64>, Vec<f64>) {
+            vals.chunks(f)
+                .zip(allowed.chunks(f))
+                .map(|(v, a)| {
+                    if up {
+                        let m = v.iter().fold(f64::NEG_INFINITY, |x, &y| x.max(y));
+                        let top = v
+                            .iter()
+                            .zip(a)
+                            .fold(f64::INFINITY, |x, (&y, &s)| x.min(y + s));
+                        (m, top.max(m))
+                    } else {
+                        let m = v.iter().fold(f64::INFINITY, |x, &y| x.min(y));
+                        let bot = v
+                            .iter()
+                            .zip(a)
+                            .fold(f64::NEG_INFINITY, |x, (&y, &s)| x.max(y - s));
+                        (bot.min(m), m)
+                    }
+                })
+                .unzip()
+        };
+        let (ha, hb) = band(enc.hi(), true);
+        let Some(hi) = RiceCoded::banded(qh, &ha, &hb) else {
+            return Ok(None);
+        };
+        let lo = match ql {
+            Some(ql) => {
+                let (la, lb) = band(enc.lo(), false);
+                match RiceCoded::banded(ql, &la, &lb) {
+                    Some(r) => Some(r),
+                    None => return Ok(None),
+                }
+            }
+            None => None,
+        };
+        let f = Self::try_from(DenseWire {
+            domain: packed.wire.domain,
+            merge_shift: packed.wire.merge_shift,
+            values: DenseValues::Rice { hi, lo },
+            floor: packed.wire.floor,
+        })?;
+        super::verify_cells(&f, enc, envelope == Envelope::TwoSided)?;
+        Ok(Some(f))
+    }
+
     /// Bits per value (0 = f32).
     #[must_use]
     pub fn bits(&self) -> u8 {
         match &self.wire.values {
             DenseValues::F32 { .. } => 0,
             DenseValues::Packed { hi, .. } => hi.bits(),
+            DenseValues::Rice { hi, .. } => hi.bits(),
         }
     }
 
@@ -227,6 +345,10 @@ impl DenseFunction {
         match &self.wire.values {
             DenseValues::F32 { hi, .. } => hi.get(m).map_or(f64::INFINITY, |&v| f64::from(v)),
             DenseValues::Packed { hi, .. } => hi.decode(m),
+            DenseValues::Rice { .. } => self
+                .decoded
+                .as_ref()
+                .map_or(f64::INFINITY, |(h, _)| h.decode(m)),
         }
     }
 
@@ -241,6 +363,11 @@ impl DenseFunction {
             DenseValues::Packed { lo, .. } => {
                 lo.as_ref().map_or(f64::NEG_INFINITY, |q| q.decode(m))
             }
+            DenseValues::Rice { .. } => self
+                .decoded
+                .as_ref()
+                .and_then(|(_, l)| l.as_ref())
+                .map_or(f64::NEG_INFINITY, |q| q.decode(m)),
         }
     }
 }
@@ -286,6 +413,13 @@ impl DirectionalFunction for DenseFunction {
             DenseValues::F32 { hi, lo } => (hi.capacity() + lo.capacity()) * 4,
             DenseValues::Packed { hi, lo } => {
                 hi.heap_bytes() + lo.as_ref().map_or(0, Quantized::heap_bytes)
+            }
+            DenseValues::Rice { hi, lo } => {
+                hi.heap_bytes()
+                    + lo.as_ref().map_or(0, RiceCoded::heap_bytes)
+                    + self.decoded.as_ref().map_or(0, |(h, l)| {
+                        h.heap_bytes() + l.as_ref().map_or(0, Quantized::heap_bytes)
+                    })
             }
         };
         std::mem::size_of::<Self>() + values + self.index.heap_bytes()
