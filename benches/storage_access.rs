@@ -1,6 +1,7 @@
 //! Access time of the storage backends (issue 3, performance): ns per
 //! `upper()` and per `max_over()` at N = 64, 256, 1024, beside a plain
-//! `Vec<f32>` index (the baseline: the same `cell_of_angle` + one load).
+//! `Vec<f32>` index (the baseline: the same cell mapping,
+//! `backend::cell_index`, + one load).
 //! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
 //! at its default slack target (0.004); harmonic with K = 16 harmonics.
 // criterion_group!/criterion_main! generate undocumented public functions.
@@ -83,11 +84,12 @@ fn upper(c: &mut Criterion) {
     for n in [64usize, 256, 1024] {
         let (d, base, fs) = backends(n);
         let th = angles(&d, 1);
+        let w = d.cell_width();
         g.bench_with_input(BenchmarkId::new("vec-f32-baseline", n), &th, |b, th| {
             let mut i = 0;
             b.iter(|| {
                 i = (i + 1) % QUERIES;
-                let c = d.cell_of_angle(black_box(th[i]));
+                let c = mrvis_storage::backend::cell_index(&d, w, black_box(th[i]));
                 f64::from(base[c])
             });
         });

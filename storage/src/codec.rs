@@ -1215,7 +1215,10 @@ fn ladder(item: &BudgetItem<'_>) -> Result<Vec<Plan>, StorageError> {
         }
         spec => {
             let (lo, hi) = (min_max(enc.lo()).0, min_max(enc.hi()).1);
-            let range = (hi - lo).abs().max(1e-12);
+            // Grid bases are stored as f32, so targets below ~1e-6 of the
+            // magnitude are not reachable: keep the ladder above that.
+            let mag = lo.abs().max(hi.abs());
+            let range = (hi - lo).abs().max(1e-6 * mag).max(1e-12);
             for k in 0..=14 {
                 let t = Target::Slack(Precision::Absolute(range * 2f64.powi(-k)));
                 if let Ok(p) = plan(&spec.with_target(t), enc, item.envelope) {

@@ -195,13 +195,24 @@ impl PackedCodes {
 /// the value it stands for ([`Quantized::upper`] / [`Quantized::lower`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quantized {
+    #[serde(with = "f32_wire")]
     base: f64,
+    #[serde(with = "f32_wire")]
     step: f64,
     codes: PackedCodes,
 }
 
 impl Quantized {
-    fn grid(values: &[f64], bits: u8, base: f64) -> Result<(f64, u32), StorageError> {
+    /// The step (signed: positive for an ascending grid from `base`) of a
+    /// `bits`-wide grid that reaches from `base` past the far end of the
+    /// values, as an `f32`-representable number (the wire form stores
+    /// `f32`). Returns `(0, 0)` for `bits = 0` or constant values.
+    fn grid(
+        values: &[f64],
+        bits: u8,
+        base: f64,
+        ascending: bool,
+    ) -> Result<(f64, u32), StorageError> {
         let (vmin, vmax) = min_max(values);
         if bits == 0 || vmax <= vmin {
             return Ok((0.0, 0));
@@ -213,27 +224,37 @@ impl Quantized {
             });
         }
         let levels = (1u32 << bits) - 1;
-        let mut step = next_up((vmax - vmin) / f64::from(levels));
-        if !step.is_finite() {
-            return Err(StorageError::BadInput(format!(
-                "value range [{vmin}, {vmax}] too wide to quantise"
-            )));
-        }
-        // Make the top code reach past the far end of the range.
-        let far = if base == vmin { vmax } else { vmin };
+        let far = if ascending { vmax } else { vmin };
+        let mut step = f64::from(f32_up((far - base).abs() / f64::from(levels)));
         let mut guard = 0;
-        while (base == vmin && base + f64::from(levels) * step < far)
-            || (base != vmin && base - f64::from(levels) * step > far)
-        {
-            step = next_up(step * (1.0 + 4.0 * f64::EPSILON));
-            guard += 1;
-            if guard > 64 || !step.is_finite() {
+        loop {
+            if !step.is_finite() || guard > 64 {
                 return Err(StorageError::BadInput(format!(
-                    "cannot build a quantisation grid over [{vmin}, {vmax}]"
+                    "value range [{vmin}, {vmax}] too wide to quantise"
                 )));
             }
+            let top = if ascending {
+                base + f64::from(levels) * step
+            } else {
+                base - f64::from(levels) * step
+            };
+            if (ascending && top >= far) || (!ascending && top <= far) {
+                break;
+            }
+            step = f64::from(next_up_f32(step as f32));
+            guard += 1;
         }
-        Ok((step, levels))
+        Ok((if ascending { step } else { -step }, levels))
+    }
+
+    fn wire_base(x: f64) -> Result<f64, StorageError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(StorageError::BadInput(format!(
+                "value {x} outside the f32 range of quantiser grids"
+            )))
+        }
     }
 
     /// Codes every value so that `decode(i) ≥ values[i]`. The grid runs from
@@ -245,16 +266,24 @@ impl Quantized {
     /// for non-finite values or a range too wide to quantise.
     pub fn upper(values: &[f64], bits: u8) -> Result<Self, StorageError> {
         check_finite(values)?;
-        let (vmin, vmax) = min_max(values);
-        let (step, levels) = Self::grid(values, bits, vmin)?;
-        if levels == 0 {
+        if values.is_empty() {
             return Ok(Self {
-                base: if values.is_empty() { 0.0 } else { vmax },
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_down(vmin)))?;
+        let (step, levels) = Self::grid(values, bits, base, true)?;
+        if levels == 0 {
+            let top = f64::from(f32_up(vmax));
+            return Ok(Self {
+                base: Self::wire_base(top)?,
                 step: 0.0,
                 codes: PackedCodes::pack(0, &vec![0; values.len()])?,
             });
         }
-        let base = vmin;
         let mut codes = Vec::with_capacity(values.len());
         for &v in values {
             let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
@@ -277,18 +306,25 @@ impl Quantized {
     /// As [`Quantized::upper`].
     pub fn lower(values: &[f64], bits: u8) -> Result<Self, StorageError> {
         check_finite(values)?;
-        let (vmin, vmax) = min_max(values);
-        let (step, levels) = Self::grid(values, bits, vmax)?;
-        if levels == 0 {
+        if values.is_empty() {
             return Ok(Self {
-                base: if values.is_empty() { 0.0 } else { vmin },
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_up(vmax)))?;
+        // decode = base + q·step with a negative step: the grid descends.
+        let (step, levels) = Self::grid(values, bits, base, false)?;
+        if levels == 0 {
+            let bottom = f64::from(f32_down(vmin));
+            return Ok(Self {
+                base: Self::wire_base(bottom)?,
                 step: 0.0,
                 codes: PackedCodes::pack(0, &vec![0; values.len()])?,
             });
         }
-        // decode = base + q·step with a negative step: the grid descends.
-        let base = vmax;
-        let step = -step;
         let mut codes = Vec::with_capacity(values.len());
         for &v in values {
             let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
@@ -370,6 +406,7 @@ impl Quantized {
 /// zig-zag varints: one byte while `|k| ≤ 125`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QuantCoeffs {
+    #[serde(with = "f32_wire")]
     step: f64,
     k: Vec<i32>,
 }
@@ -385,6 +422,14 @@ impl QuantCoeffs {
             return Err(StorageError::BadParameter {
                 name: "coeff_step",
                 reason: format!("must be finite and positive, found {step}"),
+            });
+        }
+        // The wire stores the step as f32: use that value.
+        let step = f64::from(f32_up(step));
+        if !(step.is_finite() && step > 0.0) {
+            return Err(StorageError::BadParameter {
+                name: "coeff_step",
+                reason: format!("step {step} outside the f32 range"),
             });
         }
         let mut k = Vec::with_capacity(values.len());
@@ -454,6 +499,52 @@ impl QuantCoeffs {
             });
         }
         Ok(())
+    }
+}
+
+/// Serde adapter: an `f64` field holding an `f32`-representable value,
+/// written as 4 bytes. Constructors round such fields outward to `f32`
+/// first, so the round trip is exact (the law tests check it).
+pub mod f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `f32`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::trivially_copy_pass_by_ref)]
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        (*v as f32).serialize(s)
+    }
+
+    /// Reads an `f32` as `f64` (exact).
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        f32::deserialize(d).map(f64::from)
+    }
+}
+
+/// Serde adapter for `Option<f64>` fields holding `f32` values.
+pub mod opt_f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `Option<f32>`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::ref_option)]
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        v.map(|x| x as f32).serialize(s)
+    }
+
+    /// Reads an `Option<f32>` as `Option<f64>`.
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Option::<f32>::deserialize(d).map(|o| o.map(f64::from))
     }
 }
 
@@ -589,7 +680,9 @@ impl BitReader<'_> {
 /// for storage only.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RiceCoded {
+    #[serde(with = "f32_wire")]
     base: f64,
+    #[serde(with = "f32_wire")]
     step: f64,
     bits: u8,
     len: u32,

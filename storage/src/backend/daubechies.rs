@@ -24,7 +24,7 @@
 use super::haar::{WaveletParams, delta, log2_cells, sorted_kept, undelta};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
-use crate::quantize::{QuantCoeffs, f32_down, f32_up, min_max};
+use crate::quantize::{QuantCoeffs, f32_down, f32_up};
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -144,11 +144,13 @@ pub(crate) fn scale(n: usize, l: usize, t: usize) -> f64 {
 /// The serialised form of a [`DaubechiesFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DaubechiesWire {
+    #[serde(with = "super::circle_wire")]
     domain: Circle,
     taps: u8,
     kept: Vec<u32>,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
+    #[serde(with = "crate::quantize::opt_f32_wire")]
     floor: Option<f64>,
 }
 
@@ -156,6 +158,8 @@ pub struct DaubechiesWire {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "DaubechiesWire", into = "DaubechiesWire")]
 pub struct DaubechiesFunction {
+    /// Cell width (cached for the query path).
+    width: f64,
     wire: DaubechiesWire,
     up: Vec<f32>,
     lo: Vec<f32>,
@@ -219,6 +223,7 @@ impl TryFrom<DaubechiesWire> for DaubechiesFunction {
                 .collect()
         };
         let mut f = Self {
+            width: domain.cell_width(),
             wire,
             up,
             lo,
@@ -254,7 +259,7 @@ impl DaubechiesFunction {
             .collect();
         let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = DaubechiesWire {
             domain: *enc.domain(),
             taps,
@@ -335,12 +340,12 @@ impl DirectionalFunction for DaubechiesFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {

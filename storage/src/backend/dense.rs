@@ -23,7 +23,7 @@
 
 use super::{WindowIndex, check_circle, corrupt};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up};
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -58,9 +58,11 @@ pub enum DenseValues {
 /// The serialised form of a [`DenseFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DenseWire {
+    #[serde(with = "super::circle_wire")]
     domain: Circle,
     merge_shift: u8,
     values: DenseValues,
+    #[serde(with = "crate::quantize::opt_f32_wire")]
     floor: Option<f64>,
 }
 
@@ -68,6 +70,8 @@ pub struct DenseWire {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "DenseWire", into = "DenseWire")]
 pub struct DenseFunction {
+    /// Cell width (cached for the query path).
+    width: f64,
     wire: DenseWire,
     /// Rice form only: the codes decoded for random access (resident).
     decoded: Option<(Quantized, Option<Quantized>)>,
@@ -162,6 +166,7 @@ impl TryFrom<DenseWire> for DenseFunction {
             _ => None,
         };
         let mut f = Self {
+            width: domain.cell_width(),
             wire,
             decoded,
             index: WindowIndex::default(),
@@ -232,7 +237,7 @@ impl DenseFunction {
                 },
             }
         };
-        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let floor = (!two).then(|| super::floor_of(enc.lo()));
         Self::try_from(DenseWire {
             domain: *enc.domain(),
             merge_shift: shift,
@@ -381,12 +386,12 @@ impl DirectionalFunction for DenseFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {

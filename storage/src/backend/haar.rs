@@ -27,7 +27,7 @@
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
-use crate::quantize::{QuantCoeffs, min_max};
+use crate::quantize::QuantCoeffs;
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -48,10 +48,12 @@ pub struct WaveletParams {
 /// The serialised form of a [`HaarFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HaarWire {
+    #[serde(with = "super::circle_wire")]
     domain: Circle,
     kept: Vec<u32>,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
+    #[serde(with = "crate::quantize::opt_f32_wire")]
     floor: Option<f64>,
 }
 
@@ -59,6 +61,8 @@ pub struct HaarWire {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HaarWire", into = "HaarWire")]
 pub struct HaarFunction {
+    /// Cell width (cached for the query path).
+    width: f64,
     wire: HaarWire,
     levels: u32,
     words: Vec<u64>,
@@ -229,6 +233,7 @@ impl TryFrom<HaarWire> for HaarFunction {
         }
         let amps = wire.coeffs.values();
         let mut f = Self {
+            width: domain.cell_width(),
             wire,
             levels,
             words,
@@ -261,7 +266,7 @@ impl HaarFunction {
         let vals: Vec<f64> = kept.iter().map(|&t| a[t as usize]).collect();
         let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let floor = (!two).then(|| super::floor_of(enc.lo()));
         // Offsets come last: first the base g, through the query path.
         let placeholder = BlockOffsets::fit(
             p.block_shift,
@@ -351,12 +356,12 @@ impl DirectionalFunction for HaarFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {

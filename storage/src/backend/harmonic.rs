@@ -52,7 +52,7 @@
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
-use crate::quantize::{QuantCoeffs, min_max};
+use crate::quantize::QuantCoeffs;
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -77,11 +77,13 @@ pub struct HarmonicParams {
 /// The serialised form of a [`HarmonicFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicWire {
+    #[serde(with = "super::circle_wire")]
     domain: Circle,
     continuous: bool,
     terms: u32,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
+    #[serde(with = "crate::quantize::opt_f32_wire")]
     floor: Option<f64>,
 }
 
@@ -89,6 +91,8 @@ pub struct HarmonicWire {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HarmonicWire", into = "HarmonicWire")]
 pub struct HarmonicFunction {
+    /// Cell width (cached for the query path).
+    width: f64,
     wire: HarmonicWire,
     omega: f64,
     a0: f64,
@@ -178,6 +182,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         let ab: Vec<(f64, f64)> = (1..=k).map(|j| (v[2 * j - 1], v[2 * j])).collect();
         let omega = std::f64::consts::TAU / domain.period();
         let mut f = Self {
+            width: domain.cell_width(),
             wire,
             omega,
             a0,
@@ -217,7 +222,7 @@ impl HarmonicFunction {
         let s = super::fit_signal(enc, envelope);
         let coeffs = QuantCoeffs::quantize(&fit(&d, &s, k), p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = HarmonicWire {
             domain: d,
             continuous: p.continuous,
@@ -334,7 +339,7 @@ impl DirectionalFunction for HarmonicFunction {
             return f64::INFINITY;
         }
         let d = &self.wire.domain;
-        let c = d.cell_of_angle(theta);
+        let c = super::cell_index(d, self.width, theta);
         self.eval(self.point(theta, c)) + self.wire.offsets.up(c)
     }
 
@@ -347,7 +352,7 @@ impl DirectionalFunction for HarmonicFunction {
             return f64::NEG_INFINITY;
         }
         let d = &self.wire.domain;
-        let c = d.cell_of_angle(theta);
+        let c = super::cell_index(d, self.width, theta);
         self.eval(self.point(theta, c)) - self.wire.offsets.down(c)
     }
 

@@ -27,6 +27,53 @@ use serde::{Deserialize, Serialize};
 /// log₂ of the number of cells per entry of the [`WindowIndex`].
 pub const WINDOW_BLOCK_SHIFT: u32 = 4;
 
+/// Serde adapter: a [`Circle`] as its cell count (varint) and `None` for
+/// the half turn π or `Some(period)` otherwise (4 bytes for N = 256 instead
+/// of 11); deserialisation re-validates.
+pub mod circle_wire {
+    use crate::Circle;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
+
+    /// Writes the compact form.
+    ///
+    /// # Errors
+    /// The serializer's.
+    pub fn serialize<S: Serializer>(c: &Circle, s: S) -> Result<S::Ok, S::Error> {
+        let p = (c.period() != std::f64::consts::PI).then_some(c.period());
+        (c.cells() as u32, p).serialize(s)
+    }
+
+    /// Reads and validates the compact form.
+    ///
+    /// # Errors
+    /// The deserializer's, or a custom error for an invalid domain.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Circle, D::Error> {
+        let (n, p) = <(u32, Option<f64>)>::deserialize(d)?;
+        Circle::new(n as usize, p.unwrap_or(std::f64::consts::PI)).map_err(D::Error::custom)
+    }
+}
+
+/// The cell of `theta`, bit-for-bit equal to [`Circle::cell_of_angle`]
+/// but without its `rem_euclid` (an `fmod` call) when `theta` is already in
+/// `[0, period)`, where `rem_euclid` returns `theta` unchanged. `width`
+/// must be `d.cell_width()`.
+#[inline]
+#[must_use]
+pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
+    if theta >= 0.0 && theta < d.period() {
+        let c = (theta / width).floor();
+        (c.max(0.0) as usize).min(d.cells() - 1)
+    } else {
+        d.cell_of_angle(theta)
+    }
+}
+
+/// The floor an upper-only function answers for `lower`: the minimum of
+/// `lo`, rounded down to `f32` (the wire form).
+pub(crate) fn floor_of(lo: &[f64]) -> f64 {
+    f64::from(crate::quantize::f32_down(min_max(lo).0))
+}
+
 /// Re-checks a deserialised [`Circle`] (its fields are private, so a file
 /// could hold zero cells or a NaN period).
 pub(crate) fn check_circle(d: &Circle) -> Result<Circle, StorageError> {
