@@ -275,3 +275,25 @@ proptest! {
         prop_assert!((sweep - direct).abs() / (2.0 * b.length1()) < TOL, "{} vs {}", sweep, direct);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// Slab culling changes nothing: the culled sweep equals one sweep over
+    /// all of Θ on dense canopies (where culling removes most leaves) and on
+    /// sparse ones.
+    #[test]
+    fn culled_sweep_equals_single_sweep(
+        (s1, s2) in arb_segment_pair(),
+        dense in arb_canopy(200..400, DVec2::new(-0.6, 0.3), DVec2::new(0.6, 1.2), 0.15),
+        sparse in arb_canopy(50..150, DVec2::new(-1.2, -0.7), DVec2::new(1.2, 2.2), 0.05),
+    ) {
+        let b = Beam::new(s1, s2).unwrap();
+        for occ in [&dense, &sparse] {
+            let clipped: Vec<Segment> = occ.iter().filter_map(|o| b.clip(o)).collect();
+            let (culled, _) = mrvis::formfactor::exact::visible_measure(&b, &clipped);
+            let (single, _) = mrvis::formfactor::exact::visible_measure_single_sweep(&b, &clipped);
+            prop_assert!((culled - single).abs() / (2.0 * b.length1()) < TOL, "{} vs {}", culled, single);
+        }
+    }
+}

@@ -635,19 +635,25 @@ impl Sweep {
                 self.refresh_c();
             }
             for h in lo..=hi {
-                self.schedule(h, end);
+                if h == g && self.now + PI > end + 1e-9 {
+                    // The pair just swapped swaps back only half a turn later,
+                    // beyond the end of this arc.
+                    self.heap.remove(g);
+                } else {
+                    self.schedule(h, end);
+                }
             }
         }
         self.accumulate(end);
     }
 }
 
-/// A binary min-heap of at most one key per slot, with key updates.
+/// A binary min-heap of at most one key per slot, with key updates; keys are
+/// stored inline with their slot for locality.
 struct IndexedHeap {
-    heap: Vec<u32>,
+    heap: Vec<(f64, u32)>,
     /// Position of each slot in `heap`, or `u32::MAX` if absent.
     pos: Vec<u32>,
-    key: Vec<f64>,
 }
 
 impl IndexedHeap {
@@ -655,74 +661,77 @@ impl IndexedHeap {
         Self {
             heap: Vec::with_capacity(slots),
             pos: vec![u32::MAX; slots],
-            key: vec![f64::INFINITY; slots],
         }
     }
 
     fn peek(&self) -> Option<(usize, f64)> {
-        self.heap
-            .first()
-            .map(|&s| (s as usize, self.key[s as usize]))
+        self.heap.first().map(|&(k, s)| (s as usize, k))
     }
 
-    fn less(&self, i: usize, j: usize) -> bool {
-        let (a, b) = (self.heap[i] as usize, self.heap[j] as usize);
-        match self.key[a].total_cmp(&self.key[b]) {
-            std::cmp::Ordering::Less => true,
-            std::cmp::Ordering::Greater => false,
-            std::cmp::Ordering::Equal => a < b,
-        }
-    }
-
-    fn swap(&mut self, i: usize, j: usize) {
-        self.heap.swap(i, j);
-        self.pos[self.heap[i] as usize] = i as u32;
-        self.pos[self.heap[j] as usize] = j as u32;
+    #[inline]
+    fn less(a: (f64, u32), b: (f64, u32)) -> bool {
+        a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
     }
 
     fn up(&mut self, mut i: usize) {
+        let item = self.heap[i];
         while i > 0 {
             let p = (i - 1) / 2;
-            if self.less(i, p) {
-                self.swap(i, p);
+            let parent = self.heap[p];
+            if Self::less(item, parent) {
+                self.heap[i] = parent;
+                self.pos[parent.1 as usize] = i as u32;
                 i = p;
             } else {
                 break;
             }
         }
+        self.heap[i] = item;
+        self.pos[item.1 as usize] = i as u32;
     }
 
     fn down(&mut self, mut i: usize) {
+        let item = self.heap[i];
+        let n = self.heap.len();
         loop {
             let l = 2 * i + 1;
-            let r = l + 1;
-            let mut best = i;
-            if l < self.heap.len() && self.less(l, best) {
-                best = l;
-            }
-            if r < self.heap.len() && self.less(r, best) {
-                best = r;
-            }
-            if best == i {
+            if l >= n {
                 break;
             }
-            self.swap(i, best);
-            i = best;
+            let r = l + 1;
+            let c = if r < n && Self::less(self.heap[r], self.heap[l]) {
+                r
+            } else {
+                l
+            };
+            let child = self.heap[c];
+            if Self::less(child, item) {
+                self.heap[i] = child;
+                self.pos[child.1 as usize] = i as u32;
+                i = c;
+            } else {
+                break;
+            }
         }
+        self.heap[i] = item;
+        self.pos[item.1 as usize] = i as u32;
     }
 
     fn set(&mut self, slot: usize, key: f64) {
-        self.key[slot] = key;
         let p = self.pos[slot];
         if p == u32::MAX {
-            self.heap.push(slot as u32);
+            self.heap.push((key, slot as u32));
             let i = self.heap.len() - 1;
-            self.pos[slot] = i as u32;
             self.up(i);
         } else {
-            self.up(p as usize);
-            let p = self.pos[slot] as usize;
-            self.down(p);
+            let p = p as usize;
+            let old = self.heap[p].0;
+            self.heap[p].0 = key;
+            if key < old {
+                self.up(p);
+            } else {
+                self.down(p);
+            }
         }
     }
 
@@ -732,15 +741,13 @@ impl IndexedHeap {
             return;
         }
         let p = p as usize;
-        let last = self.heap.len() - 1;
-        self.swap(p, last);
-        self.heap.pop();
         self.pos[slot] = u32::MAX;
-        self.key[slot] = f64::INFINITY;
+        let last = self.heap.pop().expect("a present slot implies a non-empty heap");
         if p < self.heap.len() {
-            let moved = self.heap[p] as usize;
+            self.heap[p] = last;
+            self.pos[last.1 as usize] = p as u32;
             self.up(p);
-            let q = self.pos[moved] as usize;
+            let q = self.pos[last.1 as usize] as usize;
             self.down(q);
         }
     }
