@@ -151,15 +151,23 @@ fn check_r1(
     for &c in cells {
         let (a, b) = pre.domain.cell_range(c);
         for (j, &delta) in pre.r1_deltas.iter().enumerate() {
+            // Pairs (θ, θ′) with θ in the cell and |θ′ − θ| ≤ δ_j, extremes included.
+            let mut pairs = vec![
+                (a, a - delta),
+                (b, b + delta),
+                (a, a + delta),
+                (b, b - delta),
+            ];
             for &(u, s) in us {
                 let theta = a + (b - a) * u;
-                for theta2 in [
-                    theta + delta * s,
-                    theta + delta,
-                    theta - delta,
-                    a - delta,
-                    b + delta,
-                ] {
+                pairs.extend([
+                    (theta, theta + delta * s),
+                    (theta, theta + delta),
+                    (theta, theta - delta),
+                ]);
+            }
+            {
+                for (theta, theta2) in pairs {
                     for id in 0..h.len() as NodeId {
                         let d = r1_pair(h, id, theta, theta2);
                         let hi = pre.clusters[id as usize].r1[j].hi()[c];

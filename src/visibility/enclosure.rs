@@ -48,10 +48,9 @@
 //!   is concave in B, so `max = g(clamp(Pmax/2, Bi, Bo′), Pmax)` and
 //!   `min ≥ min(g(Bi, Pmin), g(Bo′, Pmin))` (clamped at 0) ([`r2_bounds`]);
 //! - D: see [`discrepancy_upper`];
-//! - R1(θ; δ)² ≤ `|Outer(Ω_δ)| − |Inner(Ω_δ)|` with `Ω_δ` the cell widened
-//!   by δ: for θ in the cell and `|θ′ − θ| ≤ δ`, both blocked sets lie
-//!   between `Inner(Ω_δ)` and `Outer(Ω_δ)`, so `B(θ) Δ B(θ′) ⊆ Outer \ Inner`
-//!   ([`r1_upper`]).
+//! - R1(θ; δ)²: for θ₁, θ₂ in the range, `B(θ₁) Δ B(θ₂) ⊆ Outer \ Inner`, so
+//!   `|B(θ₁) Δ B(θ₂)| ≤ |Outer| − |Inner|`; the ladder chains these over
+//!   consecutive sub-ranges ([`super::precompute`], module documentation).
 //!
 //! # Rounding
 //! Every projected value carries a rounding error below `4ε|v|` (ε the
@@ -373,12 +372,6 @@ pub fn discrepancy_upper(
     let above = max_window_integral(inner, -r_max, r_max, fbar_hi - 1.0, fbar_hi);
     let below = max_window_integral(outer, -r_max, r_max, 1.0 - fbar_lo, -fbar_lo);
     up(above.max(below).min(r2sq_hi) + slack)
-}
-
-/// The upper bound `√(|Outer(Ω_δ)| − |Inner(Ω_δ)|)` of R1(θ; δ) (module documentation).
-#[must_use]
-pub fn r1_upper(bo: f64, bi: f64) -> f64 {
-    up(up((bo - bi).max(0.0)).sqrt())
 }
 
 #[cfg(test)]

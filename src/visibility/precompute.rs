@@ -1,19 +1,49 @@
 //! Per-cell angular enclosures of every cluster's directional functions
 //! (DESIGN.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
 //!
-//! For each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)`, widened by
-//! [`CELL_WIDENING`] on each side, and for each R1 window `δ_j = 2^j π/N`
-//! (the cell widened by `δ_j + CELL_WIDENING`), one bottom-up pass over the
-//! hierarchy builds every cluster's outer and inner blocked lists in its
-//! centred frame ([`super::enclosure`]): leaves from their occluders, a parent
-//! by merging its children's lists moved into its frame. The per-cluster
-//! bounds follow from the list lengths and the projection-length range.
-//! Cells are independent and run in parallel (rayon).
+//! # Passes
+//! Each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)` is cut into
+//! `K` equal sub-ranges ([`subcells_for`]: `K = clamp(2048/N, 2, 16)`, 8 at
+//! N = 256), each widened by [`CELL_WIDENING`] on both sides (so the first
+//! and last cover the widened cell, INTERFACES.md). For each sub-range one
+//! bottom-up pass over the hierarchy builds every cluster's outer and inner
+//! blocked lists in its centred frame ([`super::enclosure`]): leaves from
+//! their occluders, a parent by merging its children's lists moved into its
+//! frame. τ̄, R2, D and |P| are bounded on each sub-range from the list
+//! lengths ([`super::enclosure`]), and the cell's enclosure is the hull of
+//! its sub-ranges' (the width of outer minus inner grows linearly with the
+//! range's width, so sub-ranges make τ̄ about `K` times tighter than one
+//! pass over the whole cell). Cells are independent and run in parallel.
 //!
-//! Cost: `(1 + r1_levels)` passes per cell, each linear in the total list
-//! length over all levels, i.e. `O(occluders × depth)`; memory: the result,
-//! `clusters × (5 + r1_levels) × 2 × N` f64 (about 1.3 GB for 10⁵ occluders
-//! at `leaf_size` 8, N = 256), plus a bounded batch of per-cell buffers.
+//! # The R1 ladder, by chains
+//! For θ₁, θ₂ in one sub-range `s`, `|B(θ₁) Δ B(θ₂)| ≤ Δ_s = |Outer_s| −
+//! |Inner_s|`, and the symmetric difference obeys the triangle inequality
+//! (`A Δ C ⊆ (A Δ B) ∪ (B Δ C)`). So for θ and θ′ joined by a chain of
+//! sub-ranges, `|B(θ) Δ B(θ′)| ≤ Σ Δ_s` over the chain. With the half-cell
+//! sums `H_q` (`q = 2c` first half of cell `c`, `q = 2c + 1` second half;
+//! `H_q = Σ Δ_s` over its `K/2` sub-ranges) and `δ_j = 2^j π/N =
+//! 2^{j+1}` half-cells: θ in half `q` and `|θ′ − θ| ≤ δ_j` is joined to θ′
+//! through halves `q..q + 2^{j+1}` (forward) or `q − 2^{j+1}..q` (backward),
+//! the 1e-12 widening of every sub-range absorbing the rounding of the
+//! boundaries. Hence
+//!
+//! `R1(θ; δ_j)² ≤ max_{q ∈ {2c, 2c+1}} max(W_j(q), W_j(q − 2^{j+1}))`,
+//! `W_j(q) = Σ_{i=q}^{q+2^{j+1}} H_i` (indices mod 2N: `B(θ + π)` is the
+//! mirror image of `B(θ)`, so the `Δ`s are π-periodic),
+//!
+//! capped by `|B(θ)| + |B(θ′)| ≤ Bo_c + max Bo` and by `|B(θ) ∪ B(θ′)| ≤
+//! max |P|` over the cells `c − 2^j..c + 2^j` that θ′ can reach (both blocked
+//! sets lie in centred projections `[−r, r]`). This is tighter than
+//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j`, whose
+//! width counts the motion over `2δ_j + w` instead of `δ_j`.
+//!
+//! # Cost and memory
+//! `K` passes per cell, each linear in the total list length over all
+//! levels, i.e. `O(occluders × depth)`; the ladder is `O(N · r1_levels)` per
+//! cluster by doubling. Memory: the result, `clusters × (5 + r1_levels) × 2 ×
+//! N` f64 (about 1.3 GB for 10⁵ occluders at `leaf_size` 8, N = 256; the
+//! chain data live in the R1 lower-end arrays until the ladder is built),
+//! plus a bounded batch of per-cell buffers.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -22,7 +52,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::enclosure::{
-    AngleRange, ROUNDING, discrepancy_upper, down, occluder_outer_inner, r1_upper, r2_bounds,
+    AngleRange, ROUNDING, discrepancy_upper, down, occluder_outer_inner, r2_bounds,
     transmittance_bounds, up,
 };
 use super::slice::measure;
@@ -33,7 +63,8 @@ use crate::{DVec2, Interval, MrvisError};
 pub const DEFAULT_CELLS: usize = 256;
 /// Default number of R1 windows (the ladder `δ_j = 2^j π/N`, `j < R1_LEVELS`).
 pub const R1_LEVELS: usize = 6;
-/// Each cell is widened by this many radians on both sides (INTERFACES.md).
+/// Each cell (and each of its sub-ranges) is widened by this many radians on
+/// both sides (INTERFACES.md).
 pub const CELL_WIDENING: f64 = 1e-12;
 
 /// Parameters of [`precompute`].
@@ -56,8 +87,9 @@ impl Default for PrecomputeParams {
 
 /// The enclosures of one cluster's directional functions, one interval per cell.
 ///
-/// `r2`'s lower ends are rigorous lower bounds; `discrepancy` and `r1` have
-/// the trivially safe lower end 0 (they are upper-only functions).
+/// `transmittance`, `r2` and `projection_len` have rigorous lower and upper
+/// ends; `discrepancy` and `r1` have the trivially safe lower end 0 (they are
+/// upper-only functions).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClusterEnclosures {
     /// τ̄, the directional transmittance.
@@ -94,12 +126,29 @@ impl Precomputed {
     }
 }
 
-/// The widened angle range of cell `c` of `domain`, further widened by
-/// `delta` on both sides: `[cw − δ − 1e-12, (c+1)w + δ + 1e-12]`.
+/// The number `K` of sub-ranges per cell for `cells` cells:
+/// `clamp(2048 / cells, 2, 16)` (even, so that cells have two halves).
 #[must_use]
-pub fn cell_angle_range(domain: &Circle, c: usize, delta: f64) -> AngleRange {
+pub fn subcells_for(cells: usize) -> usize {
+    (2048 / cells.max(1)).clamp(2, 16)
+}
+
+/// The `k` sub-ranges of cell `c`, each widened by [`CELL_WIDENING`] on both sides.
+#[must_use]
+pub fn cell_subranges(domain: &Circle, c: usize, k: usize) -> Vec<AngleRange> {
     let (a, b) = domain.cell_range(c);
-    AngleRange::new(a - delta - CELL_WIDENING, b + delta + CELL_WIDENING)
+    let step = (b - a) / k as f64;
+    (0..k)
+        .map(|s| {
+            let lo = if s == 0 { a } else { a + step * s as f64 };
+            let hi = if s + 1 == k {
+                b
+            } else {
+                a + step * (s + 1) as f64
+            };
+            AngleRange::new(lo - CELL_WIDENING, hi + CELL_WIDENING)
+        })
+        .collect()
 }
 
 // Slots of the per-node, per-cell output row.
@@ -110,7 +159,10 @@ const R2_HI: usize = 3;
 const D_HI: usize = 4;
 const P_LO: usize = 5;
 const P_HI: usize = 6;
-const R1_0: usize = 7;
+const H_FIRST: usize = 7;
+const H_SECOND: usize = 8;
+const BO_MAX: usize = 9;
+const ROW: usize = 10;
 
 #[derive(Clone, Copy)]
 struct NodeGeom {
@@ -218,15 +270,15 @@ struct Workspace {
     leaf_inner: Vec<Interval>,
 }
 
-/// Computes one cell: `out` has `nodes × row` entries.
+/// Computes one cell over its sub-ranges: `out` has `nodes × ROW` entries.
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
     ranges: &[AngleRange],
-    row: usize,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
+    let half = ranges.len() / 2;
     for (k, range) in ranges.iter().enumerate() {
         ws.outer.clear();
         ws.inner.clear();
@@ -275,23 +327,40 @@ fn compute_cell(
             let inner = ws.inner.top();
             let slack =
                 ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + g.count + 2.0);
-            let bo = up(bo + slack);
+            let bo = up(bo + slack).min(up(2.0 * (rmax + m)));
             let bi = down(bi - slack).max(0.0);
-            let o = &mut out[id * row..(id + 1) * row];
+            let pmin = down(2.0 * (rmin - m)).max(0.0);
+            let pmax = up(2.0 * (rmax + m));
+            let tau = transmittance_bounds(bo, bi, pmin, pmax);
+            let r2 = r2_bounds(bo, bi, pmin, pmax);
+            let d = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
+            let spread = up((bo - bi).max(0.0));
+            let o = &mut out[id * ROW..(id + 1) * ROW];
             if k == 0 {
-                let pmin = down(2.0 * (rmin - m)).max(0.0);
-                let pmax = up(2.0 * (rmax + m));
-                let tau = transmittance_bounds(bo, bi, pmin, pmax);
-                let r2 = r2_bounds(bo, bi, pmin, pmax);
                 o[TAU_LO] = tau.0;
                 o[TAU_HI] = tau.1;
                 o[R2_LO] = r2.0;
                 o[R2_HI] = r2.1;
-                o[D_HI] = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
+                o[D_HI] = d;
                 o[P_LO] = pmin;
                 o[P_HI] = pmax;
+                o[H_FIRST] = 0.0;
+                o[H_SECOND] = 0.0;
+                o[BO_MAX] = bo;
             } else {
-                o[R1_0 + k - 1] = r1_upper(bo, bi);
+                o[TAU_LO] = o[TAU_LO].min(tau.0);
+                o[TAU_HI] = o[TAU_HI].max(tau.1);
+                o[R2_LO] = o[R2_LO].min(r2.0);
+                o[R2_HI] = o[R2_HI].max(r2.1);
+                o[D_HI] = o[D_HI].max(d);
+                o[P_LO] = o[P_LO].min(pmin);
+                o[P_HI] = o[P_HI].max(pmax);
+                o[BO_MAX] = o[BO_MAX].max(bo);
+            }
+            if k < half {
+                o[H_FIRST] = up(o[H_FIRST] + spread);
+            } else {
+                o[H_SECOND] = up(o[H_SECOND] + spread);
             }
         }
     }
@@ -326,6 +395,54 @@ fn small_union(v: &mut Vec<Interval>) -> f64 {
     measure(v)
 }
 
+/// The R1 ladder of one cluster from its per-cell chain data (module
+/// documentation): `halves[q]` = `H_q` (length 2N), `bo_max[c]`, `p_max[c]`;
+/// writes `√(R1²)` upper bounds into `out[j][c]`.
+fn r1_ladder(halves: &[f64], bo_max: &[f64], p_max: &[f64], out: &mut [&mut Vec<f64>]) {
+    let n = bo_max.len();
+    let m = halves.len();
+    // t = T_p: sums of 2^p consecutive halves starting at q (periodic), by doubling.
+    let mut t: Vec<f64> = halves.to_vec();
+    let mut t_next = vec![0.0; m];
+    // Window maxima over cells c − 2^j..c + 2^j, by doubling from c − 1..c + 1.
+    let window3 = |x: &[f64]| -> Vec<f64> {
+        (0..n)
+            .map(|c| x[(c + n - 1) % n].max(x[c]).max(x[(c + 1) % n]))
+            .collect::<Vec<f64>>()
+    };
+    let mut mbo = window3(bo_max);
+    let mut mp = window3(p_max);
+    for (j, dst) in out.iter_mut().enumerate() {
+        if j > 0 {
+            let h = (1usize << (j - 1)) % n;
+            let next = |x: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|c| x[(c + n - h) % n].max(x[(c + h) % n]))
+                    .collect::<Vec<f64>>()
+            };
+            mbo = next(&mbo);
+            mp = next(&mp);
+        }
+        // T_{j+1}(q) = T_j(q) + T_j(q + 2^j).
+        let step = (1usize << j) % m;
+        for q in 0..m {
+            t_next[q] = up(t[q] + t[(q + step) % m]);
+        }
+        std::mem::swap(&mut t, &mut t_next);
+        // W_j(q) = T_{j+1}(q) + H_{q + 2^{j+1}}: 2^{j+1} + 1 halves from q.
+        let len = (1usize << (j + 1)) % m;
+        let w = |q: usize| up(t[q] + halves[(q + len) % m]);
+        for c in 0..n {
+            let mut chain = 0.0f64;
+            for q in [2 * c, 2 * c + 1] {
+                chain = chain.max(w(q)).max(w((q + m - len) % m));
+            }
+            let r1sq = chain.min(up(bo_max[c] + mbo[c])).min(mp[c]);
+            dst[c] = up(up(r1sq.max(0.0)).sqrt());
+        }
+    }
+}
+
 /// Precomputes the enclosures of every cluster of `h` over the cells of
 /// `Circle::half_turn(params.cells)` (DESIGN.md §2.3), in parallel over
 /// cells. `progress`, if given, is called as `progress(done, total)` after
@@ -353,12 +470,12 @@ pub fn precompute(
             reason: format!("must be at most 24, found {}", params.r1_levels),
         });
     }
+    let levels = params.r1_levels;
     let domain = Circle::half_turn(n)?;
     let width = domain.cell_width();
     // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
-    let r1_deltas: Vec<f64> = (0..params.r1_levels)
-        .map(|j| (1u64 << j) as f64 * width)
-        .collect();
+    let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
+    let k_sub = subcells_for(n);
     let nodes = h.nodes();
     let geom: Vec<NodeGeom> = nodes
         .iter()
@@ -394,15 +511,25 @@ pub fn precompute(
         }
     }
     let nn = geom.len();
-    let row = R1_0 + params.r1_levels;
-    // Result arrays: per node, per function, lo and hi over cells.
-    let slots = 4 + params.r1_levels + 1;
+    // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and hi over cells.
+    let slots = 4 + levels;
     let mut lo: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
     let mut hi: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
+    // Chain data per node: halves (2N), Bo max (N); |P| max is in hi[3].
+    let mut halves: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; 2 * n]).collect()
+    } else {
+        Vec::new()
+    };
+    let mut bo_max: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; n]).collect()
+    } else {
+        Vec::new()
+    };
     let done = AtomicUsize::new(0);
     let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
     let mut first = 0usize;
@@ -411,12 +538,9 @@ pub fn precompute(
         let rows: Vec<Vec<f64>> = (first..last)
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
-                let ranges: Vec<AngleRange> = std::iter::once(0.0)
-                    .chain(r1_deltas.iter().copied())
-                    .map(|d| cell_angle_range(&domain, c, d))
-                    .collect();
-                let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &ranges, row, &mut out, ws);
+                let ranges = cell_subranges(&domain, c, k_sub);
+                let mut out = vec![0.0; nn * ROW];
+                compute_cell(&geom, &points, &ranges, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
@@ -429,8 +553,7 @@ pub fn precompute(
             let (l, u) = (&mut lo[id], &mut hi[id]);
             for (ci, out) in rows.iter().enumerate() {
                 let c = first + ci;
-                let o = &out[id * row..(id + 1) * row];
-                // Slot order: τ̄, R2, D, |P|, R1_0.. .
+                let o = &out[id * ROW..(id + 1) * ROW];
                 l[0][c] = o[TAU_LO];
                 u[0][c] = o[TAU_HI];
                 l[1][c] = o[R2_LO];
@@ -438,13 +561,27 @@ pub fn precompute(
                 u[2][c] = o[D_HI];
                 l[3][c] = o[P_LO];
                 u[3][c] = o[P_HI];
-                for j in 0..params.r1_levels {
-                    u[4 + j][c] = o[R1_0 + j];
+                if levels > 0 {
+                    halves[id][2 * c] = o[H_FIRST];
+                    halves[id][2 * c + 1] = o[H_SECOND];
+                    bo_max[id][c] = o[BO_MAX];
                 }
             }
         }
         first = last;
     }
+    if levels > 0 {
+        hi.par_iter_mut()
+            .zip(halves.par_iter())
+            .zip(bo_max.par_iter())
+            .for_each(|((u, hv), bm)| {
+                let (head, tail) = u.split_at_mut(4);
+                let mut dst: Vec<&mut Vec<f64>> = tail.iter_mut().collect();
+                r1_ladder(hv, bm, &head[3], &mut dst);
+            });
+    }
+    drop(halves);
+    drop(bo_max);
     let mut clusters = Vec::with_capacity(nn);
     for (l, u) in lo.into_iter().zip(hi) {
         let mut pairs = l
@@ -456,8 +593,8 @@ pub fn precompute(
         let r2 = next()?;
         let discrepancy = next()?;
         let projection_len = next()?;
-        let mut r1 = Vec::with_capacity(params.r1_levels);
-        for _ in 0..params.r1_levels {
+        let mut r1 = Vec::with_capacity(levels);
+        for _ in 0..levels {
             r1.push(next()?);
         }
         clusters.push(ClusterEnclosures {
