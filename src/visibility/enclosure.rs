@@ -67,6 +67,21 @@ use crate::{DVec2, Interval};
 /// Relative rounding allowance, in units of a node's half diagonal.
 pub const ROUNDING: f64 = 16.0 * f64::EPSILON;
 
+/// `max(a, b)` for non-NaN inputs, compiled to one instruction (`f64::max`
+/// also handles NaN, which never occurs here and costs a blend).
+#[must_use]
+#[inline(always)]
+pub fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// `min(a, b)` for non-NaN inputs (see [`fmax`]).
+#[must_use]
+#[inline(always)]
+pub fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
 /// `x` rounded up by a few ulps (for upper bounds).
 #[must_use]
 #[inline]
@@ -104,8 +119,8 @@ impl Piece {
         let fb = v.x * self.ce + v.y * self.se;
         let da = -v.x * self.ss + v.y * self.cs;
         let db = -v.x * self.se + v.y * self.ce;
-        let mut lo = fa.min(fb);
-        let mut hi = fa.max(fb);
+        let mut lo = fmin(fa, fb);
+        let mut hi = fmax(fa, fb);
         if da > 0.0 && db < 0.0 {
             hi = v.length();
         } else if da < 0.0 && db > 0.0 {
@@ -215,8 +230,8 @@ impl AngleRange {
         let (mut lo, mut hi) = self.pieces[0].range(v);
         for p in &self.pieces[1..self.count] {
             let (l, h) = p.range(v);
-            lo = lo.min(l);
-            hi = hi.max(h);
+            lo = fmin(lo, l);
+            hi = fmax(hi, h);
         }
         (lo, hi)
     }
@@ -250,8 +265,8 @@ pub fn occluder_outer_inner(
     let (ul, uh) = range.sinusoid_range(u);
     let (vl, vh) = range.sinusoid_range(v);
     (
-        Interval::new(ul.min(vl) - margin, uh.max(vh) + margin),
-        Interval::new(uh.min(vh) + margin, ul.max(vl) - margin),
+        Interval::new(fmin(ul, vl) - margin, fmax(uh, vh) + margin),
+        Interval::new(fmin(uh, vh) + margin, fmax(ul, vl) - margin),
     )
 }
 
@@ -315,12 +330,12 @@ pub fn max_window_integral(
     let mut cur = 0.0f64;
     let mut pos = lo;
     let step = |value: f64, cur: &mut f64, best: &mut f64| {
-        *cur = cur.max(0.0) + value;
-        *best = best.max(*cur);
+        *cur = fmax(*cur, 0.0) + value;
+        *best = fmax(*best, *cur);
     };
     for iv in list {
-        let a = iv.lo.max(pos);
-        let b = iv.hi.min(hi);
+        let a = fmax(iv.lo, pos);
+        let b = fmin(iv.hi, hi);
         if b <= a {
             continue;
         }

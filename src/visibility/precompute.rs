@@ -52,10 +52,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::enclosure::{
-    AngleRange, ROUNDING, discrepancy_upper, down, occluder_outer_inner, r2_bounds,
+    AngleRange, ROUNDING, discrepancy_upper, down, fmax, fmin, occluder_outer_inner, r2_bounds,
     transmittance_bounds, up,
 };
-use super::slice::measure;
 use crate::hierarchy::Hierarchy;
 use crate::{DVec2, Interval, MrvisError};
 
@@ -215,8 +214,9 @@ impl ListStack {
         let sr = self.starts.pop().expect("right list");
         let (right, left) = self.data[sr..].split_at(sl - sr);
         scratch.clear();
+        let mut total = 0.0;
         let map = |iv: &Interval, d: (f64, f64)| {
-            Interval::new((iv.lo + d.0).max(clip.lo), (iv.hi + d.1).min(clip.hi))
+            Interval::new(fmax(iv.lo + d.0, clip.lo), fmin(iv.hi + d.1, clip.hi))
         };
         let (mut i, mut j) = (0usize, 0usize);
         loop {
@@ -251,13 +251,17 @@ impl ListStack {
                     }
                     continue;
                 }
+                total += last.hi - last.lo;
             }
             scratch.push(next);
         }
         self.data.truncate(sr);
         self.starts.push(sr);
         self.data.extend_from_slice(scratch);
-        measure(scratch)
+        if let Some(last) = scratch.last() {
+            total += last.hi - last.lo;
+        }
+        total
     }
 }
 
@@ -295,8 +299,14 @@ fn compute_cell(
                     ws.leaf_inner.clear();
                     for &(u, v) in &points[g.start..g.end] {
                         let (o, i) = occluder_outer_inner(range, u, v, m);
-                        ws.leaf_outer.push(o.intersect(&hull));
-                        ws.leaf_inner.push(i.intersect(&core));
+                        insert_sorted(
+                            &mut ws.leaf_outer,
+                            Interval::new(fmax(o.lo, hull.lo), fmin(o.hi, hull.hi)),
+                        );
+                        insert_sorted(
+                            &mut ws.leaf_inner,
+                            Interval::new(fmax(i.lo, core.lo), fmin(i.hi, core.hi)),
+                        );
                     }
                     let bo = small_union(&mut ws.leaf_outer);
                     let bi = small_union(&mut ws.leaf_inner);
@@ -366,20 +376,27 @@ fn compute_cell(
     }
 }
 
-/// Union of a few intervals in place (insertion sort by lower end, then
-/// join); empty ones are dropped. Returns the measure.
-fn small_union(v: &mut Vec<Interval>) -> f64 {
-    v.retain(|iv| iv.hi > iv.lo);
-    for i in 1..v.len() {
-        let x = v[i];
-        let mut j = i;
-        while j > 0 && v[j - 1].lo > x.lo {
-            v[j] = v[j - 1];
-            j -= 1;
-        }
-        v[j] = x;
+/// Inserts a non-empty interval into a list sorted by lower end
+/// (insertion sort step); empty intervals are skipped.
+#[inline]
+fn insert_sorted(v: &mut Vec<Interval>, iv: Interval) {
+    if iv.hi <= iv.lo {
+        return;
     }
+    let mut j = v.len();
+    v.push(iv);
+    while j > 0 && v[j - 1].lo > iv.lo {
+        v[j] = v[j - 1];
+        j -= 1;
+    }
+    v[j] = iv;
+}
+
+/// Joins a list sorted by lower end into an interval list in place and
+/// returns its measure.
+fn small_union(v: &mut Vec<Interval>) -> f64 {
     let mut w = 0usize;
+    let mut total = 0.0;
     for r in 0..v.len() {
         let iv = v[r];
         if w > 0 && iv.lo <= v[w - 1].hi {
@@ -387,12 +404,18 @@ fn small_union(v: &mut Vec<Interval>) -> f64 {
                 v[w - 1].hi = iv.hi;
             }
         } else {
+            if w > 0 {
+                total += v[w - 1].hi - v[w - 1].lo;
+            }
             v[w] = iv;
             w += 1;
         }
     }
+    if w > 0 {
+        total += v[w - 1].hi - v[w - 1].lo;
+    }
     v.truncate(w);
-    measure(v)
+    total
 }
 
 /// The R1 ladder of one cluster from its per-cell chain data (module
