@@ -19,21 +19,25 @@
 //! For θ₁, θ₂ in one sub-range `s`, `|B(θ₁) Δ B(θ₂)| ≤ Δ_s = |Outer_s| −
 //! |Inner_s|`, and the symmetric difference obeys the triangle inequality
 //! (`A Δ C ⊆ (A Δ B) ∪ (B Δ C)`). So for θ and θ′ joined by a chain of
-//! sub-ranges, `|B(θ) Δ B(θ′)| ≤ Σ Δ_s` over the chain. With the half-cell
-//! sums `H_q` (`q = 2c` first half of cell `c`, `q = 2c + 1` second half;
-//! `H_q = Σ Δ_s` over its `K/2` sub-ranges) and `δ_j = 2^j π/N =
-//! 2^{j+1}` half-cells: θ in half `q` and `|θ′ − θ| ≤ δ_j` is joined to θ′
-//! through halves `q..q + 2^{j+1}` (forward) or `q − 2^{j+1}..q` (backward),
-//! the 1e-12 widening of every sub-range absorbing the rounding of the
-//! boundaries. Hence
+//! sub-ranges, `|B(θ) Δ B(θ′)| ≤ Σ Δ_s` over the chain. Cut each cell into
+//! `P` equal chain parts ([`CHAIN_PARTS`] = 4, or `K` if smaller), part
+//! `q = cP + i` holding `H_q = Σ Δ_s` over its `K/P` sub-ranges. Since
+//! `δ_j = 2^j π/N` spans `L = P·2^j` parts, θ in part `q` with
+//! `|θ′ − θ| ≤ δ_j` is joined to θ′ through parts `q..q + L` (forward) or
+//! `q − L..q` (backward), the 1e-12 widening of every sub-range absorbing
+//! the rounding of the boundaries. Hence
 //!
-//! `R1(θ; δ_j)² ≤ max_{q ∈ {2c, 2c+1}} max(W_j(q), W_j(q − 2^{j+1}))`,
-//! `W_j(q) = Σ_{i=q}^{q+2^{j+1}} H_i` (indices mod 2N: `B(θ + π)` is the
+//! `R1(θ; δ_j)² ≤ max_{q in cell c} max(W_j(q), W_j(q − L))`,
+//! `W_j(q) = Σ_{i=q}^{q+L} H_i` (indices mod PN: `B(θ + π)` is the
 //! mirror image of `B(θ)`, so the `Δ`s are π-periodic),
 //!
-//! capped by `|B(θ)| + |B(θ′)| ≤ Bo_c + max Bo` and by `|B(θ) ∪ B(θ′)| ≤
-//! max |P|` over the cells `c − 2^j..c + 2^j` that θ′ can reach (both blocked
-//! sets lie in centred projections `[−r, r]`). This is tighter than
+//! capped using `S = |B(θ)| + |B(θ′)| ∈ [s_lo, s_hi]` (from the cells'
+//! lower and upper bounds of the blocked length over the cells `c − 2^j..c
+//! + 2^j` that θ′ can reach) and the width `p_w` of the largest centred
+//! projection there (both sets lie in it): `|B Δ B′| = S − 2|B ∩ B′| ≤ S`
+//! and `|B ∩ B′| ≥ S − p_w`, so `|B Δ B′| ≤ min(S, 2p_w − S)`, maximised
+//! over `[s_lo, s_hi]`. The first cap matters for sparse clusters, the
+//! second for dense ones. The chain is tighter than
 //! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j`, whose
 //! width counts the motion over `2δ_j + w` instead of `δ_j`.
 //!
@@ -126,7 +130,7 @@ impl Precomputed {
 }
 
 /// The number `K` of sub-ranges per cell for `cells` cells:
-/// `clamp(2048 / cells, 2, 16)` (even, so that cells have two halves).
+/// `clamp(2048 / cells, 2, 16)` (a power of two).
 #[must_use]
 pub fn subcells_for(cells: usize) -> usize {
     (2048 / cells.max(1)).clamp(2, 16)
@@ -158,10 +162,13 @@ const R2_HI: usize = 3;
 const D_HI: usize = 4;
 const P_LO: usize = 5;
 const P_HI: usize = 6;
-const H_FIRST: usize = 7;
-const H_SECOND: usize = 8;
-const BO_MAX: usize = 9;
-const ROW: usize = 10;
+const BO_MAX: usize = 7;
+const BI_MIN: usize = 8;
+/// First of the `parts` chain sums `H_q` of the cell.
+const H_BASE: usize = 9;
+
+/// The number of chain parts per cell (a power of two dividing `K`).
+const CHAIN_PARTS: usize = 4;
 
 #[derive(Clone, Copy)]
 struct NodeGeom {
@@ -274,15 +281,18 @@ struct Workspace {
     leaf_inner: Vec<Interval>,
 }
 
-/// Computes one cell over its sub-ranges: `out` has `nodes × ROW` entries.
+/// Computes one cell over its sub-ranges: `out` has `nodes × (H_BASE + parts)`
+/// entries; sub-range `k` adds its spread to chain part `k·parts/K`.
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
     ranges: &[AngleRange],
+    parts: usize,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
-    let half = ranges.len() / 2;
+    let row = H_BASE + parts;
+    let per_part = ranges.len() / parts;
     for (k, range) in ranges.iter().enumerate() {
         ws.outer.clear();
         ws.inner.clear();
@@ -345,7 +355,7 @@ fn compute_cell(
             let r2 = r2_bounds(bo, bi, pmin, pmax);
             let d = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
             let spread = up((bo - bi).max(0.0));
-            let o = &mut out[id * ROW..(id + 1) * ROW];
+            let o = &mut out[id * row..(id + 1) * row];
             if k == 0 {
                 o[TAU_LO] = tau.0;
                 o[TAU_HI] = tau.1;
@@ -354,9 +364,9 @@ fn compute_cell(
                 o[D_HI] = d;
                 o[P_LO] = pmin;
                 o[P_HI] = pmax;
-                o[H_FIRST] = 0.0;
-                o[H_SECOND] = 0.0;
+                o[H_BASE..].fill(0.0);
                 o[BO_MAX] = bo;
+                o[BI_MIN] = bi;
             } else {
                 o[TAU_LO] = o[TAU_LO].min(tau.0);
                 o[TAU_HI] = o[TAU_HI].max(tau.1);
@@ -366,12 +376,10 @@ fn compute_cell(
                 o[P_LO] = o[P_LO].min(pmin);
                 o[P_HI] = o[P_HI].max(pmax);
                 o[BO_MAX] = o[BO_MAX].max(bo);
+                o[BI_MIN] = o[BI_MIN].min(bi);
             }
-            if k < half {
-                o[H_FIRST] = up(o[H_FIRST] + spread);
-            } else {
-                o[H_SECOND] = up(o[H_SECOND] + spread);
-            }
+            let part = H_BASE + k / per_part;
+            o[part] = up(o[part] + spread);
         }
     }
 }
@@ -418,49 +426,84 @@ fn small_union(v: &mut Vec<Interval>) -> f64 {
     total
 }
 
-/// The R1 ladder of one cluster from its per-cell chain data (module
-/// documentation): `halves[q]` = `H_q` (length 2N), `bo_max[c]`, `p_max[c]`;
-/// writes `√(R1²)` upper bounds into `out[j][c]`.
-fn r1_ladder(halves: &[f64], bo_max: &[f64], p_max: &[f64], out: &mut [&mut Vec<f64>]) {
-    let n = bo_max.len();
-    let m = halves.len();
-    // t = T_p: sums of 2^p consecutive halves starting at q (periodic), by doubling.
-    let mut t: Vec<f64> = halves.to_vec();
+/// Per-cell data of one cluster from which its R1 ladder is built.
+struct ChainData<'a> {
+    /// `H_q` for the `parts·N` chain parts.
+    chain: &'a [f64],
+    /// Chain parts per cell.
+    parts: usize,
+    /// Per cell, an upper bound of `|B(θ)|` over the cell.
+    bo_max: &'a [f64],
+    /// Per cell, a lower bound of `|B(θ)|` over the cell.
+    bi_min: &'a [f64],
+    /// Per cell, an upper bound of `|P(θ)|` over the cell.
+    p_max: &'a [f64],
+}
+
+/// The R1 ladder of one cluster (module documentation); writes upper
+/// bounds of R1(·; δ_j) into `out[j][c]`.
+fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
+    let n = d.bo_max.len();
+    let chain = d.chain;
+    let parts = d.parts;
+    let m = chain.len();
+    let log_parts = parts.trailing_zeros() as usize;
+    // t = T_p: sums of 2^p consecutive parts starting at q (periodic), by doubling.
+    let mut t: Vec<f64> = chain.to_vec();
     let mut t_next = vec![0.0; m];
-    // Window maxima over cells c − 2^j..c + 2^j, by doubling from c − 1..c + 1.
-    let window3 = |x: &[f64]| -> Vec<f64> {
+    let mut p = 0usize;
+    // Window extremes over cells c − 2^j..c + 2^j, by doubling from c − 1..c + 1.
+    let window3 = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
         (0..n)
-            .map(|c| x[(c + n - 1) % n].max(x[c]).max(x[(c + 1) % n]))
+            .map(|c| pick(pick(x[(c + n - 1) % n], x[c]), x[(c + 1) % n]))
             .collect::<Vec<f64>>()
     };
-    let mut mbo = window3(bo_max);
-    let mut mp = window3(p_max);
+    let mut mbo = window3(d.bo_max, f64::max);
+    let mut mbi = window3(d.bi_min, f64::min);
+    let mut mp = window3(d.p_max, f64::max);
     for (j, dst) in out.iter_mut().enumerate() {
         if j > 0 {
             let h = (1usize << (j - 1)) % n;
-            let next = |x: &[f64]| -> Vec<f64> {
+            let next = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
                 (0..n)
-                    .map(|c| x[(c + n - h) % n].max(x[(c + h) % n]))
+                    .map(|c| pick(x[(c + n - h) % n], x[(c + h) % n]))
                     .collect::<Vec<f64>>()
             };
-            mbo = next(&mbo);
-            mp = next(&mp);
+            mbo = next(&mbo, f64::max);
+            mbi = next(&mbi, f64::min);
+            mp = next(&mp, f64::max);
         }
-        // T_{j+1}(q) = T_j(q) + T_j(q + 2^j).
-        let step = (1usize << j) % m;
-        for q in 0..m {
-            t_next[q] = up(t[q] + t[(q + step) % m]);
-        }
-        std::mem::swap(&mut t, &mut t_next);
-        // W_j(q) = T_{j+1}(q) + H_{q + 2^{j+1}}: 2^{j+1} + 1 halves from q.
-        let len = (1usize << (j + 1)) % m;
-        let w = |q: usize| up(t[q] + halves[(q + len) % m]);
-        for c in 0..n {
-            let mut chain = 0.0f64;
-            for q in [2 * c, 2 * c + 1] {
-                chain = chain.max(w(q)).max(w((q + m - len) % m));
+        // δ_j spans L = parts·2^j chain parts; bring t up to T_{log2 L}:
+        // T_{p+1}(q) = T_p(q) + T_p(q + 2^p).
+        while p < j + log_parts {
+            let step = (1usize << p) % m;
+            for q in 0..m {
+                t_next[q] = up(t[q] + t[(q + step) % m]);
             }
-            let r1sq = chain.min(up(bo_max[c] + mbo[c])).min(mp[c]);
+            std::mem::swap(&mut t, &mut t_next);
+            p += 1;
+        }
+        // W_j(q) = T_{log2 L}(q) + H_{q + L}: the L + 1 parts from q.
+        let len = (parts << j) % m;
+        let w = |q: usize| up(t[q] + chain[(q + len) % m]);
+        for c in 0..n {
+            let mut bound = 0.0f64;
+            for q in c * parts..(c + 1) * parts {
+                bound = bound.max(w(q)).max(w((q + m - len) % m));
+            }
+            // Caps: with S = |B| + |B′| ∈ [s_lo, s_hi] and both sets in a
+            // centred hull of width pw, |B Δ B′| ≤ min(S, 2·pw − S).
+            let s_hi = up(d.bo_max[c] + mbo[c]);
+            let s_lo = down(d.bi_min[c] + mbi[c]).max(0.0);
+            let pw = mp[c];
+            let cap = if s_lo >= pw {
+                up(2.0 * pw - s_lo)
+            } else if s_hi <= pw {
+                s_hi
+            } else {
+                pw
+            };
+            let r1sq = bound.min(cap);
             dst[c] = up(up(r1sq.max(0.0)).sqrt());
         }
     }
@@ -542,13 +585,20 @@ pub fn precompute(
     let mut hi: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
-    // Chain data per node: halves (2N), Bo max (N); |P| max is in hi[3].
-    let mut halves: Vec<Vec<f64>> = if levels > 0 {
-        (0..nn).map(|_| vec![0.0; 2 * n]).collect()
+    // Chain data per node: parts (parts·N), Bo max (N); |P| max is in hi[3].
+    let parts = CHAIN_PARTS.min(k_sub);
+    let row = H_BASE + parts;
+    let mut chains: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; parts * n]).collect()
     } else {
         Vec::new()
     };
     let mut bo_max: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; n]).collect()
+    } else {
+        Vec::new()
+    };
+    let mut bi_min: Vec<Vec<f64>> = if levels > 0 {
         (0..nn).map(|_| vec![0.0; n]).collect()
     } else {
         Vec::new()
@@ -562,8 +612,8 @@ pub fn precompute(
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
                 let ranges = cell_subranges(&domain, c, k_sub);
-                let mut out = vec![0.0; nn * ROW];
-                compute_cell(&geom, &points, &ranges, &mut out, ws);
+                let mut out = vec![0.0; nn * row];
+                compute_cell(&geom, &points, &ranges, parts, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
@@ -576,7 +626,7 @@ pub fn precompute(
             let (l, u) = (&mut lo[id], &mut hi[id]);
             for (ci, out) in rows.iter().enumerate() {
                 let c = first + ci;
-                let o = &out[id * ROW..(id + 1) * ROW];
+                let o = &out[id * row..(id + 1) * row];
                 l[0][c] = o[TAU_LO];
                 u[0][c] = o[TAU_HI];
                 l[1][c] = o[R2_LO];
@@ -585,9 +635,9 @@ pub fn precompute(
                 l[3][c] = o[P_LO];
                 u[3][c] = o[P_HI];
                 if levels > 0 {
-                    halves[id][2 * c] = o[H_FIRST];
-                    halves[id][2 * c + 1] = o[H_SECOND];
+                    chains[id][c * parts..(c + 1) * parts].copy_from_slice(&o[H_BASE..]);
                     bo_max[id][c] = o[BO_MAX];
+                    bi_min[id][c] = o[BI_MIN];
                 }
             }
         }
@@ -595,16 +645,24 @@ pub fn precompute(
     }
     if levels > 0 {
         hi.par_iter_mut()
-            .zip(halves.par_iter())
-            .zip(bo_max.par_iter())
-            .for_each(|((u, hv), bm)| {
+            .zip(chains.par_iter())
+            .zip(bo_max.par_iter().zip(bi_min.par_iter()))
+            .for_each(|((u, ch), (bm, bmin))| {
                 let (head, tail) = u.split_at_mut(4);
                 let mut dst: Vec<&mut Vec<f64>> = tail.iter_mut().collect();
-                r1_ladder(hv, bm, &head[3], &mut dst);
+                let data = ChainData {
+                    chain: ch,
+                    parts,
+                    bo_max: bm,
+                    bi_min: bmin,
+                    p_max: &head[3],
+                };
+                r1_ladder(&data, &mut dst);
             });
     }
-    drop(halves);
+    drop(chains);
     drop(bo_max);
+    drop(bi_min);
     let mut clusters = Vec::with_capacity(nn);
     for (l, u) in lo.into_iter().zip(hi) {
         let mut pairs = l
