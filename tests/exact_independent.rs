@@ -40,7 +40,12 @@ fn compare(name: &str, s1: Segment, s2: Segment, occ: &[Segment]) -> f64 {
         .form_factor;
     let d = (lib - r.form_factor).abs();
     if std::env::var_os("MRVIS_REVIEW_VERBOSE").is_some() {
-        eprintln!("  {name}: F = {lib:.15}, reference {:.15}, |Δ| = {d:.2e}, {} occluders, {} pieces", r.form_factor, occ.len(), r.pieces);
+        eprintln!(
+            "  {name}: F = {lib:.15}, reference {:.15}, |Δ| = {d:.2e}, {} occluders, {} pieces",
+            r.form_factor,
+            occ.len(),
+            r.pieces
+        );
     }
     assert!(
         r.error_estimate < 1e-11,
@@ -76,8 +81,18 @@ fn point_between(rng: &mut Rng, s1: Segment, s2: Segment, lo: f64, hi: f64) -> D
 }
 
 /// Clumped canopy: `clumps` Gaussian clumps of leaves between S1 and S2.
-fn clumped_canopy(rng: &mut Rng, s1: Segment, s2: Segment, n: usize, clumps: usize, leaf_len: f64, spread: f64) -> Vec<Segment> {
-    let centres: Vec<DVec2> = (0..clumps).map(|_| point_between(rng, s1, s2, 0.2, 0.8)).collect();
+fn clumped_canopy(
+    rng: &mut Rng,
+    s1: Segment,
+    s2: Segment,
+    n: usize,
+    clumps: usize,
+    leaf_len: f64,
+    spread: f64,
+) -> Vec<Segment> {
+    let centres: Vec<DVec2> = (0..clumps)
+        .map(|_| point_between(rng, s1, s2, 0.2, 0.8))
+        .collect();
     (0..n)
         .map(|i| {
             let c = centres[i % clumps] + DVec2::new(rng.normal(), rng.normal()) * spread;
@@ -93,7 +108,10 @@ fn rotate(p: DVec2, phi: f64, about: DVec2) -> DVec2 {
 }
 
 fn transform(s: Segment, phi: f64, shift: DVec2) -> Segment {
-    Segment::new(rotate(s.a, phi, DVec2::ZERO) + shift, rotate(s.b, phi, DVec2::ZERO) + shift)
+    Segment::new(
+        rotate(s.a, phi, DVec2::ZERO) + shift,
+        rotate(s.b, phi, DVec2::ZERO) + shift,
+    )
 }
 
 // ---------------------------------------------------------------------------
@@ -115,8 +133,18 @@ fn reference_matches_crossed_strings_on_random_pairs() {
     let mut worst = 0.0f64;
     let mut n = 0;
     while n < 40 {
-        let s1 = seg(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
-        let s2 = seg(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
+        let s1 = seg(
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+        );
+        let s2 = seg(
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+        );
         // Convex position: neither supporting line separates the other's ends.
         let side = |a: DVec2, b: DVec2, p: DVec2| (b - a).perp_dot(p - a);
         let cut = |s: Segment, t: Segment| side(s.a, s.b, t.a) * side(s.a, s.b, t.b) < 0.0;
@@ -126,7 +154,12 @@ fn reference_matches_crossed_strings_on_random_pairs() {
         n += 1;
         let r = reference(s1, s2, &[]);
         let d = (r.form_factor - crossed_strings(s1, s2)).abs();
-        assert!(d < REF_ACC, "crossed strings {s1:?} {s2:?}: {} vs {}", r.form_factor, crossed_strings(s1, s2));
+        assert!(
+            d < REF_ACC,
+            "crossed strings {s1:?} {s2:?}: {} vs {}",
+            r.form_factor,
+            crossed_strings(s1, s2)
+        );
         worst = worst.max(d);
         // The library on the same pair.
         worst = worst.max(compare("crossed strings", s1, s2, &[]));
@@ -146,7 +179,12 @@ fn reference_matches_howell_closed_forms() {
         let r = reference(s1, s2, &[]).form_factor;
         assert!((r - f).abs() < REF_ACC, "parallel w={w} h={h}: {r} vs {f}");
         worst = worst.max(compare("Howell parallel", s1, s2, &[]));
-        worst = worst.max(compare("Howell parallel (negative)", transform(s1, 0.0, DVec2::new(-7.5, -3.25)), transform(s2, 0.0, DVec2::new(-7.5, -3.25)), &[]));
+        worst = worst.max(compare(
+            "Howell parallel (negative)",
+            transform(s1, 0.0, DVec2::new(-7.5, -3.25)),
+            transform(s2, 0.0, DVec2::new(-7.5, -3.25)),
+            &[],
+        ));
     }
     for &(w1, w2) in &[(1.0, 1.0), (1.0, 3.0), (2.0, 0.25), (1.0, 1e-3)] {
         // Perpendicular plates sharing an edge: F = (1 + W − √(1+W²))/2, W = w2/w1 (Howell).
@@ -155,7 +193,10 @@ fn reference_matches_howell_closed_forms() {
         let ww: f64 = w2 / w1;
         let f = 0.5 * (1.0 + ww - (1.0 + ww * ww).sqrt());
         let r = reference(s1, s2, &[]).form_factor;
-        assert!((r - f).abs() < REF_ACC, "perpendicular w1={w1} w2={w2}: {r} vs {f}");
+        assert!(
+            (r - f).abs() < REF_ACC,
+            "perpendicular w1={w1} w2={w2}: {r} vs {f}"
+        );
         worst = worst.max(compare("Howell perpendicular", s1, s2, &[]));
         // Same, S2 given reversed and the pair rotated and shifted to negative coordinates.
         let phi = 0.7;
@@ -209,7 +250,11 @@ fn reference_matches_hand_solved_single_occluders() {
     let r = reference(s1, s2, &occ).form_factor;
     assert!(r.abs() < REF_ACC, "full wall: {r}");
     worst = worst.max(compare("hand full wall", s1, s2, &occ));
-    let occ = [seg(-1.0, -0.5, 2.0, -0.5), seg(1.5, 0.0, 1.5, 1.0), seg(-0.2, -3.0, -0.2, 4.0)];
+    let occ = [
+        seg(-1.0, -0.5, 2.0, -0.5),
+        seg(1.5, 0.0, 1.5, 1.0),
+        seg(-0.2, -3.0, -0.2, 4.0),
+    ];
     let f0 = 2f64.sqrt() - 1.0;
     let r = reference(s1, s2, &occ).form_factor;
     assert!((r - f0).abs() < REF_ACC, "outside: {r} vs {f0}");
@@ -240,7 +285,12 @@ fn clumped_canopies() {
         for seed in 0..3u64 {
             let mut rng = Rng::new(1000 + 10 * k as u64 + seed);
             let occ = clumped_canopy(&mut rng, s1, s2, 45, 1 + (seed as usize % 3) * 2, 0.5, 0.25);
-            worst = worst.max(compare(&format!("canopy pair {k} seed {seed}"), s1, s2, &occ));
+            worst = worst.max(compare(
+                &format!("canopy pair {k} seed {seed}"),
+                s1,
+                s2,
+                &occ,
+            ));
             n += 1;
         }
     }
@@ -248,7 +298,15 @@ fn clumped_canopies() {
 }
 
 /// The paper's Fig. 2 grille: two groups of regularly spaced parallel slats.
-fn grille(x0: f64, x1: f64, y: f64, count: usize, slat: f64, angle: f64, gap_y: f64) -> Vec<Segment> {
+fn grille(
+    x0: f64,
+    x1: f64,
+    y: f64,
+    count: usize,
+    slat: f64,
+    angle: f64,
+    gap_y: f64,
+) -> Vec<Segment> {
     let mut out = Vec::new();
     for g in 0..2 {
         let yy = y + g as f64 * gap_y;
@@ -265,9 +323,20 @@ fn grilles() {
     let mut worst = 0.0f64;
     let mut n = 0;
     let (s1, s2) = (seg(0.0, 0.0, 4.0, 0.0), seg(0.0, 3.0, 4.0, 3.0));
-    for &(count, slat, angle) in &[(10, 0.3, 0.0), (12, 0.35, PI / 2.0), (8, 0.5, PI / 4.0), (20, 0.19, 0.3), (15, 0.2666, PI / 2.0)] {
+    for &(count, slat, angle) in &[
+        (10, 0.3, 0.0),
+        (12, 0.35, PI / 2.0),
+        (8, 0.5, PI / 4.0),
+        (20, 0.19, 0.3),
+        (15, 0.2666, PI / 2.0),
+    ] {
         let occ = grille(0.0, 4.0, 1.0, count, slat, angle, 1.0);
-        worst = worst.max(compare(&format!("grille {count} {slat} {angle}"), s1, s2, &occ));
+        worst = worst.max(compare(
+            &format!("grille {count} {slat} {angle}"),
+            s1,
+            s2,
+            &occ,
+        ));
         n += 1;
     }
     // Hand-made slats exactly parallel to the beam direction (vertical between
@@ -278,9 +347,20 @@ fn grilles() {
         occ.push(seg(x, 0.5, x, 2.5));
     }
     worst = worst.max(compare("vertical slats", s1, s2, &occ));
-    let occ: Vec<Segment> = (0..9).map(|i| seg(0.4 * (i as f64 + 1.0), 0.0, 0.4 * (i as f64 + 1.0), 1.0 + 0.1 * i as f64)).collect();
+    let occ: Vec<Segment> = (0..9)
+        .map(|i| {
+            seg(
+                0.4 * (i as f64 + 1.0),
+                0.0,
+                0.4 * (i as f64 + 1.0),
+                1.0 + 0.1 * i as f64,
+            )
+        })
+        .collect();
     worst = worst.max(compare("vertical slats from S1", s1, s2, &occ));
-    let occ: Vec<Segment> = (0..9).map(|i| seg(0.4 * (i as f64 + 1.0), 1.0, 0.4 * (i as f64 + 1.0), 3.0)).collect();
+    let occ: Vec<Segment> = (0..9)
+        .map(|i| seg(0.4 * (i as f64 + 1.0), 1.0, 0.4 * (i as f64 + 1.0), 3.0))
+        .collect();
     worst = worst.max(compare("vertical slats to S2", s1, s2, &occ));
     // Horizontal louvres (parallel to S1 and S2), staggered in two rows with overlap.
     let mut occ = Vec::new();
@@ -292,10 +372,12 @@ fn grilles() {
     worst = worst.max(compare("horizontal louvres", s1, s2, &occ));
     // Slats parallel to a tilted beam: S2 shifted so the beam axis is oblique.
     let (t1, t2) = (seg(0.0, 0.0, 2.0, 0.0), seg(3.0, 3.0, 5.0, 3.0));
-    let occ: Vec<Segment> = (0..6).map(|i| {
-        let b = DVec2::new(0.3 * i as f64 + 0.2, 0.0);
-        Segment::new(b + DVec2::new(0.5, 0.5), b + DVec2::new(2.5, 2.5))
-    }).collect();
+    let occ: Vec<Segment> = (0..6)
+        .map(|i| {
+            let b = DVec2::new(0.3 * i as f64 + 0.2, 0.0);
+            Segment::new(b + DVec2::new(0.5, 0.5), b + DVec2::new(2.5, 2.5))
+        })
+        .collect();
     worst = worst.max(compare("slats parallel to oblique beam", t1, t2, &occ));
     n += 5;
     report("grilles", worst, n);
@@ -314,15 +396,22 @@ fn non_parallel_tilted_and_touching_pairs() {
         (seg(0.0, 0.0, 3.0, 0.0), seg(0.0, 0.0, 0.0, 2.0)),
         (seg(3.0, 0.0, 0.0, 0.0), seg(0.0, 2.0, 0.0, 0.0)),
         // wedge sharing an end point at 30°
-        (seg(0.0, 0.0, 3.0, 0.0), seg(0.0, 0.0, 2.0 * (PI / 6.0).cos(), 2.0 * (PI / 6.0).sin())),
+        (
+            seg(0.0, 0.0, 3.0, 0.0),
+            seg(0.0, 0.0, 2.0 * (PI / 6.0).cos(), 2.0 * (PI / 6.0).sin()),
+        ),
         // T-like: the supporting line of S2 cuts S1 (the library splits S1)
         (seg(-2.0, 0.0, 2.0, 0.0), seg(0.0, 0.5, 0.0, 3.0)),
         (seg(-2.0, 0.0, 2.0, 0.0), seg(0.5, 0.5, -0.5, 2.0)),
     ];
     for (k, &(s1, s2)) in cfgs.iter().enumerate() {
         let hull_pts = [s1.a, s1.b, s2.a, s2.b];
-        let lo = hull_pts.iter().fold(DVec2::splat(f64::MAX), |m, p| m.min(*p));
-        let hi = hull_pts.iter().fold(DVec2::splat(f64::MIN), |m, p| m.max(*p));
+        let lo = hull_pts
+            .iter()
+            .fold(DVec2::splat(f64::MAX), |m, p| m.min(*p));
+        let hi = hull_pts
+            .iter()
+            .fold(DVec2::splat(f64::MIN), |m, p| m.max(*p));
         for seed in 0..2 {
             let occ: Vec<Segment> = (0..40)
                 .map(|_| {
@@ -383,7 +472,11 @@ fn occluders_very_close_to_s1() {
     worst = worst.max(compare("tilted S1 with layer at 1e-6", t1, t2, &occ));
     n += 1;
     // Occluders lying exactly on S1 (block a null set by convention) and touching it.
-    let occ = [seg(0.2, 0.0, 0.8, 0.0), seg(1.0, 0.0, 1.2, 0.5), seg(1.5, 0.0, 1.5, 0.4)];
+    let occ = [
+        seg(0.2, 0.0, 0.8, 0.0),
+        seg(1.0, 0.0, 1.2, 0.5),
+        seg(1.5, 0.0, 1.5, 0.4),
+    ];
     worst = worst.max(compare("on / touching S1", s1, s2, &occ));
     n += 1;
     report("occluders very close to S1", worst, n);
@@ -395,17 +488,31 @@ fn occluders_straddling_crossing_and_outside_the_hull() {
     let mut n = 0;
     for (k, (s1, s2)) in pairs().into_iter().enumerate() {
         let c = 0.25 * (s1.a + s1.b + s2.a + s2.b);
-        let r = (s1.a - c).length().max((s2.a - c).length()).max((s1.b - c).length()).max((s2.b - c).length());
         let mut rng = Rng::new(900 + k as u64);
-        // Long random segments through the region: most straddle the hull
-        // boundary, many cross S1 or S2.
-        let occ: Vec<Segment> = (0..25)
-            .map(|_| {
-                let p = c + DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)) * r;
-                leaf(p, rng.uniform(0.0, PI), rng.uniform(0.5, 2.0) * r)
+        // Segments centred near the hull boundary (on the side strings, or just
+        // outside S1/S2): they straddle the boundary, many cross S1 or S2.
+        let occ: Vec<Segment> = (0..14)
+            .map(|i| {
+                let p = match i % 4 {
+                    0 => lerp(s1.a, s2.a, rng.uniform(0.1, 0.9)),
+                    1 => lerp(s1.b, s2.b, rng.uniform(0.1, 0.9)),
+                    2 => lerp(s1.a, s1.b, rng.uniform(0.0, 1.0)),
+                    _ => lerp(s2.a, s2.b, rng.uniform(0.0, 1.0)),
+                };
+                let l = s1.length().min(s2.length());
+                leaf(
+                    p + DVec2::new(rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)) * l,
+                    rng.uniform(0.0, PI),
+                    rng.uniform(0.1, 0.4) * l,
+                )
             })
             .collect();
-        worst = worst.max(compare(&format!("straddling pair {k}"), s1, s2, &occ));
+        let d = compare(&format!("straddling pair {k}"), s1, s2, &occ);
+        assert!(
+            exact_form_factor(s1, s2, &occ).unwrap().form_factor > 0.01,
+            "straddling pair {k}: scene blocks everything"
+        );
+        worst = worst.max(d);
         // Segments crossing S1 and S2 specifically.
         let occ: Vec<Segment> = (0..12)
             .map(|i| {
@@ -414,7 +521,10 @@ fn occluders_straddling_crossing_and_outside_the_hull() {
                 let q = lerp(base.a, base.b, rng.uniform(0.1, 0.9));
                 let d = (q - p).normalize();
                 let dir = rotate(d, rng.uniform(-0.6, 0.6), DVec2::ZERO);
-                Segment::new(p - dir * rng.uniform(0.05, 0.5), p + dir * rng.uniform(0.1, 1.0))
+                Segment::new(
+                    p - dir * rng.uniform(0.05, 0.5),
+                    p + dir * rng.uniform(0.1, 1.0),
+                )
             })
             .collect();
         worst = worst.max(compare(&format!("crossing S1/S2 pair {k}"), s1, s2, &occ));
@@ -433,7 +543,12 @@ fn occluders_straddling_crossing_and_outside_the_hull() {
             .collect();
         let d = compare(&format!("outside pair {k}"), s1, s2, &occ);
         let lib = exact_form_factor(s1, s2, &occ).unwrap();
-        assert!((lib.form_factor - lib.unoccluded).abs() <= AGREE, "outside pair {k}: F {} ≠ F0 {}", lib.form_factor, lib.unoccluded);
+        assert!(
+            (lib.form_factor - lib.unoccluded).abs() <= AGREE,
+            "outside pair {k}: F {} ≠ F0 {}",
+            lib.form_factor,
+            lib.unoccluded
+        );
         worst = worst.max(d);
         n += 3;
     }
@@ -448,7 +563,9 @@ fn dense_walls() {
     for (k, (s1, s2)) in pairs().into_iter().enumerate() {
         // A wall of overlapping short segments across the whole beam: F ≈ 0.
         // Pair the ends along the uncrossed strings so the wall spans the beam.
-        let (e2a, e2b) = if (s1.a - s2.a).length() + (s1.b - s2.b).length() <= (s1.a - s2.b).length() + (s1.b - s2.a).length() {
+        let (e2a, e2b) = if (s1.a - s2.a).length() + (s1.b - s2.b).length()
+            <= (s1.a - s2.b).length() + (s1.b - s2.a).length()
+        {
             (s2.a, s2.b)
         } else {
             (s2.b, s2.a)
@@ -463,7 +580,11 @@ fn dense_walls() {
             .map(|i| {
                 let p = lerp(lo, hi, i as f64 / (m - 1) as f64);
                 let len = 1.5 * (hi - lo).length() / m as f64;
-                leaf(p + DVec2::new(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02)), dir.y.atan2(dir.x) + rng.uniform(-0.3, 0.3), len)
+                leaf(
+                    p + DVec2::new(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02)),
+                    dir.y.atan2(dir.x) + rng.uniform(-0.3, 0.3),
+                    len,
+                )
             })
             .collect();
         let d = compare(&format!("dense wall pair {k}"), s1, s2, &occ);
@@ -499,9 +620,269 @@ fn negative_coordinates_translations_and_rotations() {
         let to: Vec<Segment> = occ.iter().map(|o| transform(*o, phi, shift)).collect();
         let r = reference(t1, t2, &to).form_factor;
         // The reference itself is invariant (rounding of the 1e3 shift only).
-        assert!((r - base).abs() < 1e-10, "reference not invariant: {r} vs {base}");
-        worst = worst.max(compare(&format!("moved φ={phi} shift={shift:?}"), t1, t2, &to));
+        assert!(
+            (r - base).abs() < 1e-10,
+            "reference not invariant: {r} vs {base}"
+        );
+        worst = worst.max(compare(
+            &format!("moved φ={phi} shift={shift:?}"),
+            t1,
+            t2,
+            &to,
+        ));
         n += 1;
     }
-    report("negative coordinates / 1e3 translations / rotations", worst, n);
+    report(
+        "negative coordinates / 1e3 translations / rotations",
+        worst,
+        n,
+    );
+}
+
+// ---------------------------------------------------------------------------
+// 3. The library's own generators, near-tolerance distances, ties, split pairs
+// ---------------------------------------------------------------------------
+
+#[test]
+fn library_generators() {
+    use mrvis::Aabb;
+    use mrvis::scene::generate::{
+        CanopyParams, DensityProfile, PaperParams, PeriodicParams, canopy, paper, periodic,
+    };
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    // Clumped canopies whose box straddles the hull of tilted, non-parallel pairs.
+    let cfgs = [
+        (seg(-0.5, 0.0, 0.5, 0.0), seg(-0.5, 2.0, 0.5, 2.0)),
+        (seg(-0.6, -0.1, 0.4, 0.2), seg(0.7, 2.1, -0.3, 1.8)),
+        (seg(-0.5, 0.0, 0.5, 0.0), seg(-0.5, 0.0, -0.5, 2.0)),
+    ];
+    for (k, &(s1, s2)) in cfgs.iter().enumerate() {
+        for seed in 1..=2u64 {
+            let sc = canopy(&CanopyParams {
+                seed: seed + 10 * k as u64,
+                count: 60,
+                region: Aabb::new(DVec2::new(-0.7, 0.1), DVec2::new(0.7, 1.9)),
+                leaf_length: 0.15,
+                length_jitter: 0.5,
+                orientation: 0.3,
+                orientation_spread: PI,
+                profile: DensityProfile::Clumped {
+                    clumps: 3,
+                    spread: 0.08,
+                },
+            })
+            .unwrap();
+            worst = worst.max(compare(
+                &format!("generated canopy pair {k} seed {seed}"),
+                s1,
+                s2,
+                &sc.occluders,
+            ));
+            n += 1;
+        }
+    }
+    // The paper's setup (fewer leaves so the O(n²)-break reference stays quick).
+    for seed in 1..=2 {
+        let p = paper(&PaperParams {
+            seed,
+            leaves: 70,
+            leaf_length: 0.1,
+        })
+        .unwrap();
+        worst = worst.max(compare(
+            &format!("paper seed {seed}"),
+            p.s1,
+            p.s2,
+            &p.scene.occluders,
+        ));
+        n += 1;
+    }
+    // Fig. 2 grilles between two vertical segments (beam along x), aligned,
+    // staggered (F ≈ 0) and tilted; slats exactly parallel to S1/S2 at tilt 0.
+    let (s1, s2) = (seg(0.0, 0.0, 0.0, 1.0), seg(1.0, 0.0, 1.0, 1.0));
+    for &(phase, tilt, duty) in &[
+        (0.0, 0.0, 0.5),
+        (0.5, 0.0, 0.5),
+        (0.25, 0.4, 0.6),
+        (0.5, PI / 2.0, 0.5),
+        (0.1, 0.0, 1.0),
+    ] {
+        let sc = periodic(&PeriodicParams {
+            slats: 10,
+            period: 0.1,
+            duty,
+            columns: [0.4, 0.6],
+            y0: 0.0,
+            phase,
+            tilt,
+        })
+        .unwrap();
+        worst = worst.max(compare(
+            &format!("periodic phase {phase} tilt {tilt} duty {duty}"),
+            s1,
+            s2,
+            &sc.occluders,
+        ));
+        n += 1;
+    }
+    report("library generators (canopy, paper, periodic)", worst, n);
+}
+
+/// The library treats occluders within 1e-12 × scale of S1's line as lying on
+/// it; above that they block. This ladder checks distances from 1e-6 down to
+/// 1e-10 (well above the library tolerance and the reference's 1e-13).
+#[test]
+fn occluders_near_s1_distance_ladder() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(-1.0, -1.0, 1.0, -1.0), seg(-1.0, 1.0, 1.0, 1.0));
+    for &eps in &[1e-6, 1e-8, 1e-9, 1e-10] {
+        let occ = [
+            seg(-0.5, -1.0 + eps, 0.5, -1.0 + eps),
+            seg(0.6, -1.0 + eps, 0.8, 1.0 - eps),
+        ];
+        worst = worst.max(compare(&format!("parallel to S1 at {eps}"), s1, s2, &occ));
+        let occ = [seg(-0.5, 1.0 - eps, 0.5, 1.0 - eps)];
+        worst = worst.max(compare(&format!("parallel to S2 at {eps}"), s1, s2, &occ));
+        // Same, shifted by 1e3 (the distance is still resolved: ulp(1e3) ≈ 1e-13).
+        let sh = DVec2::new(-1e3, 1e3);
+        let occ = [transform(seg(-0.5, -1.0 + eps, 0.5, -1.0 + eps), 0.0, sh)];
+        worst = worst.max(compare(
+            &format!("parallel to S1 at {eps}, shifted"),
+            transform(s1, 0.0, sh),
+            transform(s2, 0.0, sh),
+            &occ,
+        ));
+        n += 3;
+    }
+    report("near-S1/S2 distance ladder", worst, n);
+}
+
+#[test]
+fn lattice_ties_and_special_lines() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(0.0, 0.0, 4.0, 0.0), seg(0.0, 4.0, 4.0, 4.0));
+    // Integer lattice of unit slats: many collinear triples of end points.
+    let mut occ = Vec::new();
+    for i in 0..4 {
+        for j in 1..4 {
+            let (x, y) = (i as f64, j as f64);
+            occ.push(if (i + j) % 2 == 0 {
+                seg(x, y, x + 0.5, y)
+            } else {
+                seg(x + 0.5, y, x + 0.5, y + 0.5)
+            });
+        }
+    }
+    worst = worst.max(compare("lattice", s1, s2, &occ));
+    // 45° slats on the lattice, end points on the diagonals of S1/S2's ends.
+    let occ: Vec<Segment> = (0..5)
+        .map(|i| seg(i as f64 * 0.8, 1.0, i as f64 * 0.8 + 0.5, 1.5))
+        .collect();
+    worst = worst.max(compare("lattice 45°", s1, s2, &occ));
+    // Occluders along the side strings (hull boundary: null set) and along a
+    // diagonal (crossed string: blocks).
+    let occ = [seg(0.0, 0.0, 0.0, 4.0), seg(4.0, 1.0, 4.0, 3.0)];
+    worst = worst.max(compare("along side strings", s1, s2, &occ));
+    let occ = [seg(1.0, 1.0, 3.0, 3.0)];
+    worst = worst.max(compare("along a diagonal", s1, s2, &occ));
+    // Collinear with S1 but beyond its ends; through S1's end points.
+    let occ = [
+        seg(-2.0, 0.0, -0.5, 0.0),
+        seg(4.5, 0.0, 6.0, 0.0),
+        seg(0.0, 0.0, 1.0, 2.0),
+        seg(4.0, 0.0, 2.0, 4.0),
+    ];
+    worst = worst.max(compare("collinear beyond / through ends", s1, s2, &occ));
+    // Perpendicular plates sharing a corner, occluders through the corner.
+    let (p1, p2) = (seg(0.0, 0.0, 2.0, 0.0), seg(0.0, 0.0, 0.0, 1.5));
+    let occ = [
+        seg(-0.5, -0.5, 0.5, 0.5),
+        seg(0.3, 0.3, 1.0, 0.2),
+        seg(0.0, 0.0, 0.8, 0.9),
+    ];
+    worst = worst.max(compare("corner occluders", p1, p2, &occ));
+    n += 6;
+    report("lattice ties and special lines", worst, n);
+}
+
+#[test]
+fn split_pairs_with_occluders_across_the_split() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let mut rng = Rng::new(555);
+    let cfgs = [
+        // line(S2) cuts S1: T-junction and an S2 end inside the triangle.
+        (seg(0.0, 0.0, 4.0, 0.0), seg(1.0, 1.0, 2.0, 0.2)),
+        (seg(-2.0, 0.0, 2.0, 0.0), seg(0.0, 0.0, 0.5, 3.0)),
+        // line(S1) cuts S2 (S1 is the short one).
+        (seg(1.0, 1.0, 2.0, 0.2), seg(0.0, 0.0, 4.0, 0.0)),
+    ];
+    for (k, &(s1, s2)) in cfgs.iter().enumerate() {
+        let lo = s1.a.min(s1.b).min(s2.a).min(s2.b);
+        let hi = s1.a.max(s1.b).max(s2.a).max(s2.b);
+        for _ in 0..2 {
+            let occ: Vec<Segment> = (0..20)
+                .map(|_| {
+                    leaf(
+                        DVec2::new(rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y)),
+                        rng.uniform(0.0, PI),
+                        rng.uniform(0.1, 0.8),
+                    )
+                })
+                .collect();
+            worst = worst.max(compare(&format!("split pair {k}"), s1, s2, &occ));
+            n += 1;
+        }
+        worst = worst.max(compare(&format!("split pair {k} unoccluded"), s1, s2, &[]));
+        n += 1;
+    }
+    report("split (non-convex-position) pairs", worst, n);
+}
+
+#[test]
+fn cli_exact_json_matches_reference() {
+    let (s1, s2) = (seg(-1.0, 0.0, -1.0, 2.0), seg(-3.5, 2.5, -4.0, -0.5));
+    let mut rng = Rng::new(99);
+    let occ = clumped_canopy(&mut rng, s1, s2, 25, 2, 0.4, 0.2);
+    let mut text = String::from("# review: independent reference check\n");
+    for o in &occ {
+        // `{:?}` prints the shortest representation that round-trips exactly.
+        text.push_str(&format!(
+            "{:?} {:?} {:?} {:?}\n",
+            o.a.x, o.a.y, o.b.x, o.b.y
+        ));
+    }
+    let dir = std::env::temp_dir().join(format!("mrvis-review-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("scene.txt");
+    std::fs::write(&file, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mrvis"))
+        .args(["exact", "--scene"])
+        .arg(&file)
+        .args(["--s1", "-1,0,-1,2", "--s2", "-3.5,2.5,-4,-0.5", "--json"])
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        out.status.success(),
+        "mrvis exact failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = v["form_factor"].as_f64().unwrap();
+    let r = reference(s1, s2, &occ).form_factor;
+    let f0 = v["unoccluded"].as_f64().unwrap();
+    eprintln!(
+        "[cli] form_factor {f:.15} reference {r:.15} |Δ| = {:.3e}; unoccluded {f0:.15}",
+        (f - r).abs()
+    );
+    assert!((f - r).abs() <= AGREE, "CLI F {f} vs reference {r}");
+    assert!((f0 - crossed_strings(s1, s2)).abs() <= AGREE);
+    assert!(
+        f > 0.0 && f < f0,
+        "the scene should block some but not all light: F {f}, F0 {f0}"
+    );
 }

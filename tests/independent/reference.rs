@@ -24,6 +24,9 @@
 //! (between those angles the integrand is `a cos θ + b sin θ`); adaptivity
 //! guards against any break this list misses.
 
+// QUADPACK publishes the Gauss–Kronrod constants to 33 digits; they are kept verbatim.
+#![allow(clippy::excessive_precision)]
+
 use mrvis::{DVec2, Segment};
 use std::f64::consts::PI;
 
@@ -77,7 +80,13 @@ pub fn gk15(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
 
 /// Adaptive Gauss–Kronrod on `[a, b]` to absolute tolerance `tol`; returns
 /// (integral, summed error estimate).
-pub fn adaptive(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64, depth: u32) -> (f64, f64) {
+pub fn adaptive(
+    f: &mut impl FnMut(f64) -> f64,
+    a: f64,
+    b: f64,
+    tol: f64,
+    depth: u32,
+) -> (f64, f64) {
     let (k, e) = gk15(f, a, b);
     if e <= tol || depth == 0 || b - a <= 1e-14 {
         return (k, e);
@@ -154,7 +163,9 @@ pub struct Reference {
     s2: Seg,
     occ: Vec<Seg>,
     /// Tolerance on the along-line distances `d1`, `d2` (below it an occluder
-    /// counts as lying on S1 or S2).
+    /// counts as lying on S1 or S2): 1e-15 × scale only absorbs the rounding
+    /// noise of `d` for an occluder lying exactly on S1/S2; for any other
+    /// occluder it moves a blocked-interval end by O(tol), i.e. F by ~1e-15.
     tol: f64,
     scratch: Vec<(f64, f64)>,
 }
@@ -187,7 +198,7 @@ impl Reference {
             s1: m(&s1),
             s2: m(&s2),
             occ: occluders.iter().filter(|o| o.a != o.b).map(m).collect(),
-            tol: 1e-13 * scale,
+            tol: 1e-15 * scale,
             scratch: Vec::new(),
         }
     }
