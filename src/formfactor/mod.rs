@@ -1,1 +1,5 @@
 //! Form factors between two segments through occluders (DESIGN.md §2.2, §2.4–2.9).
+pub mod bound;
+pub mod bound_correlation;
+pub mod bound_paper;
+pub mod bound_product;
