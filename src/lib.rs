@@ -8,6 +8,7 @@ pub mod geometry;
 pub mod hierarchy;
 pub mod report;
 pub mod scene;
+pub mod stored;
 pub mod visibility;
 
 pub use error::MrvisError;

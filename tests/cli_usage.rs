@@ -21,9 +21,16 @@ fn help_lists_the_commands_and_exits_zero() {
 
 #[test]
 fn no_command_or_an_unknown_one_is_a_usage_error() {
-    for args in [&[][..], &["frobnicate"][..], &["demo", "--no-such-flag"][..]] {
+    for args in [
+        &[][..],
+        &["frobnicate"][..],
+        &["demo", "--no-such-flag"][..],
+    ] {
         let out = mrvis(args);
         assert_eq!(out.status.code(), Some(2), "args {args:?}");
-        assert!(!out.stderr.is_empty(), "a usage message is printed for {args:?}");
+        assert!(
+            !out.stderr.is_empty(),
+            "a usage message is printed for {args:?}"
+        );
     }
 }

@@ -8,4 +8,6 @@ pub mod bound;
 pub mod bound_correlation;
 pub mod bound_paper;
 pub mod bound_product;
+pub mod hform;
 pub mod query;
+pub mod recursive;

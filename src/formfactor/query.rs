@@ -1,0 +1,242 @@
+//! Per-query geometry for the evaluator: the beam's direction set `Θ` cut into
+//! pieces at cell edges, and exact per-piece integrals of `|W ∩ P_C|` and
+//! `|W ∩ P_1 ∩ P_2|` (DESIGN.md §2.4, §2.8) through the exact integrator
+//! ([`crate::formfactor::integrate`]).
+
+use mrvis_storage::{ArcWindow, Circle};
+
+use super::beam::Beam;
+use super::bound::{PieceGeometry, box_projection_integral};
+use super::integrate;
+use crate::{Aabb, DVec2, MrvisError};
+
+/// The pieces of `Θ` for one query: `Θ = [start, end]` (a real arc, possibly
+/// beyond π, see [`Beam::theta_range`]) cut at every cell edge `kπ/N` inside
+/// it, so each piece lies in one cell.
+#[derive(Clone, Debug)]
+pub struct Pieces {
+    /// The arc `Θ`.
+    pub theta: ArcWindow,
+    /// Piece boundaries, increasing: `edges[0] = start`, last = `end`.
+    pub edges: Vec<f64>,
+    /// The cell edges strictly inside `Θ` (the integrator's extra breaks).
+    pub interior: Vec<f64>,
+}
+
+impl Pieces {
+    /// Cuts `theta` at the cell edges of `domain`.
+    #[must_use]
+    pub fn new(theta: ArcWindow, domain: &Circle) -> Self {
+        let w = domain.cell_width();
+        let mut interior = Vec::new();
+        let mut k = (theta.start / w).floor() + 1.0;
+        loop {
+            let e = k * w;
+            if e >= theta.end {
+                break;
+            }
+            if e > theta.start {
+                interior.push(e);
+            }
+            k += 1.0;
+        }
+        let mut edges = Vec::with_capacity(interior.len() + 2);
+        edges.push(theta.start);
+        edges.extend_from_slice(&interior);
+        edges.push(theta.end);
+        Self {
+            theta,
+            edges,
+            interior,
+        }
+    }
+
+    /// Number of pieces.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.edges.len() - 1
+    }
+
+    /// Whether there are no pieces (never: `Θ` has at least one).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.edges.len() < 2
+    }
+
+    /// The piece that contains `theta` (clamped to the ends).
+    #[must_use]
+    pub fn piece_of(&self, theta: f64) -> usize {
+        let i = self.edges.partition_point(|&e| e <= theta);
+        i.clamp(1, self.len()) - 1
+    }
+
+    /// The middle angle of piece `i`.
+    #[must_use]
+    pub fn middle(&self, i: usize) -> f64 {
+        0.5 * (self.edges[i] + self.edges[i + 1])
+    }
+
+    /// Exact `∫_π |W ∩ P|` for every piece `π`, with `∫_π |P|` in closed form
+    /// (DESIGN.md §2.4 coverage, per piece).
+    ///
+    /// # Errors
+    /// Propagates the integrator's parameter errors (non-finite box).
+    pub fn cluster_geometry(
+        &self,
+        beam: &Beam,
+        bbox: &Aabb,
+    ) -> Result<Vec<PieceGeometry>, MrvisError> {
+        let (s1, s2) = (beam.s1(), beam.s2());
+        let c = bbox.corners();
+        let pts = [s1.a, s1.b, s2.a, s2.b, c[0], c[1], c[2], c[3]];
+        let mut inside = vec![0.0; self.len()];
+        self.integrate_binned(&pts, &mut inside, |proj, w| {
+            let (wl, wh) = window_ends(proj);
+            let (pl, ph) = range_ends(&proj[4..8], 4);
+            let lo = if proj[wl] >= proj[pl] { wl } else { pl };
+            let hi = if proj[wh] <= proj[ph] { wh } else { ph };
+            if proj[hi] > proj[lo] {
+                w[hi] += 1.0;
+                w[lo] -= 1.0;
+            }
+        })?;
+        let e = bbox.extent();
+        Ok((0..self.len())
+            .map(|i| PieceGeometry {
+                theta0: self.edges[i],
+                theta1: self.edges[i + 1],
+                beam_in_box: inside[i].max(0.0),
+                box_len: box_projection_integral(e.x, e.y, self.edges[i], self.edges[i + 1]),
+            })
+            .collect())
+    }
+
+    /// Exact `∫_π |W ∩ P1 ∩ P2|` for every piece (DESIGN.md §2.8).
+    ///
+    /// # Errors
+    /// Propagates the integrator's parameter errors.
+    pub fn overlap(&self, beam: &Beam, b1: &Aabb, b2: &Aabb) -> Result<Vec<f64>, MrvisError> {
+        let (s1, s2) = (beam.s1(), beam.s2());
+        let (c, d) = (b1.corners(), b2.corners());
+        let pts = [
+            s1.a, s1.b, s2.a, s2.b, c[0], c[1], c[2], c[3], d[0], d[1], d[2], d[3],
+        ];
+        let mut both = vec![0.0; self.len()];
+        self.integrate_binned(&pts, &mut both, |proj, w| {
+            let (wl, wh) = window_ends(proj);
+            let (al, ah) = range_ends(&proj[4..8], 4);
+            let (bl, bh) = range_ends(&proj[8..12], 8);
+            let lo = [wl, al, bl]
+                .into_iter()
+                .max_by(|&i, &j| proj[i].total_cmp(&proj[j]))
+                .unwrap_or(wl);
+            let hi = [wh, ah, bh]
+                .into_iter()
+                .min_by(|&i, &j| proj[i].total_cmp(&proj[j]))
+                .unwrap_or(wh);
+            if proj[hi] > proj[lo] {
+                w[hi] += 1.0;
+                w[lo] -= 1.0;
+            }
+        })?;
+        Ok(both.into_iter().map(|x| x.max(0.0)).collect())
+    }
+
+    /// Runs the exact integrator over `Θ` with the cell edges as extra breaks,
+    /// and adds each integrator piece's integral into the bin of the query
+    /// piece that holds it.
+    ///
+    /// # Errors
+    /// Propagates the integrator's parameter errors.
+    pub fn integrate_binned(
+        &self,
+        points: &[DVec2],
+        bins: &mut [f64],
+        mut weights: impl FnMut(&[f64], &mut [f64]),
+    ) -> Result<(), MrvisError> {
+        integrate::integrate_pieces(points, self.theta, &self.interior, |piece, proj, w| {
+            weights(proj, w);
+            let combined = points
+                .iter()
+                .zip(w.iter())
+                .fold(DVec2::ZERO, |acc, (p, &wk)| acc + *p * wk);
+            let v = integrate::integrate_projection(combined, piece.start, piece.end);
+            bins[self.piece_of(piece.mid)] += v;
+            w.iter_mut().for_each(|x| *x = 0.0);
+        })?;
+        Ok(())
+    }
+}
+
+/// The indices (among points 0..4 = S1.a, S1.b, S2.a, S2.b) of the ends of
+/// `W = proj S1 ∩ proj S2`.
+#[must_use]
+pub fn window_ends(proj: &[f64]) -> (usize, usize) {
+    let (lo1, hi1) = if proj[0] <= proj[1] { (0, 1) } else { (1, 0) };
+    let (lo2, hi2) = if proj[2] <= proj[3] { (2, 3) } else { (3, 2) };
+    let lo = if proj[lo1] >= proj[lo2] { lo1 } else { lo2 };
+    let hi = if proj[hi1] <= proj[hi2] { hi1 } else { hi2 };
+    (lo, hi)
+}
+
+/// The indices (offset by `base`) of the smallest and largest of `proj`.
+#[must_use]
+pub fn range_ends(proj: &[f64], base: usize) -> (usize, usize) {
+    let (mut lo, mut hi) = (0, 0);
+    for (i, &p) in proj.iter().enumerate() {
+        if p < proj[lo] {
+            lo = i;
+        }
+        if p > proj[hi] {
+            hi = i;
+        }
+    }
+    (base + lo, base + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Segment;
+
+    fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
+        Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))
+    }
+
+    #[test]
+    fn pieces_partition_theta() {
+        let d = Circle::half_turn(16).unwrap();
+        let p = Pieces::new(ArcWindow::new(2.9, 3.6), &d);
+        assert_eq!(p.edges[0], 2.9);
+        assert_eq!(*p.edges.last().unwrap(), 3.6);
+        for w in p.edges.windows(2) {
+            assert!(w[1] > w[0]);
+            assert!(w[1] - w[0] <= d.cell_width() + 1e-15);
+        }
+        for i in 0..p.len() {
+            assert_eq!(p.piece_of(p.middle(i)), i);
+        }
+    }
+
+    #[test]
+    fn box_covering_beam_gives_twice_l1_f0() {
+        let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 1.0, 1.0)).unwrap();
+        let d = Circle::half_turn(64).unwrap();
+        let p = Pieces::new(beam.theta_range().unwrap(), &d);
+        // A box containing the hull: W ⊆ P for every θ.
+        let big = Aabb::new(DVec2::new(-1.0, -1.0), DVec2::new(2.0, 2.0));
+        let g = p.cluster_geometry(&beam, &big).unwrap();
+        let total: f64 = g.iter().map(|x| x.beam_in_box).sum();
+        assert!((total - 2.0 * beam.length1() * beam.unoccluded()).abs() < 1e-13);
+        // Overlap of the box with itself is its coverage.
+        let o = p.overlap(&beam, &big, &big).unwrap();
+        let tot2: f64 = o.iter().sum();
+        assert!((tot2 - total).abs() < 1e-13);
+        // A small inner box is wholly in the beam for near-vertical lines only.
+        let small = Aabb::new(DVec2::new(0.4, 0.4), DVec2::new(0.6, 0.6));
+        let g = p.cluster_geometry(&beam, &small).unwrap();
+        for x in &g {
+            assert!(x.beam_in_box <= x.box_len + 1e-15);
+        }
+    }
+}

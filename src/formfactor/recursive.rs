@@ -1,0 +1,481 @@
+//! RFormFactor: the error-driven evaluation of Soler & Sillion §6
+//! (DESIGN.md §2.9) over a [`StoredHierarchy`], generic over the storage
+//! backend.
+//!
+//! # Algorithm
+//!
+//! `rff(C, ε)` returns `(F̂_C, e_C)` with `|F̂_C − F_C| ≤ e_C ≤ ε`, where `F_C`
+//! is the form factor with only `C`'s occluders (clipped to the hull):
+//!
+//! 1. `box(C)` outside the hull: `F_C = F0` exactly, error 0.
+//! 2. `box(C)` inside the hull and `BVE(C) ≤ ε`: the estimate of the chosen
+//!    bound form ([`BoundForm::Tight`]: [`super::bound`], [`BoundForm::Paper`]:
+//!    [`super::bound_paper`]).
+//! 3. A leaf (inside, BVE too large, or straddling the hull): exact, with the
+//!    exact reference's sweep on the leaf's occluders clipped to the hull.
+//! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
+//!    correlation bound fits, `ε̂12/2 ≤ share·ε` ([`super::bound_correlation`]):
+//!    recombine `F̂ = F̂1 + F̂2 − F0 + ε̂12/2`. The budget left,
+//!    `ε − ε̂12/2`, is shared greedily (paper §6): the child with the smaller
+//!    bound goes first with a share proportional to its bound, and the error
+//!    it actually used is taken back, the rest going to the second child.
+//! 5. Otherwise HFormFactor ([`super::hform`]), whose bound is proven and
+//!    always fits (it refines down to exact leaves if it must).
+//!
+//! The errors add up: `e_C = e_1 + e_2 + ε̂12/2 ≤ ε`. Every bound is proven
+//! (derivations in the bound modules); what is not interval arithmetic is
+//! floating-point rounding, which is covered by a documented allowance
+//! ([`ROUNDING_PER_TERM`]) added to the reported bound.
+//!
+//! # Pairs the beam does not support directly
+//!
+//! Pairs that [`Beam::new`] rejects because one segment is cut by the
+//! supporting line of the other are split exactly ([`split_pair`]); the
+//! sub-pairs are evaluated with the same ε and combined with the weights
+//! `L1'/L1` (which sum to 1, so the combined bound is still ≤ ε).
+
+use std::time::{Duration, Instant};
+
+use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use super::beam::{Beam, BoxPlacement, split_pair};
+use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
+use super::bound_correlation::correlation_piece;
+use super::bound_paper::{
+    PaperInputs, excess_on_piece, half_width, paper_form, r1_fallback, r1_level,
+};
+use super::exact::visible_measure;
+use super::hform;
+use super::query::Pieces;
+use crate::stored::{StoredHierarchy, StoredNode};
+use crate::{MrvisError, Segment};
+
+/// Floating-point allowance per arithmetic term, relative to `F0`: the
+/// reported bound adds `ROUNDING_PER_TERM · F0 · terms`, `terms` counting the
+/// pieces and sweep events summed. About 16 ulps per term, far above the
+/// rounding of a compensated sum of exactly integrated pieces.
+pub const ROUNDING_PER_TERM: f64 = 16.0 * f64::EPSILON;
+
+/// Which bound decides whether a cluster may be replaced by its `τ̄`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BoundForm {
+    /// Ours (DESIGN.md §2.6): discrepancy `D`, `√m·R2`, per-cell `τ̄`, any coverage.
+    #[default]
+    Tight,
+    /// The paper's (§8.1, DESIGN.md §2.5): `R1 + R2` at `θ*`, with our constants.
+    Paper,
+}
+
+impl std::str::FromStr for BoundForm {
+    type Err = MrvisError;
+    fn from_str(s: &str) -> Result<Self, MrvisError> {
+        match s {
+            "tight" => Ok(Self::Tight),
+            "paper" => Ok(Self::Paper),
+            _ => Err(MrvisError::BadParameter {
+                name: "bound",
+                reason: format!("expected `tight` or `paper`, found `{s}`"),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for BoundForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Tight => "tight",
+            Self::Paper => "paper",
+        })
+    }
+}
+
+/// Parameters of [`evaluate`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalParams {
+    /// The requested absolute error bound ε > 0 on the form factor.
+    pub eps: f64,
+    /// The bound form of the BVE test.
+    pub bound: BoundForm,
+    /// Recombine only when `ε̂12/2 ≤ recombine_share · ε` (in `(0, 1)`;
+    /// default 0.5), so that the children keep a useful share of the budget.
+    pub recombine_share: f64,
+}
+
+impl EvalParams {
+    /// Parameters with the given ε and bound form, other fields at their defaults.
+    #[must_use]
+    pub fn new(eps: f64, bound: BoundForm) -> Self {
+        Self {
+            eps,
+            bound,
+            recombine_share: 0.5,
+        }
+    }
+}
+
+/// Counters of one evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalStats {
+    /// Clusters whose bounds were computed (BVE tests, recombination children, H cuts).
+    pub clusters_visited: u64,
+    /// Recombinations performed (paper §5).
+    pub recombinations: u64,
+    /// HFormFactor calls.
+    pub h_calls: u64,
+    /// HFormFactor calls that ended in an exact sweep of the cluster's occluders.
+    pub h_exact: u64,
+    /// Leaves evaluated exactly.
+    pub exact_leaves: u64,
+    /// Clusters accepted by the BVE test.
+    pub accepted: u64,
+    /// With the paper form: accepted clusters that do not cover the beam
+    /// (`W ⊄ P` somewhere on Θ), where the generalised paper form of
+    /// [`super::bound_paper`] was used (it stays valid; see its docs).
+    pub paper_partial_coverage: u64,
+    /// Wall-clock time of the evaluation.
+    #[serde(with = "duration_micros")]
+    pub elapsed: Duration,
+}
+
+mod duration_micros {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::time::Duration;
+    pub fn serialize<S: Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(d.as_micros() as u64)
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+        Ok(Duration::from_micros(u64::deserialize(d)?))
+    }
+}
+
+/// The result of [`evaluate`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalResult {
+    /// The estimate `F̂` of the two-sided form factor.
+    pub form_factor: f64,
+    /// A bound of `|F̂ − F|` (proven, plus the rounding allowance).
+    pub bound: f64,
+    /// `F0`, the unoccluded form factor.
+    pub unoccluded: f64,
+    /// Whether `bound` is a proof (always true in this evaluator: every mode
+    /// it uses is certified; false would mark an estimate).
+    pub certified: bool,
+    /// Counters.
+    pub stats: EvalStats,
+}
+
+/// What the evaluator knows about one node in one query.
+pub(crate) struct NodeData {
+    pub id: u32,
+    pub placement: BoxPlacement,
+    pub leaf: bool,
+    /// Per-piece geometry (all pieces of Θ).
+    pub geom: Vec<PieceGeometry>,
+    /// Per-piece stored values, `None` where the box misses the beam.
+    pub vals: Vec<Option<PieceValues>>,
+    /// The estimate and bound of the chosen form (meaningful when inside).
+    pub bound: ClusterBound,
+    /// Whether the box covers the beam (`W ⊆ P` on Θ).
+    pub covers: bool,
+}
+
+/// The evaluation context of one supported pair.
+pub(crate) struct Ctx<'a, F> {
+    pub stored: &'a StoredHierarchy<F>,
+    pub beam: Beam,
+    pub pieces: Pieces,
+    pub params: EvalParams,
+    pub stats: EvalStats,
+    pub f0: f64,
+    pub scale: f64,
+    /// Terms summed, for the rounding allowance.
+    pub terms: u64,
+}
+
+/// The error-bounded form factor from `s1` to `s2` through the stored
+/// hierarchy (module docs). Contract: `|form_factor − F| ≤ bound`, and
+/// `bound ≤ ε` unless ε is below the rounding allowance.
+///
+/// # Errors
+/// - [`MrvisError::BadParameter`] if `eps` is not finite and positive or
+///   `recombine_share` is not in `(0, 1)`;
+/// - [`MrvisError::BadGeometry`] / [`MrvisError::Unsupported`] for pairs the
+///   beam rejects even after splitting (degenerate, crossing, overlapping);
+/// - [`MrvisError::Storage`] if a lazily loaded frame is damaged.
+pub fn evaluate<F>(
+    stored: &StoredHierarchy<F>,
+    s1: Segment,
+    s2: Segment,
+    params: &EvalParams,
+) -> Result<EvalResult, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let start = Instant::now();
+    if !(params.eps.is_finite() && params.eps > 0.0) {
+        return Err(MrvisError::BadParameter {
+            name: "eps",
+            reason: format!("must be finite and positive, found {}", params.eps),
+        });
+    }
+    if !(params.recombine_share > 0.0 && params.recombine_share < 1.0) {
+        return Err(MrvisError::BadParameter {
+            name: "recombine_share",
+            reason: format!("must be in (0, 1), found {}", params.recombine_share),
+        });
+    }
+    let l1 = s1.length();
+    let mut out = EvalResult {
+        form_factor: 0.0,
+        bound: 0.0,
+        unoccluded: 0.0,
+        certified: true,
+        stats: EvalStats::default(),
+    };
+    for (p1, p2) in split_pair(s1, s2)? {
+        let beam = Beam::new(p1, p2)?;
+        let w = beam.length1() / l1;
+        let f0 = beam.unoccluded();
+        let Some(theta) = beam.theta_range() else {
+            // Collinear: a null set of lines, F = F0 = 0.
+            continue;
+        };
+        let mut ctx = Ctx {
+            stored,
+            pieces: Pieces::new(theta, stored.domain()),
+            scale: 1.0 / (2.0 * beam.length1()),
+            beam,
+            params: *params,
+            stats: EvalStats::default(),
+            f0,
+            terms: 0,
+        };
+        let (f, e) = ctx.rff(stored.root(), params.eps, None)?;
+        let allowance = ROUNDING_PER_TERM * f0.max(f64::MIN_POSITIVE) * (ctx.terms + 16) as f64;
+        // Sub-pair results combine with weights L1'/L1 (beam.rs split_pair).
+        out.form_factor += w * f;
+        out.bound += w * (e + allowance);
+        out.unoccluded += w * f0;
+        let s = &mut out.stats;
+        s.clusters_visited += ctx.stats.clusters_visited;
+        s.recombinations += ctx.stats.recombinations;
+        s.h_calls += ctx.stats.h_calls;
+        s.h_exact += ctx.stats.h_exact;
+        s.exact_leaves += ctx.stats.exact_leaves;
+        s.accepted += ctx.stats.accepted;
+        s.paper_partial_coverage += ctx.stats.paper_partial_coverage;
+    }
+    out.stats.elapsed = start.elapsed();
+    Ok(out)
+}
+
+impl<F> Ctx<'_, F>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    /// Computes the per-query data of node `id` (geometry, stored values, bound).
+    pub(crate) fn node_data(&mut self, id: u32) -> Result<NodeData, MrvisError> {
+        self.stats.clusters_visited += 1;
+        let stored = self.stored;
+        let node = stored.node(id)?;
+        let placement = self.beam.classify(&node.bbox);
+        let leaf = node.is_leaf();
+        if placement == BoxPlacement::Outside {
+            return Ok(NodeData {
+                id,
+                placement,
+                leaf,
+                geom: Vec::new(),
+                vals: Vec::new(),
+                bound: ClusterBound {
+                    estimate: self.f0,
+                    error: 0.0,
+                    coverage: 0.0,
+                },
+                covers: false,
+            });
+        }
+        let geom = self.pieces.cluster_geometry(&self.beam, &node.bbox)?;
+        let fs = &node.functions;
+        let vals: Vec<Option<PieceValues>> = geom
+            .iter()
+            .map(|g| {
+                (g.beam_in_box > 0.0).then(|| {
+                    PieceValues::at(&fs.transmittance, &fs.r2, &fs.discrepancy, g.middle())
+                })
+            })
+            .collect();
+        self.terms += geom.len() as u64;
+        let total_in: f64 = geom.iter().map(|g| g.beam_in_box).sum();
+        let window_total = 2.0 * self.beam.length1() * self.f0;
+        // W ⊆ P on Θ iff ∫|W∩P| = ∫|W| (up to rounding).
+        let covers = total_in >= window_total * (1.0 - 1e-9);
+        let bound = match self.params.bound {
+            BoundForm::Tight => {
+                let pairs: Vec<(PieceGeometry, PieceValues)> = geom
+                    .iter()
+                    .zip(&vals)
+                    .filter_map(|(g, v)| v.map(|v| (*g, v)))
+                    .collect();
+                tight_form(self.f0, self.beam.length1(), &pairs)
+            }
+            BoundForm::Paper => self.paper_bound(node, &geom, total_in),
+        };
+        Ok(NodeData {
+            id,
+            placement,
+            leaf,
+            geom,
+            vals,
+            bound,
+            covers,
+        })
+    }
+
+    /// The paper form for one node (DESIGN.md §2.5; [`super::bound_paper`]).
+    fn paper_bound(
+        &self,
+        node: &StoredNode<F>,
+        geom: &[PieceGeometry],
+        total_in: f64,
+    ) -> ClusterBound {
+        let theta = self.pieces.theta;
+        let star = 0.5 * (theta.start + theta.end);
+        let delta = 0.5 * (theta.end - theta.start);
+        let fs = &node.functions;
+        let e = node.bbox.extent();
+        let r_star = half_width(e.x, e.y, star);
+        let tau_lo = fs.transmittance.lower(star).clamp(0.0, 1.0);
+        let tau_hi = fs.transmittance.upper(star).clamp(tau_lo, 1.0);
+        let r2 = fs.r2.upper(star).max(0.0);
+        let r1 = match r1_level(&self.stored.meta().r1_deltas, delta) {
+            Some(j) => fs.r1[j].upper(star).max(0.0),
+            None => r1_fallback(
+                fs.transmittance
+                    .min_over(ArcWindow::new(theta.start, theta.end)),
+                e.x.hypot(e.y),
+                tau_lo,
+                2.0 * r_star,
+            ),
+        };
+        let r1 = if r1.is_nan() { f64::INFINITY } else { r1 };
+        let excess: f64 = geom
+            .iter()
+            .map(|g| excess_on_piece(e.x, e.y, g.theta0, g.theta1, g.beam_in_box, r_star))
+            .sum();
+        paper_form(
+            self.f0,
+            self.beam.length1(),
+            &PaperInputs {
+                theta_width: theta.end - theta.start,
+                beam_in_box: total_in,
+                excess,
+                tau_lo,
+                tau_hi,
+                r2: if r2.is_nan() { f64::INFINITY } else { r2 },
+                r1,
+            },
+        )
+    }
+
+    /// The exact `F_C` of a leaf: the exact sweep on its occluders clipped
+    /// to the hull (DESIGN.md §2.2 reference evaluator).
+    pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
+        let clipped: Vec<Segment> = occluders.iter().filter_map(|o| self.beam.clip(o)).collect();
+        let (measure, events) = visible_measure(&self.beam, &clipped);
+        self.terms += events + 2 * clipped.len() as u64 + 4;
+        measure * self.scale
+    }
+
+    /// RFormFactor (module docs): `(F̂_C, e_C)` with `e_C ≤ eps`.
+    pub(crate) fn rff(
+        &mut self,
+        id: u32,
+        eps: f64,
+        data: Option<NodeData>,
+    ) -> Result<(f64, f64), MrvisError> {
+        let data = match data {
+            Some(d) => d,
+            None => self.node_data(id)?,
+        };
+        match data.placement {
+            BoxPlacement::Outside => return Ok((self.f0, 0.0)),
+            BoxPlacement::Inside if data.bound.error <= eps => {
+                self.stats.accepted += 1;
+                if self.params.bound == BoundForm::Paper && !data.covers {
+                    self.stats.paper_partial_coverage += 1;
+                }
+                return Ok((data.bound.estimate, data.bound.error));
+            }
+            _ => {}
+        }
+        let stored = self.stored;
+        let node = stored.node(id)?;
+        let Some([a, b]) = node.children else {
+            self.stats.exact_leaves += 1;
+            let f = self.exact_occluders(&node.occluders);
+            return Ok((f, 0.0));
+        };
+        let da = self.node_data(a)?;
+        let db = self.node_data(b)?;
+        let eps12 = self.correlation(&da, &db)?;
+        if 0.5 * eps12 <= self.params.recombine_share * eps {
+            self.stats.recombinations += 1;
+            let rest = eps - 0.5 * eps12;
+            let weight = |d: &NodeData| match d.placement {
+                BoxPlacement::Outside => 0.0,
+                BoxPlacement::Inside => d.bound.error.min(d.bound.coverage),
+                BoxPlacement::Straddling => d.bound.coverage,
+            };
+            let (first, second) = if weight(&da) <= weight(&db) {
+                (da, db)
+            } else {
+                (db, da)
+            };
+            let w1 = weight(&first);
+            // Paper §6 greedy: the smaller first, with up to half of the rest
+            // (enough to accept it outright when its bound fits), then take
+            // back what it used and give the remainder to the second.
+            let share = if w1 > 0.0 {
+                w1.min(0.5 * rest)
+            } else {
+                0.5 * rest
+            };
+            let (id1, id2) = (first.id, second.id);
+            let (f1, e1) = self.rff(id1, share.max(f64::MIN_POSITIVE), Some(first))?;
+            let (f2, e2) = self.rff(id2, (rest - e1).max(f64::MIN_POSITIVE), Some(second))?;
+            // DESIGN.md §2.8: F = F1 + F2 − F0 + ε12, ε12 ∈ [0, ε̂12].
+            return Ok((f1 + f2 - self.f0 + 0.5 * eps12, e1 + e2 + 0.5 * eps12));
+        }
+        self.stats.h_calls += 1;
+        hform::h_form_factor(self, id, eps, [da, db])
+    }
+
+    /// `ε̂12` of two siblings (DESIGN.md §2.8), divided by `2 L1`.
+    pub(crate) fn correlation(&mut self, a: &NodeData, b: &NodeData) -> Result<f64, MrvisError> {
+        if a.placement == BoxPlacement::Outside || b.placement == BoxPlacement::Outside {
+            return Ok(0.0);
+        }
+        let any = a
+            .vals
+            .iter()
+            .zip(&b.vals)
+            .any(|(x, y)| x.is_some() && y.is_some());
+        if !any {
+            return Ok(0.0);
+        }
+        let stored = self.stored;
+        let (na, nb) = (stored.node(a.id)?, stored.node(b.id)?);
+        let both = self.pieces.overlap(&self.beam, &na.bbox, &nb.bbox)?;
+        self.terms += both.len() as u64;
+        let mut total = 0.0;
+        for (i, &o) in both.iter().enumerate() {
+            if let (Some(va), Some(vb)) = (&a.vals[i], &b.vals[i]) {
+                total += correlation_piece(o, (&a.geom[i], va), (&b.geom[i], vb));
+            }
+        }
+        Ok(total * self.scale)
+    }
+}

@@ -1,0 +1,453 @@
+//! The stored hierarchy: a cluster hierarchy whose directional functions are
+//! held by a storage backend, ready for the evaluator (DESIGN.md §1 stages
+//! 1–3, §2.7).
+//!
+//! [`StoredHierarchy<F>`] is generic over the backend
+//! `F: DirectionalFunction<Domain = Circle>`, so the evaluator is
+//! monomorphised per backend; `F = mrvis_storage::codec::AnyFunction` gives
+//! the run-time choice of the command line, and `F = Enclosure<Circle>` the
+//! exact, uncompressed baseline. Every node keeps its box, its children and
+//! the stored `τ̄`, `R2`, `D` and `R1` ladder; leaves also keep their occluder
+//! segments losslessly (f64), so leaves are evaluated exactly.
+//!
+//! # File layout (through [`mrvis_storage::container`])
+//!
+//! - header `kind` = [`CONTAINER_KIND`], `backend` = the codec's name,
+//!   `params_json` = the [`StoredMeta`] as JSON (cells, R1 ladder, node
+//!   count, frame size, leaf size, codec parameters), counts `nodes`,
+//!   `occluders`, `cells`, `r1_levels`, `frame_nodes`;
+//! - frame `i` holds the [`StoredNode`] records of node ids
+//!   `i·frame_nodes .. (i+1)·frame_nodes` (preorder ids, so a frame is a
+//!   compact piece of a subtree).
+//!
+//! # Lazy loading
+//!
+//! [`StoredHierarchy::load`] reads and checks the header and the frame index
+//! only; a frame is decompressed and decoded the first time a query touches
+//! one of its nodes ([`StoredHierarchy::node`]), and kept. Decoding checks
+//! what the evaluator relies on (record count, child ids after their parent
+//! and inside the hierarchy, every function on the file's cell count), so a
+//! damaged file is an error at the query that reaches it, never a panic or a
+//! wrong answer.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};
+use mrvis_storage::{Circle, DirectionalFunction};
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+
+use crate::{Aabb, MrvisError, Segment};
+
+/// The container `kind` of a stored hierarchy.
+pub const CONTAINER_KIND: &str = "mrvis.stored-hierarchy.v1";
+
+/// Nodes per container frame ("a few dozen": small enough that a query
+/// touching a part of the hierarchy decodes little more than that part).
+pub const DEFAULT_FRAME_NODES: usize = 32;
+
+/// The stored directional functions of one cluster (DESIGN.md §2.3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClusterFunctions<F> {
+    /// `τ̄`, two-sided (lower and upper envelopes both meaningful).
+    pub transmittance: F,
+    /// `R2`, an upper envelope.
+    pub r2: F,
+    /// `D`, the slice discrepancy, an upper envelope.
+    pub discrepancy: F,
+    /// `R1(·; δ_j)` for the ladder `δ_j` of [`StoredMeta::r1_deltas`], upper envelopes.
+    pub r1: Vec<F>,
+}
+
+/// One node of a stored hierarchy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredNode<F> {
+    /// The node's tight box.
+    pub bbox: Aabb,
+    /// Children ids (preorder: both larger than this node's id), `None` for a leaf.
+    pub children: Option<[u32; 2]>,
+    /// Number of occluders under the node.
+    pub occluder_count: u32,
+    /// The occluders of a leaf, exactly; empty for internal nodes.
+    pub occluders: Vec<Segment>,
+    /// The stored functions.
+    pub functions: ClusterFunctions<F>,
+}
+
+impl<F> StoredNode<F> {
+    /// Whether the node is a leaf.
+    #[must_use]
+    pub fn is_leaf(&self) -> bool {
+        self.children.is_none()
+    }
+}
+
+/// What describes a stored hierarchy besides its nodes (stored as the
+/// container header's `params_json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredMeta {
+    /// Cells of the angular domain `Circle::half_turn(cells)`.
+    pub cells: usize,
+    /// The R1 ladder `δ_j` (INTERFACES.md: `δ_j = 2^j π/N`).
+    pub r1_deltas: Vec<f64>,
+    /// Number of nodes (the root is node 0).
+    pub node_count: usize,
+    /// Number of occluders of the scene.
+    pub occluder_count: usize,
+    /// Nodes per frame.
+    pub frame_nodes: usize,
+    /// Leaf size of the hierarchy build.
+    pub leaf_size: usize,
+    /// The backend's name (`dense`, `haar`, `daubechies`, `harmonic`, `exact`).
+    pub backend: String,
+    /// The codec parameters as JSON (free-form, for display and provenance).
+    pub codec_json: String,
+}
+
+/// A cluster hierarchy with stored directional functions (module docs).
+pub struct StoredHierarchy<F> {
+    meta: StoredMeta,
+    domain: Circle,
+    frames: Vec<OnceLock<Vec<StoredNode<F>>>>,
+    reader: Option<ContainerReader>,
+}
+
+impl<F> std::fmt::Debug for StoredHierarchy<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let loaded = self.frames.iter().filter(|s| s.get().is_some()).count();
+        f.debug_struct("StoredHierarchy")
+            .field("meta", &self.meta)
+            .field("frames", &self.frames.len())
+            .field("decoded_frames", &loaded)
+            .finish()
+    }
+}
+
+fn corrupt(reason: String) -> MrvisError {
+    MrvisError::Storage(mrvis_storage::StorageError::Corrupt { offset: 0, reason })
+}
+
+/// Checks one decoded frame of nodes against the hierarchy's shape.
+fn check_frame<F: DirectionalFunction<Domain = Circle>>(
+    meta: &StoredMeta,
+    domain: &Circle,
+    first_id: usize,
+    nodes: &[StoredNode<F>],
+) -> Result<(), MrvisError> {
+    let expected = meta.frame_nodes.min(meta.node_count - first_id);
+    if nodes.len() != expected {
+        return Err(corrupt(format!(
+            "frame of node {first_id}: expected {expected} nodes, found {}",
+            nodes.len()
+        )));
+    }
+    for (k, n) in nodes.iter().enumerate() {
+        let id = first_id + k;
+        if let Some([a, b]) = n.children {
+            let (a, b) = (a as usize, b as usize);
+            if a <= id || b <= id || a >= meta.node_count || b >= meta.node_count || a == b {
+                return Err(corrupt(format!(
+                    "node {id}: children [{a}, {b}] must be distinct ids in ({id}, {})",
+                    meta.node_count
+                )));
+            }
+        } else if n.occluders.is_empty() {
+            return Err(corrupt(format!("leaf {id} has no occluders")));
+        }
+        let fs = &n.functions;
+        let all = [&fs.transmittance, &fs.r2, &fs.discrepancy]
+            .into_iter()
+            .chain(fs.r1.iter());
+        for f in all {
+            if f.domain() != domain {
+                return Err(corrupt(format!(
+                    "node {id}: a function lives on {:?}, the hierarchy on {domain:?}",
+                    f.domain()
+                )));
+            }
+        }
+        if fs.r1.len() != meta.r1_deltas.len() {
+            return Err(corrupt(format!(
+                "node {id}: {} R1 levels, the ladder has {}",
+                fs.r1.len(),
+                meta.r1_deltas.len()
+            )));
+        }
+        let finite = |v: f64| v.is_finite();
+        if !(finite(n.bbox.min.x)
+            && finite(n.bbox.min.y)
+            && finite(n.bbox.max.x)
+            && finite(n.bbox.max.y))
+            || n.bbox.min.x > n.bbox.max.x
+            || n.bbox.min.y > n.bbox.max.y
+        {
+            return Err(corrupt(format!("node {id}: bad box {:?}", n.bbox)));
+        }
+        if n.occluders
+            .iter()
+            .any(|s| !(s.a.is_finite() && s.b.is_finite()))
+        {
+            return Err(corrupt(format!("node {id}: non-finite occluder")));
+        }
+    }
+    Ok(())
+}
+
+impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
+    /// A stored hierarchy held in memory, from its nodes in preorder.
+    ///
+    /// # Errors
+    /// [`MrvisError::BadParameter`] if the nodes are empty, inconsistent with
+    /// `meta` (count, children, cells, R1 levels), or `meta` is invalid.
+    pub fn from_nodes(mut meta: StoredMeta, nodes: Vec<StoredNode<F>>) -> Result<Self, MrvisError> {
+        if nodes.is_empty() {
+            return Err(MrvisError::BadParameter {
+                name: "nodes",
+                reason: "a stored hierarchy needs at least one node".into(),
+            });
+        }
+        meta.node_count = nodes.len();
+        if meta.frame_nodes == 0 {
+            meta.frame_nodes = DEFAULT_FRAME_NODES;
+        }
+        let domain = Circle::half_turn(meta.cells)?;
+        let mut frames = Vec::new();
+        let mut it = nodes.into_iter().peekable();
+        let mut first = 0;
+        while it.peek().is_some() {
+            let chunk: Vec<StoredNode<F>> = it.by_ref().take(meta.frame_nodes).collect();
+            check_frame(&meta, &domain, first, &chunk).map_err(|e| MrvisError::BadParameter {
+                name: "nodes",
+                reason: e.to_string(),
+            })?;
+            first += chunk.len();
+            let slot = OnceLock::new();
+            let _ = slot.set(chunk);
+            frames.push(slot);
+        }
+        Ok(Self {
+            meta,
+            domain,
+            frames,
+            reader: None,
+        })
+    }
+
+    /// The description (cells, ladder, counts, backend).
+    #[must_use]
+    pub fn meta(&self) -> &StoredMeta {
+        &self.meta
+    }
+
+    /// The angular domain of every stored function.
+    #[must_use]
+    pub fn domain(&self) -> &Circle {
+        &self.domain
+    }
+
+    /// The root's id (0).
+    #[must_use]
+    pub fn root(&self) -> u32 {
+        0
+    }
+
+    /// Number of nodes.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.meta.node_count
+    }
+
+    /// Whether there are no nodes (never true for a valid hierarchy).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.meta.node_count == 0
+    }
+
+    /// Number of frames decoded so far (all of them for an in-memory hierarchy).
+    #[must_use]
+    pub fn decoded_frames(&self) -> usize {
+        self.frames.iter().filter(|s| s.get().is_some()).count()
+    }
+
+    /// Number of frames.
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Node `id`, decoding its frame on first use (module docs).
+    ///
+    /// # Errors
+    /// [`MrvisError::BadParameter`] for an id outside the hierarchy;
+    /// [`MrvisError::Storage`] if the frame is damaged.
+    pub fn node(&self, id: u32) -> Result<&StoredNode<F>, MrvisError>
+    where
+        F: DeserializeOwned,
+    {
+        self.node_impl(id, |reader, f| reader.read_frame(f))
+    }
+
+    /// Node `id` of an in-memory hierarchy or of an already decoded frame
+    /// (no decoding bound on `F`).
+    ///
+    /// # Errors
+    /// As [`StoredHierarchy::node`]; a loaded frame not yet decoded is
+    /// [`MrvisError::Unsupported`] here.
+    pub fn node_resident(&self, id: u32) -> Result<&StoredNode<F>, MrvisError> {
+        self.node_impl(id, |_, f| {
+            Err(mrvis_storage::StorageError::Unsupported(format!(
+                "frame {f} is not decoded"
+            )))
+        })
+    }
+
+    fn node_impl(
+        &self,
+        id: u32,
+        decode: impl FnOnce(
+            &ContainerReader,
+            u32,
+        ) -> Result<Vec<StoredNode<F>>, mrvis_storage::StorageError>,
+    ) -> Result<&StoredNode<F>, MrvisError> {
+        let idx = id as usize;
+        if idx >= self.meta.node_count {
+            return Err(MrvisError::BadParameter {
+                name: "node",
+                reason: format!(
+                    "node {id} is outside the hierarchy of {}",
+                    self.meta.node_count
+                ),
+            });
+        }
+        let f = idx / self.meta.frame_nodes;
+        let slot = &self.frames[f];
+        if slot.get().is_none() {
+            let reader = self
+                .reader
+                .as_ref()
+                .ok_or_else(|| corrupt(format!("frame {f} missing from an in-memory hierarchy")))?;
+            let nodes = decode(reader, f as u32)?;
+            check_frame(&self.meta, &self.domain, f * self.meta.frame_nodes, &nodes)?;
+            // Another thread may have decoded it meanwhile; either copy is the same.
+            let _ = slot.set(nodes);
+        }
+        let nodes = slot
+            .get()
+            .ok_or_else(|| corrupt(format!("frame {f} could not be kept")))?;
+        Ok(&nodes[idx % self.meta.frame_nodes])
+    }
+
+    /// Total serialised bytes of all stored functions of the decoded frames
+    /// (every frame for an in-memory hierarchy).
+    #[must_use]
+    pub fn function_bytes(&self) -> usize {
+        self.frames
+            .iter()
+            .filter_map(|s| s.get())
+            .flatten()
+            .map(|n| {
+                let fs = &n.functions;
+                fs.transmittance.serialized_bytes()
+                    + fs.r2.serialized_bytes()
+                    + fs.discrepancy.serialized_bytes()
+                    + fs.r1.iter().map(|f| f.serialized_bytes()).sum::<usize>()
+            })
+            .sum()
+    }
+
+    /// Writes the hierarchy to `path` through the container (module docs),
+    /// atomically. Frames not yet decoded are decoded first.
+    ///
+    /// # Errors
+    /// [`MrvisError::Storage`] for encoding or I/O failures.
+    pub fn save(&self, path: &Path) -> Result<(), MrvisError>
+    where
+        F: Serialize + DeserializeOwned,
+    {
+        self.to_writer()?.finish_to(path)?;
+        Ok(())
+    }
+
+    /// The container bytes [`StoredHierarchy::save`] writes.
+    ///
+    /// # Errors
+    /// As [`StoredHierarchy::save`].
+    pub fn to_bytes(&self) -> Result<Vec<u8>, MrvisError>
+    where
+        F: Serialize + DeserializeOwned,
+    {
+        Ok(self.to_writer()?.to_bytes()?)
+    }
+
+    fn to_writer(&self) -> Result<ContainerWriter, MrvisError>
+    where
+        F: Serialize + DeserializeOwned,
+    {
+        let params = serde_json::to_string(&self.meta)
+            .map_err(|e| MrvisError::Unsupported(format!("cannot describe the hierarchy: {e}")))?;
+        let header = Header::new(CONTAINER_KIND, self.meta.backend.clone())
+            .with_params_json(params)
+            .with_count("nodes", self.meta.node_count as u64)
+            .with_count("occluders", self.meta.occluder_count as u64)
+            .with_count("cells", self.meta.cells as u64)
+            .with_count("r1_levels", self.meta.r1_deltas.len() as u64)
+            .with_count("frame_nodes", self.meta.frame_nodes as u64);
+        let mut writer = ContainerWriter::new(header);
+        for f in 0..self.frames.len() {
+            // Decode lazily-loaded frames before writing them back.
+            let first = (f * self.meta.frame_nodes) as u32;
+            self.node(first)?;
+            let nodes = self.frames[f]
+                .get()
+                .ok_or_else(|| corrupt(format!("frame {f} not decoded")))?;
+            writer.push_frame(nodes)?;
+        }
+        Ok(writer)
+    }
+
+    /// Opens a stored hierarchy written by [`StoredHierarchy::save`]; frames
+    /// are decoded lazily (module docs).
+    ///
+    /// # Errors
+    /// [`MrvisError::Storage`] if the file is unreadable, damaged, of another
+    /// kind, or inconsistent (frame count, meta).
+    pub fn load(path: &Path) -> Result<Self, MrvisError> {
+        Self::from_reader(ContainerReader::open(path, Limits::default())?)
+    }
+
+    /// As [`StoredHierarchy::load`], from bytes in memory.
+    ///
+    /// # Errors
+    /// As [`StoredHierarchy::load`].
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Self, MrvisError> {
+        Self::from_reader(ContainerReader::from_bytes(bytes, Limits::default())?)
+    }
+
+    fn from_reader(reader: ContainerReader) -> Result<Self, MrvisError> {
+        reader.require_kind(CONTAINER_KIND)?;
+        let meta: StoredMeta = serde_json::from_str(&reader.header().params_json)
+            .map_err(|e| corrupt(format!("header parameters: {e}")))?;
+        if meta.node_count == 0 || meta.frame_nodes == 0 {
+            return Err(corrupt(format!(
+                "header claims {} nodes in frames of {}",
+                meta.node_count, meta.frame_nodes
+            )));
+        }
+        let frames = meta.node_count.div_ceil(meta.frame_nodes);
+        if frames != reader.frame_count() as usize {
+            return Err(corrupt(format!(
+                "{} nodes in frames of {} need {frames} frames, the file has {}",
+                meta.node_count,
+                meta.frame_nodes,
+                reader.frame_count()
+            )));
+        }
+        let domain = Circle::half_turn(meta.cells)?;
+        Ok(Self {
+            meta,
+            domain,
+            frames: (0..frames).map(|_| OnceLock::new()).collect(),
+            reader: Some(reader),
+        })
+    }
+}
