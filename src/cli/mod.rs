@@ -1,5 +1,8 @@
 //! Command-line interface: one file per command.
 
+mod eval;
+mod precompute;
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -15,6 +18,10 @@ struct Cli {
 enum Command {
     /// Run the main job on an embedded default scene.
     Demo,
+    /// Build a scene's hierarchy, precompute and encode its directional functions, write a .mrvis file.
+    Precompute(precompute::PrecomputeArgs),
+    /// An error-bounded form factor between two segments through a stored hierarchy.
+    Eval(eval::EvalArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to exit codes:
@@ -23,6 +30,8 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), mrvis::MrvisError> = match cli.command {
         Command::Demo => Ok(()),
+        Command::Precompute(a) => precompute::run(&a),
+        Command::Eval(a) => eval::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -174,7 +174,9 @@ where
     /// `(1/2L1) ∫_Θ ∫_W Π_k τ̂_k dρ dθ`, exactly (module docs).
     fn integrate_product(&mut self, cut: &[Member]) -> Result<f64, MrvisError> {
         let (s1, s2) = (self.beam.s1(), self.beam.s2());
-        let mut points: Vec<DVec2> = vec![s1.a, s1.b, s2.a, s2.b];
+        // Points centred on the beam (translation invariance: the weights sum to 0).
+        let c = self.pieces.centre;
+        let mut points: Vec<DVec2> = vec![s1.a - c, s1.b - c, s2.a - c, s2.b - c];
         // (first point index, point count, approximated member index or None for opaque)
         let mut intervals: Vec<(usize, usize, Option<usize>)> = Vec::new();
         let mut approx: Vec<&NodeData> = Vec::new();
@@ -183,22 +185,22 @@ where
             match m {
                 Member::Approx { data, .. } => {
                     let base = points.len();
-                    points.extend_from_slice(&stored.node(data.id)?.bbox.corners());
+                    points.extend(stored.node(data.id)?.bbox.corners().iter().map(|&p| p - c));
                     intervals.push((base, 4, Some(approx.len())));
                     approx.push(data);
                 }
                 Member::Exact { segments } => {
                     for s in segments {
                         let base = points.len();
-                        points.push(s.a);
-                        points.push(s.b);
+                        points.push(s.a - c);
+                        points.push(s.b - c);
                         intervals.push((base, 2, None));
                     }
                 }
             }
         }
         let m = points.len();
-        self.terms += (m * m) as u64;
+        self.charge(2.0 * m as f64, 0.0);
         let pieces = &self.pieces;
         let mut order: Vec<usize> = Vec::with_capacity(m);
         let mut rank = vec![0usize; m];

@@ -11,3 +11,4 @@ pub mod bound_product;
 pub mod hform;
 pub mod query;
 pub mod recursive;
+pub mod report;

@@ -21,12 +21,17 @@ pub struct Pieces {
     pub edges: Vec<f64>,
     /// The cell edges strictly inside `Θ` (the integrator's extra breaks).
     pub interior: Vec<f64>,
+    /// The centre of the beam's end points; all integrated points are taken
+    /// relative to it (the integrands' weights sum to 0, so lengths are
+    /// translation invariant, and centring keeps rounding at the beam's scale).
+    pub centre: DVec2,
 }
 
 impl Pieces {
-    /// Cuts `theta` at the cell edges of `domain`.
+    /// Cuts `theta` at the cell edges of `domain`; `centre` is the centre
+    /// the integrated points are taken relative to.
     #[must_use]
-    pub fn new(theta: ArcWindow, domain: &Circle) -> Self {
+    pub fn new(theta: ArcWindow, domain: &Circle, centre: DVec2) -> Self {
         let w = domain.cell_width();
         let mut interior = Vec::new();
         let mut k = (theta.start / w).floor() + 1.0;
@@ -48,6 +53,7 @@ impl Pieces {
             theta,
             edges,
             interior,
+            centre,
         }
     }
 
@@ -87,8 +93,9 @@ impl Pieces {
         bbox: &Aabb,
     ) -> Result<Vec<PieceGeometry>, MrvisError> {
         let (s1, s2) = (beam.s1(), beam.s2());
+        let o = self.centre;
         let c = bbox.corners();
-        let pts = [s1.a, s1.b, s2.a, s2.b, c[0], c[1], c[2], c[3]];
+        let pts = [s1.a, s1.b, s2.a, s2.b, c[0], c[1], c[2], c[3]].map(|p| p - o);
         let mut inside = vec![0.0; self.len()];
         self.integrate_binned(&pts, &mut inside, |proj, w| {
             let (wl, wh) = window_ends(proj);
@@ -117,10 +124,12 @@ impl Pieces {
     /// Propagates the integrator's parameter errors.
     pub fn overlap(&self, beam: &Beam, b1: &Aabb, b2: &Aabb) -> Result<Vec<f64>, MrvisError> {
         let (s1, s2) = (beam.s1(), beam.s2());
+        let o = self.centre;
         let (c, d) = (b1.corners(), b2.corners());
         let pts = [
             s1.a, s1.b, s2.a, s2.b, c[0], c[1], c[2], c[3], d[0], d[1], d[2], d[3],
-        ];
+        ]
+        .map(|p| p - o);
         let mut both = vec![0.0; self.len()];
         self.integrate_binned(&pts, &mut both, |proj, w| {
             let (wl, wh) = window_ends(proj);
@@ -142,7 +151,8 @@ impl Pieces {
         Ok(both.into_iter().map(|x| x.max(0.0)).collect())
     }
 
-    /// Runs the exact integrator over `Θ` with the cell edges as extra breaks,
+    /// Runs the exact integrator over `Θ` with the cell edges as extra breaks
+    /// (on points already centred),
     /// and adds each integrator piece's integral into the bin of the query
     /// piece that holds it.
     ///
@@ -206,7 +216,7 @@ mod tests {
     #[test]
     fn pieces_partition_theta() {
         let d = Circle::half_turn(16).unwrap();
-        let p = Pieces::new(ArcWindow::new(2.9, 3.6), &d);
+        let p = Pieces::new(ArcWindow::new(2.9, 3.6), &d, DVec2::ZERO);
         assert_eq!(p.edges[0], 2.9);
         assert_eq!(*p.edges.last().unwrap(), 3.6);
         for w in p.edges.windows(2) {
@@ -222,7 +232,7 @@ mod tests {
     fn box_covering_beam_gives_twice_l1_f0() {
         let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 1.0, 1.0)).unwrap();
         let d = Circle::half_turn(64).unwrap();
-        let p = Pieces::new(beam.theta_range().unwrap(), &d);
+        let p = Pieces::new(beam.theta_range().unwrap(), &d, DVec2::new(0.5, 0.5));
         // A box containing the hull: W ⊆ P for every θ.
         let big = Aabb::new(DVec2::new(-1.0, -1.0), DVec2::new(2.0, 2.0));
         let g = p.cluster_geometry(&beam, &big).unwrap();

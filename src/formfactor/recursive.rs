@@ -52,10 +52,15 @@ use super::query::Pieces;
 use crate::stored::{StoredHierarchy, StoredNode};
 use crate::{MrvisError, Segment};
 
-/// Floating-point allowance per arithmetic term, relative to `F0`: the
-/// reported bound adds `ROUNDING_PER_TERM · F0 · terms`, `terms` counting the
-/// pieces and sweep events summed. About 16 ulps per term, far above the
-/// rounding of a compensated sum of exactly integrated pieces.
+/// Floating-point allowance per term, in ulps. The reported bound adds
+/// `ROUNDING_PER_TERM · (U · w + F0 · n)`: `w` counts the weights of every
+/// exact integration (each piece integral `Σ w_k (p_k − c)·∫n` rounds by at
+/// most a few ulps of `R |π|` per weight, with points centred on the beam's
+/// centre `c` and `R` the hull's radius, so `U = R |Θ| / (2 L1)` bounds one
+/// weight's share over `Θ`), and `n` counts the per-piece terms of every sum
+/// of estimates and bounds (each at most `F0` in size). This is an
+/// allowance, not interval arithmetic; it exceeds the observed rounding by
+/// orders of magnitude.
 pub const ROUNDING_PER_TERM: f64 = 16.0 * f64::EPSILON;
 
 /// Which bound decides whether a cluster may be replaced by its `τ̄`.
@@ -190,8 +195,16 @@ pub(crate) struct Ctx<'a, F> {
     pub stats: EvalStats,
     pub f0: f64,
     pub scale: f64,
-    /// Terms summed, for the rounding allowance.
-    pub terms: u64,
+    /// The rounding allowance accumulated so far (in form-factor units).
+    pub rounding: f64,
+    /// `U = R |Θ| / (2 L1)` of [`ROUNDING_PER_TERM`].
+    pub round_unit: f64,
+}
+
+/// The centre of the end points of S1 and S2.
+fn beam_centre(beam: &Beam) -> crate::DVec2 {
+    let (s1, s2) = (beam.s1(), beam.s2());
+    (s1.a + s1.b + s2.a + s2.b) * 0.25
 }
 
 /// The error-bounded form factor from `s1` to `s2` through the stored
@@ -244,16 +257,18 @@ where
         };
         let mut ctx = Ctx {
             stored,
-            pieces: Pieces::new(theta, stored.domain()),
+            pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
             scale: 1.0 / (2.0 * beam.length1()),
             beam,
             params: *params,
             stats: EvalStats::default(),
             f0,
-            terms: 0,
+            rounding: 0.0,
+            round_unit: 0.0,
         };
+        ctx.round_unit = ctx.rounding_unit();
         let (f, e) = ctx.rff(stored.root(), params.eps, None)?;
-        let allowance = ROUNDING_PER_TERM * f0.max(f64::MIN_POSITIVE) * (ctx.terms + 16) as f64;
+        let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
         // Sub-pair results combine with weights L1'/L1 (beam.rs split_pair).
         out.form_factor += w * f;
         out.bound += w * (e + allowance);
@@ -275,6 +290,24 @@ impl<F> Ctx<'_, F>
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
+    /// `U = R |Θ| / (2 L1)` of [`ROUNDING_PER_TERM`] for this beam.
+    fn rounding_unit(&self) -> f64 {
+        let c = self.pieces.centre;
+        let r = self
+            .beam
+            .hull()
+            .iter()
+            .map(|p| (*p - c).length())
+            .fold(0.0, f64::max);
+        r * (self.pieces.theta.end - self.pieces.theta.start) * self.scale
+    }
+
+    /// Adds the rounding allowance of an integration with `weights` weights
+    /// and a sum of `terms` per-piece terms ([`ROUNDING_PER_TERM`]).
+    pub(crate) fn charge(&mut self, weights: f64, terms: f64) {
+        self.rounding += ROUNDING_PER_TERM * (self.round_unit * weights + self.f0 * (terms + 1.0));
+    }
+
     /// Computes the per-query data of node `id` (geometry, stored values, bound).
     pub(crate) fn node_data(&mut self, id: u32) -> Result<NodeData, MrvisError> {
         self.stats.clusters_visited += 1;
@@ -307,7 +340,7 @@ where
                 })
             })
             .collect();
-        self.terms += geom.len() as u64;
+        self.charge(2.0, geom.len() as f64);
         let total_in: f64 = geom.iter().map(|g| g.beam_in_box).sum();
         let window_total = 2.0 * self.beam.length1() * self.f0;
         // W ⊆ P on Θ iff ∫|W∩P| = ∫|W| (up to rounding).
@@ -385,7 +418,8 @@ where
     pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
         let clipped: Vec<Segment> = occluders.iter().filter_map(|o| self.beam.clip(o)).collect();
         let (measure, events) = visible_measure(&self.beam, &clipped);
-        self.terms += events + 2 * clipped.len() as u64 + 4;
+        // The reference sweep centres its points too; one weight pair per event and gap.
+        self.charge(2.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0), 0.0);
         measure * self.scale
     }
 
@@ -469,7 +503,7 @@ where
         let stored = self.stored;
         let (na, nb) = (stored.node(a.id)?, stored.node(b.id)?);
         let both = self.pieces.overlap(&self.beam, &na.bbox, &nb.bbox)?;
-        self.terms += both.len() as u64;
+        self.charge(2.0, both.len() as f64);
         let mut total = 0.0;
         for (i, &o) in both.iter().enumerate() {
             if let (Some(va), Some(vb)) = (&a.vals[i], &b.vals[i]) {
@@ -478,4 +512,47 @@ where
         }
         Ok(total * self.scale)
     }
+}
+
+/// The bound test of one cluster for one pair, as the evaluator computes it:
+/// `Some(estimate, bound, coverage)` of the chosen form when the cluster's box
+/// lies inside the hull (where the BVE applies), `None` otherwise. For
+/// validation and tightness reports; the pair must be supported by
+/// [`Beam::new`] (no splitting here).
+///
+/// # Errors
+/// As [`evaluate`], and [`MrvisError::BadParameter`] for a bad node id.
+pub fn cluster_bound<F>(
+    stored: &StoredHierarchy<F>,
+    s1: Segment,
+    s2: Segment,
+    node: u32,
+    form: BoundForm,
+) -> Result<Option<ClusterBound>, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let beam = Beam::new(s1, s2)?;
+    let Some(theta) = beam.theta_range() else {
+        return Ok(None);
+    };
+    let f0 = beam.unoccluded();
+    let mut ctx = Ctx {
+        stored,
+        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
+        scale: 1.0 / (2.0 * beam.length1()),
+        beam,
+        params: EvalParams::new(1.0, form),
+        stats: EvalStats::default(),
+        f0,
+        rounding: 0.0,
+        round_unit: 0.0,
+    };
+    ctx.round_unit = ctx.rounding_unit();
+    let d = ctx.node_data(node)?;
+    let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
+    Ok((d.placement == BoxPlacement::Inside).then_some(ClusterBound {
+        error: d.bound.error + allowance,
+        ..d.bound
+    }))
 }

@@ -30,6 +30,13 @@
 //! damaged file is an error at the query that reaches it, never a panic or a
 //! wrong answer.
 
+mod build;
+
+pub use build::{
+    DEFAULT_UPPER_RELATIVE, FunctionKind, Prepared, Progress, StoreParams, backend_name, build_stored,
+    encode_enclosures, encode_prepared, encode_with, exact_prepared, prepare,
+};
+
 use std::path::Path;
 use std::sync::OnceLock;
 

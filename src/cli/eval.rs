@@ -1,0 +1,153 @@
+//! `mrvis eval`: an error-bounded form factor through a stored hierarchy.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use mrvis::formfactor::recursive::{BoundForm, EvalParams, EvalResult, evaluate};
+use mrvis::stored::{StoredHierarchy, build_stored};
+use mrvis::{DVec2, MrvisError, Segment};
+use mrvis_storage::codec::AnyFunction;
+
+use super::precompute::CodecArgs;
+
+/// Arguments of `mrvis eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// A scene file: build and encode its hierarchy in memory first (see the
+    /// codec options). Exactly one of --scene and --vis.
+    #[arg(long, conflicts_with = "vis", required_unless_present = "vis")]
+    pub scene: Option<PathBuf>,
+    /// A stored hierarchy written by `mrvis precompute`.
+    #[arg(long)]
+    pub vis: Option<PathBuf>,
+    #[command(flatten)]
+    pub codec: CodecArgs,
+    /// The first segment, `x0,y0,x1,y1` (the form factor is normalised by its length).
+    #[arg(long, allow_hyphen_values = true)]
+    pub s1: String,
+    /// The second segment, `x0,y0,x1,y1`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub s2: String,
+    /// The requested absolute error bound ε > 0 (a `%` suffix: percent of F0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub eps: String,
+    /// The bound form of the refinement test: `tight` (ours, default) or `paper`.
+    #[arg(long, default_value = "tight")]
+    pub bound: String,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses `x0,y0,x1,y1` into a segment.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] naming the option for anything else.
+pub fn parse_segment(name: &'static str, s: &str) -> Result<Segment, MrvisError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| MrvisError::BadParameter {
+            name,
+            reason: format!("expected x0,y0,x1,y1, found `{s}` ({e})"),
+        })?;
+    if v.len() != 4 {
+        return Err(MrvisError::BadParameter {
+            name,
+            reason: format!("expected 4 comma-separated numbers, found {} in `{s}`", v.len()),
+        });
+    }
+    Segment::try_new(DVec2::new(v[0], v[1]), DVec2::new(v[2], v[3])).map_err(|e| MrvisError::BadParameter {
+        name,
+        reason: e.to_string(),
+    })
+}
+
+/// ε as given: absolute, or `P%` of `f0`.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] if it does not parse or is not positive.
+pub fn parse_eps(s: &str, f0: f64) -> Result<f64, MrvisError> {
+    let bad = |reason: String| MrvisError::BadParameter { name: "eps", reason };
+    let t = s.trim();
+    let eps = if let Some(p) = t.strip_suffix('%') {
+        let p: f64 = p.trim().parse().map_err(|e| bad(format!("`{s}`: {e}")))?;
+        p / 100.0 * f0
+    } else {
+        t.parse().map_err(|e| bad(format!("`{s}`: {e}")))?
+    };
+    if !(eps.is_finite() && eps > 0.0) {
+        return Err(bad(format!("must be finite and positive, found `{s}` = {eps}")));
+    }
+    Ok(eps)
+}
+
+/// The JSON object printed by `mrvis eval --json`.
+#[must_use]
+pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) -> serde_json::Value {
+    serde_json::json!({
+        "form_factor": r.form_factor,
+        "bound": r.bound,
+        "unoccluded": r.unoccluded,
+        "certified": r.certified,
+        "eps": eps,
+        "bound_form": bound.to_string(),
+        "backend": backend,
+        "clusters_visited": r.stats.clusters_visited,
+        "recombinations": r.stats.recombinations,
+        "h_calls": r.stats.h_calls,
+        "h_exact": r.stats.h_exact,
+        "exact_leaves": r.stats.exact_leaves,
+        "accepted": r.stats.accepted,
+        "paper_partial_coverage": r.stats.paper_partial_coverage,
+        "elapsed_us": r.stats.elapsed.as_micros() as u64,
+    })
+}
+
+/// Runs `mrvis eval`.
+///
+/// # Errors
+/// Parameter, scene, storage and geometry errors.
+pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
+    let s1 = parse_segment("s1", &args.s1)?;
+    let s2 = parse_segment("s2", &args.s2)?;
+    let bound: BoundForm = args.bound.parse()?;
+    let stored: StoredHierarchy<AnyFunction> = match (&args.scene, &args.vis) {
+        (Some(scene), None) => {
+            let scene = mrvis::scene::load_scene(scene)?;
+            build_stored(&scene, &args.codec.store_params()?, None)?
+        }
+        (None, Some(vis)) => StoredHierarchy::load(vis)?,
+        _ => {
+            return Err(MrvisError::BadParameter {
+                name: "scene",
+                reason: "give exactly one of --scene and --vis".into(),
+            });
+        }
+    };
+    // F0 for a relative ε (crossed strings; split pairs sum to the same).
+    let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
+    let eps = parse_eps(&args.eps, f0)?;
+    let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, bound))?;
+    let backend = stored.meta().backend.clone();
+    if args.json {
+        println!("{}", result_json(&r, eps, bound, &backend));
+    } else {
+        println!("form factor   {:.12}", r.form_factor);
+        println!("bound         {:.3e}  (ε = {eps:.3e}, {} form, {})", r.bound, bound, if r.certified { "certified" } else { "ESTIMATE, not certified" });
+        println!("unoccluded F0 {:.12}", r.unoccluded);
+        println!(
+            "clusters {}  accepted {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
+            r.stats.clusters_visited,
+            r.stats.accepted,
+            r.stats.recombinations,
+            r.stats.h_calls,
+            r.stats.h_exact,
+            r.stats.exact_leaves,
+            backend,
+            r.stats.elapsed.as_micros()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! `mrvis precompute`: build a scene's hierarchy, precompute its exact
+//! enclosures, encode them with a codec and write a `.mrvis` container.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use mrvis::MrvisError;
+use mrvis::stored::{StoreParams, build_stored};
+use mrvis_storage::codec::{CodecSpec, Precision, Target};
+
+/// Arguments of `mrvis precompute`.
+#[derive(Args, Debug)]
+pub struct PrecomputeArgs {
+    /// The scene file (text format of `mrvis::scene::parse`).
+    #[arg(long)]
+    pub scene: PathBuf,
+    #[command(flatten)]
+    pub codec: CodecArgs,
+    /// Where to write the stored hierarchy (written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Codec and precomputation parameters shared by `precompute` and `eval --scene`.
+#[derive(Args, Debug, Clone)]
+pub struct CodecArgs {
+    /// Storage backend: exact, dense, dense-f32, dense-auto, haar, daubechies
+    /// (d4, d6), harmonic; `name:value` sets the bits (dense) or the absolute
+    /// slack of τ̄ (the others). Default: dense (8-bit codes, outward rounded).
+    #[arg(long, default_value = "dense")]
+    pub codec: String,
+    /// Absolute slack target of τ̄ for compressed codecs (overrides `name:value`).
+    #[arg(long)]
+    pub slack: Option<f64>,
+    /// Relative slack target of R1, R2 and D for compressed codecs (default 0.05).
+    #[arg(long)]
+    pub upper_relative: Option<f64>,
+    /// Cells N on [0, π) (a power of two).
+    #[arg(long, default_value_t = 256)]
+    pub cells: usize,
+    /// Hierarchy leaf size (occluders per leaf).
+    #[arg(long, default_value_t = 8)]
+    pub leaf_size: usize,
+    /// R1 ladder levels (δ_j = 2^j π/N).
+    #[arg(long, default_value_t = 6)]
+    pub r1_levels: usize,
+}
+
+impl CodecArgs {
+    /// The store parameters these arguments describe.
+    ///
+    /// # Errors
+    /// [`MrvisError::Storage`] for an unknown codec name or bad value,
+    /// [`MrvisError::BadParameter`] for a bad slack.
+    pub fn store_params(&self) -> Result<StoreParams, MrvisError> {
+        let mut codec: CodecSpec = self.codec.parse()?;
+        if let Some(s) = self.slack {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(MrvisError::BadParameter {
+                    name: "slack",
+                    reason: format!("must be finite and positive, found {s}"),
+                });
+            }
+            codec = codec.with_target(Target::Slack(Precision::Absolute(s)));
+        }
+        let mut params = StoreParams::new(codec);
+        params.cells = self.cells;
+        params.leaf_size = self.leaf_size;
+        params.r1_levels = self.r1_levels;
+        if let Some(r) = self.upper_relative {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(MrvisError::BadParameter {
+                    name: "upper-relative",
+                    reason: format!("must be finite and positive, found {r}"),
+                });
+            }
+            params.upper_codec = Some(
+                params
+                    .codec
+                    .with_target(Target::Slack(Precision::Relative(r))),
+            );
+        }
+        Ok(params)
+    }
+}
+
+/// A progress bar on stderr for the two stages of a build.
+pub fn progress_bar() -> ProgressBar {
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Runs `mrvis precompute`.
+///
+/// # Errors
+/// Scene, codec, precomputation and I/O errors.
+pub fn run(args: &PrecomputeArgs) -> Result<(), MrvisError> {
+    let scene = mrvis::scene::load_scene(&args.scene)?;
+    let params = args.codec.store_params()?;
+    let bar = progress_bar();
+    let report = |stage: &str, done: usize, total: usize| {
+        if bar.message() != stage {
+            bar.set_message(stage.to_string());
+            bar.set_position(0);
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let stored = build_stored(&scene, &params, Some(&report))?;
+    bar.finish_and_clear();
+    stored.save(&args.out)?;
+    let meta = stored.meta();
+    eprintln!(
+        "wrote {}: {} occluders, {} clusters, {} cells, backend {}, {} bytes of functions",
+        args.out.display(),
+        meta.occluder_count,
+        meta.node_count,
+        meta.cells,
+        meta.backend,
+        stored.function_bytes()
+    );
+    Ok(())
+}

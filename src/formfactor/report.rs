@@ -1,0 +1,131 @@
+//! Tightness of the bounds (issue 4 item 6): for clusters of a prepared
+//! hierarchy and query pairs, the ratio of the reported bound to the true
+//! error of replacing the cluster by its stored `τ̄`, per backend and bound
+//! form, and the bound inflation (bound from stored values ÷ bound from the
+//! exact enclosures, DESIGN.md §5 "What matters is inflation").
+//!
+//! The true error of cluster `C` is `|F̂_C − F_C|` with `F_C` from the exact
+//! reference on `C`'s occluders ([`exact_form_factor`]).
+
+use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::{Circle, Enclosure};
+use serde::{Deserialize, Serialize};
+
+use super::exact::exact_form_factor;
+use super::recursive::{BoundForm, cluster_bound};
+use crate::stored::{Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared};
+use crate::{MrvisError, Segment};
+
+/// One row of the tightness report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TightnessRow {
+    /// Backend label (the caller's name for the parameter set).
+    pub backend: String,
+    /// Bound form.
+    pub bound_form: BoundForm,
+    /// Serialised bytes of all stored functions.
+    pub bytes: usize,
+    /// (cluster, pair) samples with a true error above the noise floor.
+    pub samples: usize,
+    /// Median of bound ÷ true error.
+    pub median_ratio: f64,
+    /// Largest bound ÷ true error (the loosest case).
+    pub worst_ratio: f64,
+    /// Smallest bound ÷ true error (must be ≥ 1: a value below is a violation).
+    pub min_ratio: f64,
+    /// Samples whose true error exceeded the bound (expected 0).
+    pub violations: usize,
+    /// Median of stored bound ÷ exact-values bound.
+    pub median_inflation: f64,
+    /// Largest stored bound ÷ exact-values bound.
+    pub worst_inflation: f64,
+    /// Smallest stored bound ÷ exact-values bound (≥ 1 by DESIGN.md §2.7).
+    pub min_inflation: f64,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// True errors below this (absolute) are treated as noise and skipped in
+/// the ratios (the exact reference is accurate to about 1e-12).
+pub const TRUE_ERROR_FLOOR: f64 = 1e-10;
+
+/// The tightness report for `backends` (label, store parameters) on the
+/// clusters of `prepared` with at most `max_occluders` occluders, over the
+/// `pairs` (each must be a pair [`crate::formfactor::beam::Beam::new`] accepts).
+///
+/// # Errors
+/// Codec, geometry and storage errors.
+pub fn tightness(
+    prepared: &Prepared,
+    backends: &[(String, StoreParams)],
+    pairs: &[(Segment, Segment)],
+    max_occluders: usize,
+) -> Result<Vec<TightnessRow>, MrvisError> {
+    let h = &prepared.hierarchy;
+    let base_params = backends
+        .first()
+        .map(|b| b.1.clone())
+        .unwrap_or_else(|| StoreParams::new(mrvis_storage::codec::CodecSpec::Exact));
+    let exact: StoredHierarchy<Enclosure<Circle>> = exact_prepared(prepared, &base_params)?;
+    // True F_C per (pair, node), computed once.
+    let nodes: Vec<u32> = (0..h.len() as u32)
+        .filter(|&id| h.node(id).len() <= max_occluders)
+        .collect();
+    let mut truth = Vec::with_capacity(pairs.len());
+    for &(s1, s2) in pairs {
+        let mut row = Vec::with_capacity(nodes.len());
+        for &id in &nodes {
+            row.push(exact_form_factor(s1, s2, h.occluders_of(id))?.form_factor);
+        }
+        truth.push(row);
+    }
+    let mut rows = Vec::new();
+    for (label, params) in backends {
+        let stored: StoredHierarchy<AnyFunction> = encode_prepared(prepared, params, None)?;
+        for form in [BoundForm::Tight, BoundForm::Paper] {
+            let (mut ratios, mut infl, mut violations) = (Vec::new(), Vec::new(), 0usize);
+            for (p, &(s1, s2)) in pairs.iter().enumerate() {
+                for (k, &id) in nodes.iter().enumerate() {
+                    let Some(b) = cluster_bound(&stored, s1, s2, id, form)? else {
+                        continue;
+                    };
+                    let Some(be) = cluster_bound(&exact, s1, s2, id, form)? else {
+                        continue;
+                    };
+                    let err = (b.estimate - truth[p][k]).abs();
+                    if err > b.error + 1e-12 {
+                        violations += 1;
+                    }
+                    if err > TRUE_ERROR_FLOOR {
+                        ratios.push(b.error / err);
+                    }
+                    if be.error > TRUE_ERROR_FLOOR {
+                        infl.push(b.error / be.error);
+                    }
+                }
+            }
+            let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            rows.push(TightnessRow {
+                backend: label.clone(),
+                bound_form: form,
+                bytes: stored.function_bytes(),
+                samples: ratios.len(),
+                worst_ratio: max(&ratios),
+                min_ratio: min(&ratios),
+                median_ratio: median(&mut ratios),
+                violations,
+                worst_inflation: max(&infl),
+                min_inflation: min(&infl),
+                median_inflation: median(&mut infl),
+            });
+        }
+    }
+    Ok(rows)
+}

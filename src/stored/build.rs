@@ -1,0 +1,280 @@
+//! Building a stored hierarchy: hierarchy, exact enclosures, encoding
+//! (DESIGN.md §1 stages 1–3).
+
+use mrvis_storage::codec::{self, AnyFunction, CodecSpec, Envelope, Precision, Target};
+use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
+use serde::{Deserialize, Serialize};
+
+use super::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredHierarchy, StoredMeta, StoredNode};
+use crate::hierarchy::{BuildParams, Hierarchy};
+use crate::visibility::precompute::{ClusterEnclosures, PrecomputeParams, Precomputed, precompute};
+use crate::{MrvisError, Scene};
+
+/// Relative slack of the upper-only functions (R1, R2, D) for compressed
+/// codecs: they multiply into a bound, so a relative error is what matters
+/// (DESIGN.md §5 "for R1, R2 and D, relative rather than absolute precision").
+pub const DEFAULT_UPPER_RELATIVE: f64 = 0.05;
+
+/// Which function of a cluster is being encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FunctionKind {
+    /// `τ̄` (two-sided, absolute precision).
+    Transmittance,
+    /// `R2` (upper only).
+    R2,
+    /// `D` (upper only).
+    Discrepancy,
+    /// `R1(·; δ_j)` (upper only).
+    R1(usize),
+}
+
+impl FunctionKind {
+    /// The envelope the evaluator needs for this function.
+    #[must_use]
+    pub fn envelope(self) -> Envelope {
+        match self {
+            Self::Transmittance => Envelope::TwoSided,
+            _ => Envelope::UpperOnly,
+        }
+    }
+}
+
+/// Parameters of [`build_stored`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoreParams {
+    /// Hierarchy leaf size (default 8).
+    pub leaf_size: usize,
+    /// Cells N of `Circle::half_turn(N)` (a power of two, default 256).
+    pub cells: usize,
+    /// R1 ladder levels (default 6).
+    pub r1_levels: usize,
+    /// The codec of `τ̄` (TwoSided).
+    pub codec: CodecSpec,
+    /// The codec of R1, R2, D (UpperOnly); `None` = [`StoreParams::upper_codec_for`].
+    pub upper_codec: Option<CodecSpec>,
+    /// Nodes per container frame (default [`DEFAULT_FRAME_NODES`]).
+    pub frame_nodes: usize,
+}
+
+impl StoreParams {
+    /// Defaults (leaf size 8, 256 cells, 6 R1 levels) with the given codec.
+    #[must_use]
+    pub fn new(codec: CodecSpec) -> Self {
+        Self {
+            leaf_size: 8,
+            cells: crate::visibility::precompute::DEFAULT_CELLS,
+            r1_levels: crate::visibility::precompute::R1_LEVELS,
+            codec,
+            upper_codec: None,
+            frame_nodes: DEFAULT_FRAME_NODES,
+        }
+    }
+
+    /// The codec of the upper-only functions: the explicit one, or for
+    /// compressed codecs the same codec with relative slack
+    /// [`DEFAULT_UPPER_RELATIVE`], and for exact/dense the same spec.
+    #[must_use]
+    pub fn upper_codec_for(&self) -> CodecSpec {
+        if let Some(c) = &self.upper_codec {
+            return c.clone();
+        }
+        match &self.codec {
+            CodecSpec::Exact | CodecSpec::Dense { .. } => self.codec.clone(),
+            other => other.with_target(Target::Slack(Precision::Relative(DEFAULT_UPPER_RELATIVE))),
+        }
+    }
+}
+
+/// The backend name of a spec, for headers and reports.
+#[must_use]
+pub fn backend_name(spec: &CodecSpec) -> &'static str {
+    match spec {
+        CodecSpec::Exact => "exact",
+        CodecSpec::Dense { .. } | CodecSpec::DenseFor { .. } => "dense",
+        CodecSpec::Haar { .. } => "haar",
+        CodecSpec::Daubechies { .. } => "daubechies",
+        CodecSpec::Harmonic { .. } => "harmonic",
+    }
+}
+
+/// Encodes one enclosure with `spec` (plan, then build).
+///
+/// # Errors
+/// [`MrvisError::Storage`] if the codec refuses the parameters or the data.
+pub fn encode_with(spec: &CodecSpec, enc: &Enclosure<Circle>, envelope: Envelope) -> Result<AnyFunction, MrvisError> {
+    let plan = codec::plan(spec, enc, envelope)?;
+    Ok(codec::encode(&plan, enc)?)
+}
+
+/// Encodes every function of every cluster of `pre` with `encode(enclosure,
+/// kind)` and assembles the stored hierarchy (leaves keep their occluders).
+///
+/// # Errors
+/// Whatever `encode` returns, or [`MrvisError::BadParameter`] if `pre` does
+/// not match `h`.
+pub fn encode_enclosures<F, E>(
+    h: &Hierarchy,
+    pre: &Precomputed,
+    meta: StoredMeta,
+    mut encode: E,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<StoredHierarchy<F>, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle>,
+    E: FnMut(&Enclosure<Circle>, FunctionKind) -> Result<F, MrvisError>,
+{
+    if pre.clusters.len() != h.len() {
+        return Err(MrvisError::BadParameter {
+            name: "precomputed",
+            reason: format!(
+                "{} cluster enclosures for a hierarchy of {} nodes",
+                pre.clusters.len(),
+                h.len()
+            ),
+        });
+    }
+    let total = h.len();
+    let mut nodes = Vec::with_capacity(total);
+    for (id, (node, enc)) in h.nodes().iter().zip(&pre.clusters).enumerate() {
+        let ClusterEnclosures {
+            transmittance,
+            r2,
+            discrepancy,
+            r1,
+            ..
+        } = enc;
+        let functions = ClusterFunctions {
+            transmittance: encode(transmittance, FunctionKind::Transmittance)?,
+            r2: encode(r2, FunctionKind::R2)?,
+            discrepancy: encode(discrepancy, FunctionKind::Discrepancy)?,
+            r1: r1
+                .iter()
+                .enumerate()
+                .map(|(j, e)| encode(e, FunctionKind::R1(j)))
+                .collect::<Result<Vec<F>, MrvisError>>()?,
+        };
+        let occluders = if node.is_leaf() {
+            h.occluders_of(id as u32).to_vec()
+        } else {
+            Vec::new()
+        };
+        nodes.push(StoredNode {
+            bbox: node.bbox,
+            children: node.children,
+            occluder_count: node.len() as u32,
+            occluders,
+            functions,
+        });
+        progress(id + 1, total);
+    }
+    StoredHierarchy::from_nodes(meta, nodes)
+}
+
+/// Progress callbacks of [`build_stored`]: `(stage, done, total)` with stage
+/// `"precompute"` or `"encode"`.
+pub type Progress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
+
+/// A scene's hierarchy with its exact enclosures, ready to be encoded with
+/// any number of codecs.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The hierarchy.
+    pub hierarchy: Hierarchy,
+    /// The exact per-cell enclosures of every cluster.
+    pub precomputed: Precomputed,
+}
+
+/// Builds the hierarchy of `scene` and precomputes its exact enclosures
+/// (`params.leaf_size`, `cells`, `r1_levels`).
+///
+/// # Errors
+/// The errors of the hierarchy build (empty scene, bad leaf size) and of the
+/// precomputation (bad cell count).
+pub fn prepare(scene: &Scene, params: &StoreParams, progress: Option<Progress<'_>>) -> Result<Prepared, MrvisError> {
+    let hierarchy = Hierarchy::build(
+        scene,
+        BuildParams {
+            leaf_size: params.leaf_size,
+        },
+    )?;
+    let pre_progress = progress.map(|p| move |d: usize, t: usize| p("precompute", d, t));
+    let precomputed = precompute(
+        &hierarchy,
+        PrecomputeParams {
+            cells: params.cells,
+            r1_levels: params.r1_levels,
+        },
+        pre_progress.as_ref().map(|f| f as &(dyn Fn(usize, usize) + Sync)),
+    )?;
+    Ok(Prepared {
+        hierarchy,
+        precomputed,
+    })
+}
+
+fn meta_for(p: &Prepared, params: &StoreParams, backend: &str, codec_json: String) -> StoredMeta {
+    StoredMeta {
+        cells: p.precomputed.cells,
+        r1_deltas: p.precomputed.r1_deltas.clone(),
+        node_count: p.hierarchy.len(),
+        occluder_count: p.hierarchy.occluders().len(),
+        frame_nodes: params.frame_nodes.max(1),
+        leaf_size: p.hierarchy.leaf_size(),
+        backend: backend.to_string(),
+        codec_json,
+    }
+}
+
+/// Encodes a prepared hierarchy with `params.codec` (`τ̄`, TwoSided, the
+/// codec's absolute precision) and [`StoreParams::upper_codec_for`] (R1, R2,
+/// D, UpperOnly, relative precision for compressed codecs).
+///
+/// # Errors
+/// The codecs' errors (e.g. a slack target a codec cannot reach).
+pub fn encode_prepared(
+    p: &Prepared,
+    params: &StoreParams,
+    progress: Option<Progress<'_>>,
+) -> Result<StoredHierarchy<AnyFunction>, MrvisError> {
+    let upper = params.upper_codec_for();
+    let codec_json = serde_json::to_string(&(&params.codec, &upper))
+        .map_err(|e| MrvisError::Unsupported(format!("cannot describe the codec: {e}")))?;
+    let meta = meta_for(p, params, backend_name(&params.codec), codec_json);
+    encode_enclosures(
+        &p.hierarchy,
+        &p.precomputed,
+        meta,
+        |enc, kind| match kind {
+            FunctionKind::Transmittance => encode_with(&params.codec, enc, kind.envelope()),
+            _ => encode_with(&upper, enc, kind.envelope()),
+        },
+        |d, t| {
+            if let Some(pr) = progress {
+                pr("encode", d, t);
+            }
+        },
+    )
+}
+
+/// The exact-values baseline (`F = Enclosure<Circle>`: the precomputed
+/// enclosures themselves, no compression): the reference for bound inflation
+/// (DESIGN.md §5).
+///
+/// # Errors
+/// Only if `p` is inconsistent (never for a [`prepare`] result).
+pub fn exact_prepared(p: &Prepared, params: &StoreParams) -> Result<StoredHierarchy<Enclosure<Circle>>, MrvisError> {
+    let meta = meta_for(p, params, "exact", "\"Exact\"".into());
+    encode_enclosures(&p.hierarchy, &p.precomputed, meta, |enc, _| Ok(enc.clone()), |_, _| {})
+}
+
+/// [`prepare`] then [`encode_prepared`].
+///
+/// # Errors
+/// As those two.
+pub fn build_stored(
+    scene: &Scene,
+    params: &StoreParams,
+    progress: Option<Progress<'_>>,
+) -> Result<StoredHierarchy<AnyFunction>, MrvisError> {
+    encode_prepared(&prepare(scene, params, progress)?, params, progress)
+}

@@ -1,0 +1,88 @@
+//! The evaluator's contract (issue 4): for every backend, both bound forms,
+//! random scenes (canopies, grilles, non-parallel pairs, occluders near S1,
+//! occluders straddling the hull) and random ε:
+//! `|F̂ − F_exact| ≤ bound ≤ ε`, judged with `exact_form_factor`.
+
+#[path = "support/eval.rs"]
+mod eval_support;
+
+use eval_support::{KINDS, case};
+use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
+use proptest::prelude::*;
+
+/// The exact reference's documented accuracy (1e-12 absolute): the test may
+/// not demand more of the evaluator than the judge can tell.
+const REFERENCE_ACCURACY: f64 = 1e-12;
+
+/// The backends under test (codec names of `CodecSpec::from_str`).
+const BACKENDS: [&str; 5] = ["dense", "dense-f32", "haar", "daubechies", "harmonic"];
+
+fn check(kind: usize, seed: u64, n: usize, eps_frac: [f64; 2]) -> Result<(), TestCaseError> {
+    let (scene, s1, s2) = case(KINDS[kind], seed, n);
+    let reference = exact_form_factor(s1, s2, &scene.occluders).unwrap();
+    let f0 = reference.unoccluded;
+    prop_assume!(f0 > 1e-3);
+    let mut params = StoreParams::new("exact".parse().unwrap());
+    params.cells = 64;
+    params.leaf_size = 4;
+    let prepared = prepare(&scene, &params, None).unwrap();
+    let exact = exact_prepared(&prepared, &params).unwrap();
+    let mut run = |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
+        let err = (r.form_factor - reference.form_factor).abs();
+        prop_assert!(r.certified);
+        prop_assert!(
+            err <= r.bound + REFERENCE_ACCURACY,
+            "{name} {form}: |F̂ − F| = {err:e} > bound {:e} (F̂ {}, F {}, ε {eps:e}, {:?})",
+            r.bound,
+            r.form_factor,
+            reference.form_factor,
+            r.stats
+        );
+        prop_assert!(r.bound <= eps, "{name} {form}: bound {:e} > ε {eps:e}", r.bound);
+        Ok(())
+    };
+    for frac in eps_frac {
+        let eps = frac * f0;
+        for form in [BoundForm::Tight, BoundForm::Paper] {
+            let r = evaluate(&exact, s1, s2, &EvalParams::new(eps, form)).unwrap();
+            run("exact", r, eps, form)?;
+        }
+    }
+    for name in BACKENDS {
+        let mut p = params.clone();
+        p.codec = name.parse().unwrap();
+        let stored = encode_prepared(&prepared, &p, None).unwrap();
+        for frac in eps_frac {
+            let eps = frac * f0;
+            for form in [BoundForm::Tight, BoundForm::Paper] {
+                let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, form)).unwrap();
+                run(name, r, eps, form)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(20))]
+
+    #[test]
+    fn estimate_within_bound_within_eps(
+        kind in 0usize..5,
+        seed in any::<u64>(),
+        n in 20usize..160,
+        a in -4.0f64..0.0,
+        b in -4.0f64..0.0,
+    ) {
+        check(kind, seed, n, [10f64.powf(a), 10f64.powf(b)])?;
+    }
+}
+
+#[test]
+fn every_kind_at_fixed_seeds() {
+    for (k, seed) in [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)] {
+        check(k, seed, 120, [1e-3, 0.05]).unwrap();
+    }
+}
