@@ -21,62 +21,114 @@
 //! - `∫_{W∩P_i}(1 − τ_i) = (1 − τ̄_i)|W∩P_i| − ∫_{W∩P_i}(τ_i − τ̄_i)`, the last
 //!   integral bounded as the tight form's first term ([`super::bound::slice_discrepancy_bound`]).
 //!
-//! On a piece `π`, `∫_π min(…) ≤ min(∫_π …)`, with `1 − τ̄_i ≤ 1 − l_{i,π}`
-//! (the safe end of the stored enclosure). Hence `0 ≤ ε12 ≤ ε̂12`, and the
-//! midpoint `ε̂12/2` is within `ε̂12/2` of `ε12`. The bound is non-decreasing
-//! in `−l`, `D`, `R2`, so stored values never give a smaller `ε̂12`.
+//! Sharper (ours): with `Q = W ∩ P1 ∩ P2`, an interval inside both boxes'
+//! projections, `∫_Q (1 − τ_i) = (1 − τ̄_i)|Q| − ∫_Q (τ_i − τ̄_i)`, and the last
+//! integral is bounded by the tight form's slice term with `Q` as the
+//! sub-window (`D_i`, or `√m R2_i` with `m = min(|Q|, |P_i ∖ Q|)`).
+//!
+//! *Lower bound (Fréchet, ours).* For `a, b ∈ [0, 1]`, `ab ≥ a + b − 1`, so
+//! `∫_Q (1 − τ1)(1 − τ2) ≥ max(0, ∫_Q(1 − τ1) + ∫_Q(1 − τ2) − |Q|)`, with each
+//! `∫_Q (1 − τ_i) ≥ (1 − u_i)|Q| − slice_i`. Dense siblings one behind the
+//! other (the paper's Fig. 2) thus get an interval `[ε̲12, ε̂12]` of width
+//! about `(1 − a1)(…)` instead of `[0, ε̂12]`.
+//!
+//! On a piece `π`, `∫_π min(…) ≤ min(∫_π …)` and `∫_π max(0, …) ≥ max(0, ∫_π …)`,
+//! with `1 − τ̄_i ≤ 1 − l_{i,π}` and `≥ 1 − u_{i,π}` (the safe ends of the
+//! stored enclosure). Hence `ε̲12 ≤ ε12 ≤ ε̂12`, and the midpoint is within
+//! half the width of `ε12`. The upper end is non-decreasing and the lower end
+//! non-increasing in `−l`, `u`, `D`, `R2`, so stored values never give a
+//! narrower interval than exact enclosures.
 
 use super::bound::{PieceGeometry, PieceValues, slice_discrepancy_bound};
 
-/// An upper bound of `∫_π ∫_{W∩P_i} (1 − τ_i)` for one child on one piece.
-#[must_use]
-pub fn blocked_upper(g: &PieceGeometry, v: &PieceValues) -> f64 {
-    let open = 1.0 - v.tau_lo;
-    // DESIGN.md §2.8: (1 − τ̄)|P|, or (1 − τ̄)|W∩P| + the §2.6 slice term.
-    let whole_box = open * g.box_len.max(0.0);
-    let in_beam = open * g.beam_in_box.max(0.0) + slice_discrepancy_bound(g, v);
-    whole_box.min(in_beam)
+/// An interval `[lower, upper]` of `∫_π ∫_W (1 − τ1)(1 − τ2)` on one piece,
+/// before the factor `1/(2 L1)` (module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CorrelationPiece {
+    /// Lower end (Fréchet).
+    pub lower: f64,
+    /// Upper end.
+    pub upper: f64,
 }
 
-/// The correlation bound on one piece, before the factor `1/(2 L1)`:
-/// `min(∫_π |W∩P1∩P2|, blocked_upper(child 1), blocked_upper(child 2))`.
-/// `both` is `∫_π |W ∩ P1 ∩ P2|`; the two geometries must be on the same piece.
+/// The child's geometry seen through the window `Q = W ∩ P1 ∩ P2` on a
+/// piece: `∫_π |Q|` in place of `∫_π |W ∩ P_i|`.
+fn through_overlap(g: &PieceGeometry, both: f64) -> PieceGeometry {
+    PieceGeometry {
+        beam_in_box: both,
+        ..*g
+    }
+}
+
+/// Bounds of `∫_π ∫_Q (1 − τ_i)` for one child: `((1 − u)|Q| − s, min((1 − l)|Q| + s, (1 − l)|P|))`.
+fn blocked_range(g: &PieceGeometry, v: &PieceValues, both: f64) -> (f64, f64) {
+    let q = through_overlap(g, both);
+    let slice = slice_discrepancy_bound(&q, v);
+    let lo = ((1.0 - v.tau_hi) * both - slice).max(0.0);
+    let hi = ((1.0 - v.tau_lo) * both + slice)
+        .min((1.0 - v.tau_lo) * g.box_len.max(0.0))
+        .min(both);
+    (lo, hi.max(lo))
+}
+
+/// The correlation interval on one piece (module docs). `both` is
+/// `∫_π |W ∩ P1 ∩ P2|`; the two geometries must be on the same piece.
 #[must_use]
 pub fn correlation_piece(
     both: f64,
     c1: (&PieceGeometry, &PieceValues),
     c2: (&PieceGeometry, &PieceValues),
-) -> f64 {
-    both.max(0.0)
-        .min(blocked_upper(c1.0, c1.1))
-        .min(blocked_upper(c2.0, c2.1))
+) -> CorrelationPiece {
+    let both = both.max(0.0);
+    if both <= 0.0 {
+        return CorrelationPiece {
+            lower: 0.0,
+            upper: 0.0,
+        };
+    }
+    let (l1, h1) = blocked_range(c1.0, c1.1, both);
+    let (l2, h2) = blocked_range(c2.0, c2.1, both);
+    // DESIGN.md §2.8 upper end (with Q as the window); Fréchet lower end (ours).
+    let upper = both.min(h1).min(h2);
+    let lower = (l1 + l2 - both).max(0.0).min(upper);
+    CorrelationPiece { lower, upper }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn opaque_child_bounds_by_overlap() {
-        let g = PieceGeometry {
+    fn g() -> PieceGeometry {
+        PieceGeometry {
             theta0: 0.0,
             theta1: 0.1,
             beam_in_box: 0.05,
             box_len: 0.08,
-        };
-        let opaque = PieceValues {
-            tau_lo: 0.0,
-            tau_hi: 0.0,
+        }
+    }
+
+    fn v(t: f64) -> PieceValues {
+        PieceValues {
+            tau_lo: t,
+            tau_hi: t,
             r2_max: 0.0,
             d_max: 0.0,
-        };
-        let empty = PieceValues {
-            tau_lo: 1.0,
-            tau_hi: 1.0,
-            r2_max: 0.0,
-            d_max: 0.0,
-        };
-        assert!((correlation_piece(0.02, (&g, &opaque), (&g, &opaque)) - 0.02).abs() < 1e-15);
-        assert_eq!(correlation_piece(0.02, (&g, &opaque), (&g, &empty)), 0.0);
+        }
+    }
+
+    #[test]
+    fn opaque_children_are_exactly_correlated() {
+        let c = correlation_piece(0.02, (&g(), &v(0.0)), (&g(), &v(0.0)));
+        assert!((c.upper - 0.02).abs() < 1e-15 && (c.lower - 0.02).abs() < 1e-15);
+        let e = correlation_piece(0.02, (&g(), &v(0.0)), (&g(), &v(1.0)));
+        assert_eq!((e.lower, e.upper), (0.0, 0.0));
+    }
+
+    #[test]
+    fn dense_children_get_a_positive_lower_end() {
+        // Uniform slices (R2 = D = 0): ∫_Q(1 − τ_i) = 0.7|Q| exactly.
+        let c = correlation_piece(0.02, (&g(), &v(0.3)), (&g(), &v(0.3)));
+        assert!((c.lower - 0.4 * 0.02).abs() < 1e-15);
+        assert!((c.upper - 0.7 * 0.02).abs() < 1e-15);
     }
 }

@@ -178,6 +178,44 @@ impl Pieces {
     }
 }
 
+/// Whether every line of the beam meets `bbox` only on its chord, so that a
+/// cluster in the box blocks beam lines exactly as its full-line `τ` says
+/// (the condition of the bounds, DESIGN.md §2.2 "clusters inside the hull",
+/// widened).
+///
+/// The test: the box lies strictly inside `H1 ∩ H2`, where `H1` is the closed
+/// half-plane bounded by the supporting line of S1 on the side of S2, and
+/// `H2` likewise. Proof: a beam line meets `line(S1)` at its point `a ∈ S1`
+/// and `line(S2)` at `b ∈ S2` (once each); on the line, the points of `H1`
+/// form the half-line from `a` through `b` (S2 is on the `H1` side: the beam
+/// only supports pairs where `line(S1)` does not separate S2's ends), and the
+/// points of `H2` the half-line from `b` through `a`; their intersection is the
+/// chord `[a, b]`. A box inside the hull passes; so do boxes of a canopy that
+/// overhang the hull sideways between a ground and a sky segment, which
+/// [`Beam::classify`] calls straddling. Distances within the beam's tolerance
+/// of a supporting line count as touching it (not strictly inside).
+#[must_use]
+pub fn between_supporting_lines(beam: &Beam, bbox: &Aabb) -> bool {
+    let (s1, s2) = (beam.s1(), beam.s2());
+    let tol = beam.tolerance();
+    let inside = |a: DVec2, b: DVec2, other: [DVec2; 2]| {
+        let e = b - a;
+        let len = e.length();
+        if len == 0.0 {
+            return false;
+        }
+        let side = |p: DVec2| e.perp_dot(p - a) / len;
+        // The side of the other segment: its end farther from the line.
+        let (d0, d1) = (side(other[0]), side(other[1]));
+        let sign = if d0.abs() >= d1.abs() { d0.signum() } else { d1.signum() };
+        if sign == 0.0 {
+            return false;
+        }
+        bbox.corners().iter().all(|&c| sign * side(c) > tol)
+    };
+    inside(s1.a, s1.b, [s2.a, s2.b]) && inside(s2.a, s2.b, [s1.a, s1.b])
+}
+
 /// The indices (among points 0..4 = S1.a, S1.b, S2.a, S2.b) of the ends of
 /// `W = proj S1 ∩ proj S2`.
 #[must_use]
@@ -211,6 +249,21 @@ mod tests {
 
     fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
         Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))
+    }
+
+    #[test]
+    fn between_supporting_lines_accepts_overhanging_canopy_boxes() {
+        let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(1.0, 3.0, 0.0, 3.0)).unwrap();
+        let wide = Aabb::new(DVec2::new(-5.0, 1.0), DVec2::new(5.0, 1.6));
+        assert!(between_supporting_lines(&beam, &wide));
+        let touching = Aabb::new(DVec2::new(-5.0, 0.0), DVec2::new(5.0, 1.6));
+        assert!(!between_supporting_lines(&beam, &touching));
+        let beyond = Aabb::new(DVec2::new(0.2, 2.5), DVec2::new(0.4, 3.5));
+        assert!(!between_supporting_lines(&beam, &beyond));
+        // Non-parallel plates: the wedge between the supporting lines.
+        let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 0.0, 2.0)).unwrap();
+        assert!(between_supporting_lines(&beam, &Aabb::new(DVec2::new(0.1, 0.1), DVec2::new(3.0, 3.0))));
+        assert!(!between_supporting_lines(&beam, &Aabb::new(DVec2::new(-0.1, 0.1), DVec2::new(3.0, 3.0))));
     }
 
     #[test]

@@ -8,21 +8,24 @@
 //! is the form factor with only `C`'s occluders (clipped to the hull):
 //!
 //! 1. `box(C)` outside the hull: `F_C = F0` exactly, error 0.
-//! 2. `box(C)` inside the hull and `BVE(C) ≤ ε`: the estimate of the chosen
+//! 2. `box(C)` strictly between the supporting lines of S1 and S2 (every beam
+//!    line meets it on its chord; [`between_supporting_lines`], which accepts
+//!    every box inside the hull and more) and `BVE(C) ≤ ε`: the estimate of the chosen
 //!    bound form ([`BoundForm::Tight`]: [`super::bound`], [`BoundForm::Paper`]:
 //!    [`super::bound_paper`]).
-//! 3. A leaf (inside, BVE too large, or straddling the hull): exact, with the
+//! 3. A leaf (BVE too large, or straddling a supporting line): exact, with the
 //!    exact reference's sweep on the leaf's occluders clipped to the hull.
 //! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
-//!    correlation bound fits, `ε̂12/2 ≤ share·ε` ([`super::bound_correlation`]):
-//!    recombine `F̂ = F̂1 + F̂2 − F0 + ε̂12/2`. The budget left,
-//!    `ε − ε̂12/2`, is shared greedily (paper §6): the child with the smaller
+//!    correlation interval `ε12 ∈ [ε̲12, ε̂12]` is narrow enough,
+//!    `(ε̂12 − ε̲12)/2 ≤ share·ε` ([`super::bound_correlation`]): recombine
+//!    `F̂ = F̂1 + F̂2 − F0 + (ε̲12 + ε̂12)/2`. The budget left,
+//!    `ε − (ε̂12 − ε̲12)/2`, is shared greedily (paper §6): the child with the smaller
 //!    bound goes first with a share proportional to its bound, and the error
 //!    it actually used is taken back, the rest going to the second child.
 //! 5. Otherwise HFormFactor ([`super::hform`]), whose bound is proven and
 //!    always fits (it refines down to exact leaves if it must).
 //!
-//! The errors add up: `e_C = e_1 + e_2 + ε̂12/2 ≤ ε`. Every bound is proven
+//! The errors add up: `e_C = e_1 + e_2 + (ε̂12 − ε̲12)/2 ≤ ε`. Every bound is proven
 //! (derivations in the bound modules); what is not interval arithmetic is
 //! floating-point rounding, which is covered by a documented allowance
 //! ([`ROUNDING_PER_TERM`]) added to the reported bound.
@@ -48,7 +51,7 @@ use super::bound_paper::{
 };
 use super::exact::visible_measure;
 use super::hform;
-use super::query::Pieces;
+use super::query::{Pieces, between_supporting_lines};
 use crate::stored::{StoredHierarchy, StoredNode};
 use crate::{MrvisError, Segment};
 
@@ -62,6 +65,12 @@ use crate::{MrvisError, Segment};
 /// allowance, not interval arithmetic; it exceeds the observed rounding by
 /// orders of magnitude.
 pub const ROUNDING_PER_TERM: f64 = 16.0 * f64::EPSILON;
+
+/// Share of ε kept back from the recursion for the rounding allowance
+/// ([`ROUNDING_PER_TERM`]), which is only known at the end. If the allowance
+/// ever exceeds it (ε within a few hundred ulps of the form factor's scale),
+/// the reported bound is honest and exceeds ε.
+pub const BUDGET_RESERVE: f64 = 0.01;
 
 /// Which bound decides whether a cluster may be replaced by its `τ̄`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -104,7 +113,9 @@ pub struct EvalParams {
     /// The bound form of the BVE test.
     pub bound: BoundForm,
     /// Recombine only when `ε̂12/2 ≤ recombine_share · ε` (in `(0, 1)`;
-    /// default 0.5), so that the children keep a useful share of the budget.
+    /// default 0.9: the alternative, HFormFactor, usually ends in an exact
+    /// sweep, which recombined children can still fall back to separately,
+    /// and cheaper).
     pub recombine_share: f64,
 }
 
@@ -115,7 +126,7 @@ impl EvalParams {
         Self {
             eps,
             bound,
-            recombine_share: 0.5,
+            recombine_share: 0.9,
         }
     }
 }
@@ -267,7 +278,8 @@ where
             round_unit: 0.0,
         };
         ctx.round_unit = ctx.rounding_unit();
-        let (f, e) = ctx.rff(stored.root(), params.eps, None)?;
+        // Keep 1% of ε for the rounding allowance, added after the recursion.
+        let (f, e) = ctx.rff(stored.root(), params.eps * (1.0 - BUDGET_RESERVE), None)?;
         let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
         // Sub-pair results combine with weights L1'/L1 (beam.rs split_pair).
         out.form_factor += w * f;
@@ -313,7 +325,14 @@ where
         self.stats.clusters_visited += 1;
         let stored = self.stored;
         let node = stored.node(id)?;
-        let placement = self.beam.classify(&node.bbox);
+        // Outside the hull: blocks nothing. Between the supporting lines of S1
+        // and S2: every beam line meets the box on its chord, the bounds apply
+        // ("Inside" below). Otherwise straddling: descend, clip at the leaves.
+        let placement = match self.beam.classify(&node.bbox) {
+            BoxPlacement::Outside => BoxPlacement::Outside,
+            _ if between_supporting_lines(&self.beam, &node.bbox) => BoxPlacement::Inside,
+            _ => BoxPlacement::Straddling,
+        };
         let leaf = node.is_leaf();
         if placement == BoxPlacement::Outside {
             return Ok(NodeData {
@@ -454,10 +473,11 @@ where
         };
         let da = self.node_data(a)?;
         let db = self.node_data(b)?;
-        let eps12 = self.correlation(&da, &db)?;
-        if 0.5 * eps12 <= self.params.recombine_share * eps {
+        let (c_lo, c_hi) = self.correlation(&da, &db)?;
+        let c_err = 0.5 * (c_hi - c_lo);
+        if c_err <= self.params.recombine_share * eps {
             self.stats.recombinations += 1;
-            let rest = eps - 0.5 * eps12;
+            let rest = eps - c_err;
             let weight = |d: &NodeData| match d.placement {
                 BoxPlacement::Outside => 0.0,
                 BoxPlacement::Inside => d.bound.error.min(d.bound.coverage),
@@ -480,17 +500,18 @@ where
             let (id1, id2) = (first.id, second.id);
             let (f1, e1) = self.rff(id1, share.max(f64::MIN_POSITIVE), Some(first))?;
             let (f2, e2) = self.rff(id2, (rest - e1).max(f64::MIN_POSITIVE), Some(second))?;
-            // DESIGN.md §2.8: F = F1 + F2 − F0 + ε12, ε12 ∈ [0, ε̂12].
-            return Ok((f1 + f2 - self.f0 + 0.5 * eps12, e1 + e2 + 0.5 * eps12));
+            // DESIGN.md §2.8: F = F1 + F2 − F0 + ε12, ε12 ∈ [ε̲12, ε̂12].
+            return Ok((f1 + f2 - self.f0 + 0.5 * (c_lo + c_hi), e1 + e2 + c_err));
         }
         self.stats.h_calls += 1;
         hform::h_form_factor(self, id, eps, [da, db])
     }
 
-    /// `ε̂12` of two siblings (DESIGN.md §2.8), divided by `2 L1`.
-    pub(crate) fn correlation(&mut self, a: &NodeData, b: &NodeData) -> Result<f64, MrvisError> {
+    /// `[ε̲12, ε̂12]` of two siblings (DESIGN.md §2.8; [`super::bound_correlation`]),
+    /// divided by `2 L1`.
+    pub(crate) fn correlation(&mut self, a: &NodeData, b: &NodeData) -> Result<(f64, f64), MrvisError> {
         if a.placement == BoxPlacement::Outside || b.placement == BoxPlacement::Outside {
-            return Ok(0.0);
+            return Ok((0.0, 0.0));
         }
         let any = a
             .vals
@@ -498,25 +519,27 @@ where
             .zip(&b.vals)
             .any(|(x, y)| x.is_some() && y.is_some());
         if !any {
-            return Ok(0.0);
+            return Ok((0.0, 0.0));
         }
         let stored = self.stored;
         let (na, nb) = (stored.node(a.id)?, stored.node(b.id)?);
         let both = self.pieces.overlap(&self.beam, &na.bbox, &nb.bbox)?;
         self.charge(2.0, both.len() as f64);
-        let mut total = 0.0;
+        let (mut lo, mut hi) = (0.0, 0.0);
         for (i, &o) in both.iter().enumerate() {
             if let (Some(va), Some(vb)) = (&a.vals[i], &b.vals[i]) {
-                total += correlation_piece(o, (&a.geom[i], va), (&b.geom[i], vb));
+                let c = correlation_piece(o, (&a.geom[i], va), (&b.geom[i], vb));
+                lo += c.lower;
+                hi += c.upper;
             }
         }
-        Ok(total * self.scale)
+        Ok((lo * self.scale, hi * self.scale))
     }
 }
 
 /// The bound test of one cluster for one pair, as the evaluator computes it:
 /// `Some(estimate, bound, coverage)` of the chosen form when the cluster's box
-/// lies inside the hull (where the BVE applies), `None` otherwise. For
+/// lies between the supporting lines of S1 and S2 (where the BVE applies), `None` otherwise. For
 /// validation and tightness reports; the pair must be supported by
 /// [`Beam::new`] (no splitting here).
 ///
@@ -555,4 +578,42 @@ where
         error: d.bound.error + allowance,
         ..d.bound
     }))
+}
+
+/// The correlation interval `[ε̲12, ε̂12]` of the children of internal node
+/// `node` for one pair (DESIGN.md §2.8), as the evaluator computes it; `None`
+/// for a leaf. For validation and reports.
+///
+/// # Errors
+/// As [`cluster_bound`].
+pub fn recombination_bound<F>(
+    stored: &StoredHierarchy<F>,
+    s1: Segment,
+    s2: Segment,
+    node: u32,
+) -> Result<Option<(f64, f64)>, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let beam = Beam::new(s1, s2)?;
+    let Some(theta) = beam.theta_range() else {
+        return Ok(None);
+    };
+    let Some([a, b]) = stored.node(node)?.children else {
+        return Ok(None);
+    };
+    let f0 = beam.unoccluded();
+    let mut ctx = Ctx {
+        stored,
+        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
+        scale: 1.0 / (2.0 * beam.length1()),
+        beam,
+        params: EvalParams::new(1.0, BoundForm::Tight),
+        stats: EvalStats::default(),
+        f0,
+        rounding: 0.0,
+        round_unit: 0.0,
+    };
+    let (da, db) = (ctx.node_data(a)?, ctx.node_data(b)?);
+    Ok(Some(ctx.correlation(&da, &db)?))
 }
