@@ -29,7 +29,7 @@ fn check(kind: usize, seed: u64, n: usize, eps_frac: [f64; 2]) -> Result<(), Tes
     params.leaf_size = 4;
     let prepared = prepare(&scene, &params, None).unwrap();
     let exact = exact_prepared(&prepared, &params).unwrap();
-    let mut run = |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
+    let run = |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
         let err = (r.form_factor - reference.form_factor).abs();
         prop_assert!(r.certified);
         prop_assert!(

@@ -10,7 +10,7 @@ use mrvis::stored::{StoreParams, encode_prepared, prepare};
 
 #[test]
 fn paper_experiment_stays_within_eps_and_converges() {
-    let setup = generate::paper(&generate::PaperParams::default());
+    let setup = generate::paper(&generate::PaperParams::default()).unwrap();
     let (s1, s2) = (setup.s1, setup.s2);
     let truth = exact_form_factor(s1, s2, &setup.scene.occluders).unwrap().form_factor;
     let params = StoreParams::new("dense".parse().unwrap());

@@ -218,22 +218,27 @@ fn assert_corrupt(result: Result<ContainerReader, StorageError>, needle: &str) {
 
 #[test]
 fn hostile_header_lengths_are_rejected_before_allocation() {
-    for h in [u32::MAX, (1 << 20) + 1] {
+    // A damaged length is measured against the file first: Corrupt, whatever
+    // the limits, and nothing is allocated for it.
+    let lifted = Limits::default().with_max_header_bytes(u32::MAX);
+    for h in [u32::MAX, (1 << 20) + 1, 1 << 20, 500] {
         let mut bytes = sample();
         set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, h);
-        assert_limit(open(bytes, Limits::default()), "header body bytes");
+        for limits in [Limits::default(), lifted] {
+            assert_corrupt(open(bytes.clone(), limits), "inside the header body");
+        }
     }
-    // Within the limit but past the end of the file.
+    // Within the file, it breaks the header checksum.
     let mut bytes = sample();
-    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, 1 << 20);
-    assert_corrupt(
-        open(bytes.clone(), Limits::default()),
-        "ends inside the header body",
-    );
-    // With the limit lifted, u32::MAX still only yields Corrupt.
-    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, u32::MAX);
-    let lifted = Limits::default().with_max_header_bytes(u32::MAX);
-    assert_corrupt(open(bytes, lifted), "ends inside the header body");
+    let h = header_len(&bytes) as u32;
+    set_u32(&mut bytes, layout::HEADER_LEN_OFFSET, h - 1);
+    assert_corrupt(open(bytes, Limits::default()), "header checksum mismatch");
+    // A genuine header over the caller's limit is LimitExceeded.
+    let big = Header::new("test.hostile", "raw").with_metadata(vec![1; 2000]);
+    let bytes = ContainerWriter::new(big).to_bytes().unwrap();
+    let small = Limits::default().with_max_header_bytes(1000);
+    assert_limit(open(bytes.clone(), small), "header body bytes");
+    assert!(open(bytes, small.with_max_header_bytes(4000)).is_ok());
 }
 
 #[test]
@@ -241,27 +246,33 @@ fn hostile_frame_counts_are_rejected_before_allocation() {
     let mut bytes = sample();
     let at = index_start(&bytes);
     set_u32(&mut bytes, at, u32::MAX);
-    assert_limit(open(bytes.clone(), Limits::default()), "frame count");
     let lifted = Limits::default().with_max_frames(u32::MAX);
-    assert_corrupt(open(bytes.clone(), lifted), "ends inside the frame index");
+    for limits in [Limits::default(), lifted] {
+        assert_corrupt(open(bytes.clone(), limits), "inside the frame index");
+    }
     // One more frame than there are entries: the index overlaps the frames,
-    // so with a matching checksum the offsets no longer tile the file.
+    // so even with a matching checksum the offsets no longer tile the file.
     set_u32(&mut bytes, at, FRAMES.len() as u32 + 1);
     reseal_index(&mut bytes);
     assert!(open(bytes, Limits::default()).is_err());
-    // Fewer frames than written: trailing data.
+    // Fewer frames than written: the index checksum, and resealed, the tiling.
     let mut bytes = sample();
     set_u32(&mut bytes, at, 0);
+    assert_corrupt(
+        open(bytes.clone(), Limits::default()),
+        "index checksum mismatch",
+    );
     reseal_index(&mut bytes);
     assert!(matches!(
         open(bytes, Limits::default()),
         Err(StorageError::Corrupt { .. })
     ));
-    // A tight limit refuses the real file.
+    // A genuine file with more frames than the caller allows.
     assert_limit(
         open(sample(), Limits::default().with_max_frames(3)),
         "frame count",
     );
+    assert!(open(sample(), Limits::default().with_max_frames(4)).is_ok());
 }
 
 #[test]
@@ -395,4 +406,99 @@ fn moved_frame_offsets_are_corrupt() {
         open(bytes, Limits::default()),
         "frame 1: the index puts it at byte",
     );
+}
+
+// ---- Damage behind valid checksums: the decoders themselves must hold. ----
+
+/// Replaces the compressed bytes of frame `i` (same length) and makes the
+/// frame and index checksums valid again, as a deliberate attacker would.
+fn reseal_frame(bytes: &mut [u8], i: usize) {
+    let at = entry_field(bytes, i, 0);
+    let offset = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+    let len = u64::from_le_bytes(bytes[at + 8..at + 16].try_into().unwrap()) as usize;
+    let crc = checksum(&bytes[offset..offset + len]);
+    set_u32(bytes, at + 28, crc);
+    reseal_index(bytes);
+}
+
+#[test]
+fn resealed_damage_to_compressed_frames_never_yields_other_records() {
+    // Our CRC no longer helps: zstd (whose content checksum the writer turns
+    // on) must reject the bytes as Corrupt, or they must still decode to the
+    // original records; never other records, a panic or an over-allocation.
+    let bytes = sample();
+    let r = open(bytes.clone(), Limits::default()).unwrap();
+    let mut rng = Rng(0x5EED_0003);
+    for trial in 0..2000 {
+        let i = [0usize, 1, 3][trial % 3];
+        let f = *r.frame_info(i as u32).unwrap();
+        let mut bad = bytes.clone();
+        for _ in 0..1 + rng.below(3) {
+            let at = f.offset as usize + rng.below(f.compressed_len as usize);
+            bad[at] ^= rng.nonzero_byte();
+        }
+        reseal_frame(&mut bad, i);
+        let damaged = open(bad, Limits::default()).unwrap();
+        match damaged.read_frame::<Record>(i as u32) {
+            Err(StorageError::Corrupt { offset, reason }) => {
+                assert_eq!(offset, f.offset, "{reason}");
+                assert!(reason.contains(&format!("frame {i}")), "{reason}");
+            }
+            Err(other) => panic!("trial {trial}: expected Corrupt, got {other}"),
+            Ok(got) => {
+                let (n, seed) = FRAMES[i];
+                assert_eq!(got, records(n, seed), "trial {trial}: other records");
+            }
+        }
+    }
+}
+
+#[test]
+fn resealed_damage_to_record_bytes_is_an_error_or_other_records() {
+    // Mutate the decompressed record bytes, then compress them validly: only
+    // bincode and the count/length rules stand between them and the caller.
+    let mut payload = Vec::new();
+    for r in records(30, 7) {
+        payload.extend_from_slice(&mrvis_storage::wire::to_bytes(&r).unwrap());
+    }
+    let mut rng = Rng(0x5EED_0004);
+    let mut rejected = 0;
+    for trial in 0..2000 {
+        let mut bad = payload.clone();
+        for _ in 0..1 + rng.below(3) {
+            let at = rng.below(bad.len());
+            bad[at] = rng.next() as u8;
+        }
+        // u8 records are raw bytes: the frame's payload is exactly `bad`.
+        let mut w = ContainerWriter::new(Header::new("test.hostile", "raw"));
+        w.push_frame(&bad).unwrap();
+        let mut bytes = w.to_bytes().unwrap();
+        set_u32(&mut bytes, entry_field(&w.to_bytes().unwrap(), 0, 24), 30);
+        reseal_index(&mut bytes);
+        let r = open(bytes, Limits::default()).unwrap();
+        match r.read_frame::<Record>(0) {
+            Err(StorageError::Corrupt { .. }) => rejected += 1,
+            Err(other) => panic!("trial {trial}: expected Corrupt, got {other}"),
+            Ok(got) => assert_eq!(got.len(), 30),
+        }
+    }
+    assert!(rejected > 0, "no mutation was rejected");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    /// Arbitrary bytes, with or without a valid magic number and version in
+    /// front, are never a container.
+    #[test]
+    fn arbitrary_bytes_are_an_error(tail in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..600),
+                                    with_preamble in proptest::prelude::any::<bool>()) {
+        let mut bytes = Vec::new();
+        if with_preamble {
+            bytes.extend_from_slice(&layout::MAGIC);
+            bytes.extend_from_slice(&layout::FORMAT_VERSION.to_le_bytes());
+        }
+        bytes.extend_from_slice(&tail);
+        proptest::prop_assert!(first_error(bytes).is_some());
+    }
 }

@@ -13,9 +13,20 @@
 //! Reading is hardened against hostile input: every size taken from the file
 //! is checked against [`Limits`] and the real file length before anything is
 //! allocated, zstd gets an explicit capacity, every byte is under a CRC-32,
-//! and any bad input is a [`StorageError`] (`Corrupt` with the byte offset
+//! and any bad input is a [`StorageError`](crate::StorageError) (`Corrupt` with the byte offset
 //! and frame number, `LimitExceeded`, `Unsupported` for a future version or
 //! unknown flags, `Io` with the path) — never a panic.
+//!
+//! # Choosing frames
+//!
+//! A frame is the unit of reading: a query that needs one record pays for
+//! checking and decompressing its whole frame (about 0.1 µs of fixed cost
+//! plus zstd's speed, a few hundred MB/s, on this machine). Group records
+//! that are read together (e.g. a subtree of clusters) into one frame of a
+//! few KiB to a few hundred KiB; far smaller frames compress worse (each
+//! costs a 32-byte index entry and zstd's ~13-byte frame overhead), far
+//! larger ones make lazy reads slow. The caller keeps the map from its own
+//! keys to frame numbers, e.g. in [`Header::metadata`] or a frame of its own.
 //!
 //! # Example
 //! ```

@@ -16,18 +16,34 @@ use super::layout::{
 use super::limits::Limits;
 use crate::{StorageError, wire};
 use serde::de::DeserializeOwned;
+use std::cell::RefCell;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// A container opened for reading: header and index checked and decoded,
 /// frames still compressed.
-#[derive(Debug, Clone)]
+///
+/// `Send + Sync`: frames can be read from several threads at once.
+#[derive(Clone)]
 pub struct ContainerReader {
     bytes: Vec<u8>,
     header: Header,
     version: u16,
     frames: Vec<FrameInfo>,
     origin: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for ContainerReader {
+    // Not derived: the file's bytes would fill the output.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ContainerReader")
+            .field("origin", &self.origin)
+            .field("file_len", &self.bytes.len())
+            .field("version", &self.version)
+            .field("header", &self.header)
+            .field("frames", &self.frames.len())
+            .finish()
+    }
 }
 
 fn corrupt(offset: u64, reason: String) -> StorageError {
@@ -62,8 +78,9 @@ fn slice_at<'a>(
         None => Err(corrupt(
             file_len,
             format!(
-                "the file is {file_len} bytes long and ends inside {what} \
-                 (bytes {start}..{start}+{len})"
+                "the file ends at byte {file_len}, inside {what} (bytes {start}..{}): \
+                 it is truncated or a length field is damaged",
+                u128::from(start) + u128::from(len)
             ),
         )),
     }
@@ -86,6 +103,43 @@ fn decode_error(error: StorageError, offset: u64, place: &str) -> StorageError {
         StorageError::Corrupt { reason, .. } => corrupt(offset, format!("{place}: {reason}")),
         other => other,
     }
+}
+
+/// Why [`decompress_bounded`] failed.
+enum Decompression {
+    /// zstd could not create a decompression context (out of memory).
+    Context(std::io::Error),
+    /// The data is not zstd, or decompresses to more than the capacity.
+    Data(std::io::Error),
+}
+
+/// Decompresses `data` into a buffer of at most `capacity` bytes (allocated
+/// up front; zstd fails rather than grow it). The zstd context is kept per
+/// thread: creating one costs about 15 µs, more than decoding a small frame,
+/// and holds about 100 KiB for the life of the thread. One-shot zstd
+/// decompression resets the context at every call, so a failed call cannot
+/// affect the next.
+fn decompress_bounded(data: &[u8], capacity: usize) -> Result<Vec<u8>, Decompression> {
+    thread_local! {
+        static CONTEXT: RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+            const { RefCell::new(None) };
+    }
+    let fresh = || zstd::bulk::Decompressor::new().map_err(Decompression::Context);
+    CONTEXT.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut slot) => {
+            let context = match &mut *slot {
+                Some(context) => context,
+                None => slot.insert(fresh()?),
+            };
+            context
+                .decompress(data, capacity)
+                .map_err(Decompression::Data)
+        }
+        // Not reachable (nothing here re-enters), but never a panic.
+        Err(_) => fresh()?
+            .decompress(data, capacity)
+            .map_err(Decompression::Data),
+    })
 }
 
 impl ContainerReader {
@@ -173,13 +227,12 @@ impl ContainerReader {
         }
         let flags = u16_at(bytes, FLAGS_OFFSET as u64, "the flags")?;
         let header_len = u32_at(bytes, HEADER_LEN_OFFSET as u64, "the header length")?;
-        Limits::check(
-            "header body bytes",
-            u64::from(header_len),
-            u64::from(limits.max_header_bytes),
-        )?;
 
-        // Header body and its checksum (over bytes 0 .. 16 + H).
+        // Header body and its checksum (over bytes 0 .. 16 + H). Sizes are
+        // checked against the file before the checksum (no allocation: these
+        // are slices of the file) and against the limits after it, so that a
+        // damaged length reads as Corrupt and LimitExceeded means a genuine
+        // file that is too large for the caller.
         let header_end = PREAMBLE_LEN as u64 + u64::from(header_len);
         let covered = slice_at(bytes, 0, header_end, "the header body")?;
         let stored_crc = u32_at(bytes, header_end, "the header checksum")?;
@@ -193,6 +246,11 @@ impl ContainerReader {
                 ),
             ));
         }
+        Limits::check(
+            "header body bytes",
+            u64::from(header_len),
+            u64::from(limits.max_header_bytes),
+        )?;
         if flags & !KNOWN_FLAGS != 0 {
             return Err(StorageError::Unsupported(format!(
                 "container flags {flags:#06x}; format version {FORMAT_VERSION} defines \
@@ -215,15 +273,10 @@ impl ContainerReader {
         // Frame count, index and its checksum (over the count and entries).
         let index_start = header_end + CHECKSUM_LEN as u64;
         let frame_count = u32_at(bytes, index_start, "the frame count")?;
-        Limits::check(
-            "frame count",
-            u64::from(frame_count),
-            u64::from(limits.max_frames),
-        )?;
         // frame_count < 2^32, so this product cannot overflow a u64.
         let entries_len = u64::from(frame_count) * INDEX_ENTRY_LEN as u64;
         let index_len = FRAME_COUNT_LEN as u64 + entries_len;
-        // This also proves the file holds every entry before any is allocated.
+        // The file must hold every entry (32 bytes each) before any is allocated.
         let index = slice_at(bytes, index_start, index_len, "the frame index")?;
         let index_end = index_start + index_len;
         let stored_crc = u32_at(bytes, index_end, "the index checksum")?;
@@ -237,6 +290,12 @@ impl ContainerReader {
                 ),
             ));
         }
+
+        Limits::check(
+            "frame count",
+            u64::from(frame_count),
+            u64::from(limits.max_frames),
+        )?;
 
         // Entries: frames tile the rest of the file exactly, in order.
         let mut frames = Vec::with_capacity(frame_count as usize);
@@ -419,21 +478,20 @@ impl ContainerReader {
                 limit: usize::MAX as u64,
                 found: info.uncompressed_len,
             })?;
-        let mut decompressor =
-            zstd::bulk::Decompressor::new().map_err(|source| StorageError::Io {
+        let payload = decompress_bounded(data, capacity).map_err(|e| match e {
+            Decompression::Context(source) => StorageError::Io {
                 path: self
                     .origin
                     .clone()
                     .unwrap_or_else(|| PathBuf::from("<zstd context>")),
                 source,
-            })?;
-        let payload = decompressor.decompress(data, capacity).map_err(|e| {
-            corrupt(
+            },
+            Decompression::Data(e) => corrupt(
                 info.offset,
                 format!(
                     "frame {i}: zstd cannot decompress it into its declared {capacity} bytes: {e}"
                 ),
-            )
+            ),
         })?;
         if payload.len() != capacity {
             return Err(corrupt(
