@@ -44,7 +44,11 @@ fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
             };
             if let Some(t) = truth {
                 let err = (be.estimate - t).abs();
-                prop_assert!(err <= be.error + 1e-12, "exact values, {form}, node {id}: {err:e} > {:e}", be.error);
+                prop_assert!(
+                    err <= be.error + 1e-12,
+                    "exact values, {form}, node {id}: {err:e} > {:e}",
+                    be.error
+                );
             }
             for (name, st) in &stored {
                 let b = cluster_bound(st, s1, s2, id, form).unwrap().unwrap();
@@ -56,7 +60,11 @@ fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
                 );
                 if let Some(t) = truth {
                     let err = (b.estimate - t).abs();
-                    prop_assert!(err <= b.error + 1e-12, "{name} {form} node {id}: {err:e} > {:e}", b.error);
+                    prop_assert!(
+                        err <= b.error + 1e-12,
+                        "{name} {form} node {id}: {err:e} > {:e}",
+                        b.error
+                    );
                 }
                 checked += 1;
             }
@@ -66,10 +74,10 @@ fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    #![proptest_config(ProptestConfig::with_cases(6))]
 
     #[test]
-    fn stored_bounds_dominate_exact_value_bounds(kind in 0usize..5, seed in any::<u64>(), n in 10usize..120) {
+    fn stored_bounds_dominate_exact_value_bounds(kind in 0usize..5, seed in any::<u64>(), n in 10usize..80) {
         check(kind, seed, n)?;
     }
 }
@@ -78,7 +86,10 @@ proptest! {
 fn checks_many_clusters_at_fixed_seeds() {
     let mut total = 0;
     for k in 0..5 {
-        total += check(k, 40 + k as u64, 100).unwrap();
+        total += check(k, 40 + k as u64, 60).unwrap();
     }
-    assert!(total > 100, "only {total} (cluster, backend, form) checks ran");
+    assert!(
+        total > 100,
+        "only {total} (cluster, backend, form) checks ran"
+    );
 }

@@ -17,7 +17,10 @@ fn precompute_then_eval_json() {
     for i in 0..40 {
         let x = -1.0 + 0.05 * i as f64;
         let y = 0.5 + 0.1 * ((i * 7) % 5) as f64;
-        occ.push(Segment::new(DVec2::new(x, y), DVec2::new(x + 0.04, y + 0.03)));
+        occ.push(Segment::new(
+            DVec2::new(x, y),
+            DVec2::new(x + 0.04, y + 0.03),
+        ));
     }
     let scene = Scene { occluders: occ };
     let scene_path = dir.join("s.txt");
@@ -30,23 +33,48 @@ fn precompute_then_eval_json() {
         .arg(&vis)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (s1, s2) = (
         Segment::new(DVec2::new(-1.0, -0.1), DVec2::new(0.5, 0.0)),
         Segment::new(DVec2::new(1.0, 1.5), DVec2::new(-1.2, 1.4)),
     );
-    let truth = exact_form_factor(s1, s2, &scene.occluders).unwrap().form_factor;
+    let truth = exact_form_factor(s1, s2, &scene.occluders)
+        .unwrap()
+        .form_factor;
     for (source, eps) in [("--vis", "1e-3"), ("--scene", "0.5%")] {
         let mut cmd = bin();
         cmd.arg("eval").arg(source);
         cmd.arg(if source == "--vis" { &vis } else { &scene_path });
         let out = cmd
-            .args(["--s1", "-1,-0.1,0.5,0", "--s2", "1,1.5,-1.2,1.4", "--eps", eps, "--json"])
+            .args([
+                "--s1",
+                "-1,-0.1,0.5,0",
+                "--s2",
+                "1,1.5,-1.2,1.4",
+                "--eps",
+                eps,
+                "--json",
+            ])
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        for key in ["form_factor", "bound", "unoccluded", "clusters_visited", "elapsed_us", "certified"] {
+        for key in [
+            "form_factor",
+            "bound",
+            "unoccluded",
+            "clusters_visited",
+            "elapsed_us",
+            "certified",
+        ] {
             assert!(v.get(key).is_some(), "missing {key} in {v}");
         }
         let f = v["form_factor"].as_f64().unwrap();

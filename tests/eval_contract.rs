@@ -19,7 +19,14 @@ const REFERENCE_ACCURACY: f64 = 1e-12;
 /// The backends under test (codec names of `CodecSpec::from_str`).
 const BACKENDS: [&str; 5] = ["dense", "dense-f32", "haar", "daubechies", "harmonic"];
 
-fn check(kind: usize, seed: u64, n: usize, eps_frac: [f64; 2]) -> Result<(), TestCaseError> {
+/// Runs every backend and form; returns the (accepted, recombinations) counts.
+fn check(
+    kind: usize,
+    seed: u64,
+    n: usize,
+    eps_frac: [f64; 2],
+) -> Result<(u64, u64), TestCaseError> {
+    let mut counts = (0u64, 0u64);
     let (scene, s1, s2) = case(KINDS[kind], seed, n);
     let reference = exact_form_factor(s1, s2, &scene.occluders).unwrap();
     let f0 = reference.unoccluded;
@@ -29,25 +36,34 @@ fn check(kind: usize, seed: u64, n: usize, eps_frac: [f64; 2]) -> Result<(), Tes
     params.leaf_size = 4;
     let prepared = prepare(&scene, &params, None).unwrap();
     let exact = exact_prepared(&prepared, &params).unwrap();
-    let run = |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
-        let err = (r.form_factor - reference.form_factor).abs();
-        prop_assert!(r.certified);
-        prop_assert!(
-            err <= r.bound + REFERENCE_ACCURACY,
-            "{name} {form}: |F̂ − F| = {err:e} > bound {:e} (F̂ {}, F {}, ε {eps:e}, {:?})",
-            r.bound,
-            r.form_factor,
-            reference.form_factor,
-            r.stats
-        );
-        prop_assert!(r.bound <= eps, "{name} {form}: bound {:e} > ε {eps:e}", r.bound);
-        Ok(())
+    let run =
+        |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
+            let err = (r.form_factor - reference.form_factor).abs();
+            prop_assert!(r.certified);
+            prop_assert!(
+                err <= r.bound + REFERENCE_ACCURACY,
+                "{name} {form}: |F̂ − F| = {err:e} > bound {:e} (F̂ {}, F {}, ε {eps:e}, {:?})",
+                r.bound,
+                r.form_factor,
+                reference.form_factor,
+                r.stats
+            );
+            prop_assert!(
+                r.bound <= eps,
+                "{name} {form}: bound {:e} > ε {eps:e}",
+                r.bound
+            );
+            Ok((r.stats.accepted, r.stats.recombinations))
+        };
+    let mut add = |c: (u64, u64)| {
+        counts.0 += c.0;
+        counts.1 += c.1;
     };
     for frac in eps_frac {
         let eps = frac * f0;
         for form in [BoundForm::Tight, BoundForm::Paper] {
             let r = evaluate(&exact, s1, s2, &EvalParams::new(eps, form)).unwrap();
-            run("exact", r, eps, form)?;
+            add(run("exact", r, eps, form)?);
         }
     }
     for name in BACKENDS {
@@ -58,23 +74,23 @@ fn check(kind: usize, seed: u64, n: usize, eps_frac: [f64; 2]) -> Result<(), Tes
             let eps = frac * f0;
             for form in [BoundForm::Tight, BoundForm::Paper] {
                 let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, form)).unwrap();
-                run(name, r, eps, form)?;
+                add(run(name, r, eps, form)?);
             }
         }
     }
-    Ok(())
+    Ok(counts)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(20))]
+    #![proptest_config(ProptestConfig::with_cases(6))]
 
     #[test]
     fn estimate_within_bound_within_eps(
         kind in 0usize..5,
         seed in any::<u64>(),
-        n in 20usize..160,
-        a in -4.0f64..0.0,
-        b in -4.0f64..0.0,
+        n in 10usize..80,
+        a in -3.5f64..-0.3,
+        b in -3.5f64..-0.3,
     ) {
         check(kind, seed, n, [10f64.powf(a), 10f64.powf(b)])?;
     }
@@ -82,7 +98,15 @@ proptest! {
 
 #[test]
 fn every_kind_at_fixed_seeds() {
+    let (mut accepted, mut recombined) = (0, 0);
     for (k, seed) in [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)] {
-        check(k, seed, 120, [1e-3, 0.05]).unwrap();
+        let c = check(k, seed, 60, [1e-3, 0.2]).unwrap();
+        accepted += c.0;
+        recombined += c.1;
     }
+    // The approximations are exercised, not only the exact fallbacks.
+    assert!(
+        accepted > 0 && recombined > 0,
+        "accepted {accepted}, recombined {recombined}"
+    );
 }

@@ -65,7 +65,10 @@ fn file_round_trip_through_path() {
 #[test]
 fn damaged_files_are_errors() {
     let (scene, s1, s2) = case(Kind::Canopy, 11, 60);
-    let bytes = build_stored(&scene, &params("dense"), None).unwrap().to_bytes().unwrap();
+    let bytes = build_stored(&scene, &params("dense"), None)
+        .unwrap()
+        .to_bytes()
+        .unwrap();
     let p = EvalParams::new(1e-6, BoundForm::Tight);
     let mut failures = 0;
     // Every 97th byte flipped; and every prefix length on a coarse grid.

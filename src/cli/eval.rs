@@ -55,12 +55,17 @@ pub fn parse_segment(name: &'static str, s: &str) -> Result<Segment, MrvisError>
     if v.len() != 4 {
         return Err(MrvisError::BadParameter {
             name,
-            reason: format!("expected 4 comma-separated numbers, found {} in `{s}`", v.len()),
+            reason: format!(
+                "expected 4 comma-separated numbers, found {} in `{s}`",
+                v.len()
+            ),
         });
     }
-    Segment::try_new(DVec2::new(v[0], v[1]), DVec2::new(v[2], v[3])).map_err(|e| MrvisError::BadParameter {
-        name,
-        reason: e.to_string(),
+    Segment::try_new(DVec2::new(v[0], v[1]), DVec2::new(v[2], v[3])).map_err(|e| {
+        MrvisError::BadParameter {
+            name,
+            reason: e.to_string(),
+        }
     })
 }
 
@@ -69,7 +74,10 @@ pub fn parse_segment(name: &'static str, s: &str) -> Result<Segment, MrvisError>
 /// # Errors
 /// [`MrvisError::BadParameter`] if it does not parse or is not positive.
 pub fn parse_eps(s: &str, f0: f64) -> Result<f64, MrvisError> {
-    let bad = |reason: String| MrvisError::BadParameter { name: "eps", reason };
+    let bad = |reason: String| MrvisError::BadParameter {
+        name: "eps",
+        reason,
+    };
     let t = s.trim();
     let eps = if let Some(p) = t.strip_suffix('%') {
         let p: f64 = p.trim().parse().map_err(|e| bad(format!("`{s}`: {e}")))?;
@@ -78,7 +86,9 @@ pub fn parse_eps(s: &str, f0: f64) -> Result<f64, MrvisError> {
         t.parse().map_err(|e| bad(format!("`{s}`: {e}")))?
     };
     if !(eps.is_finite() && eps > 0.0) {
-        return Err(bad(format!("must be finite and positive, found `{s}` = {eps}")));
+        return Err(bad(format!(
+            "must be finite and positive, found `{s}` = {eps}"
+        )));
     }
     Ok(eps)
 }
@@ -135,7 +145,16 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
         println!("{}", result_json(&r, eps, bound, &backend));
     } else {
         println!("form factor   {:.12}", r.form_factor);
-        println!("bound         {:.3e}  (ε = {eps:.3e}, {} form, {})", r.bound, bound, if r.certified { "certified" } else { "ESTIMATE, not certified" });
+        println!(
+            "bound         {:.3e}  (ε = {eps:.3e}, {} form, {})",
+            r.bound,
+            bound,
+            if r.certified {
+                "certified"
+            } else {
+                "ESTIMATE, not certified"
+            }
+        );
         println!("unoccluded F0 {:.12}", r.unoccluded);
         println!(
             "clusters {}  accepted {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",

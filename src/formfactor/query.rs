@@ -207,7 +207,11 @@ pub fn between_supporting_lines(beam: &Beam, bbox: &Aabb) -> bool {
         let side = |p: DVec2| e.perp_dot(p - a) / len;
         // The side of the other segment: its end farther from the line.
         let (d0, d1) = (side(other[0]), side(other[1]));
-        let sign = if d0.abs() >= d1.abs() { d0.signum() } else { d1.signum() };
+        let sign = if d0.abs() >= d1.abs() {
+            d0.signum()
+        } else {
+            d1.signum()
+        };
         if sign == 0.0 {
             return false;
         }
@@ -262,8 +266,14 @@ mod tests {
         assert!(!between_supporting_lines(&beam, &beyond));
         // Non-parallel plates: the wedge between the supporting lines.
         let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 0.0, 2.0)).unwrap();
-        assert!(between_supporting_lines(&beam, &Aabb::new(DVec2::new(0.1, 0.1), DVec2::new(3.0, 3.0))));
-        assert!(!between_supporting_lines(&beam, &Aabb::new(DVec2::new(-0.1, 0.1), DVec2::new(3.0, 3.0))));
+        assert!(between_supporting_lines(
+            &beam,
+            &Aabb::new(DVec2::new(0.1, 0.1), DVec2::new(3.0, 3.0))
+        ));
+        assert!(!between_supporting_lines(
+            &beam,
+            &Aabb::new(DVec2::new(-0.1, 0.1), DVec2::new(3.0, 3.0))
+        ));
     }
 
     #[test]

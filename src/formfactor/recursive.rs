@@ -438,7 +438,10 @@ where
         let clipped: Vec<Segment> = occluders.iter().filter_map(|o| self.beam.clip(o)).collect();
         let (measure, events) = visible_measure(&self.beam, &clipped);
         // The reference sweep centres its points too; one weight pair per event and gap.
-        self.charge(2.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0), 0.0);
+        self.charge(
+            2.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0),
+            0.0,
+        );
         measure * self.scale
     }
 
@@ -509,7 +512,11 @@ where
 
     /// `[ε̲12, ε̂12]` of two siblings (DESIGN.md §2.8; [`super::bound_correlation`]),
     /// divided by `2 L1`.
-    pub(crate) fn correlation(&mut self, a: &NodeData, b: &NodeData) -> Result<(f64, f64), MrvisError> {
+    pub(crate) fn correlation(
+        &mut self,
+        a: &NodeData,
+        b: &NodeData,
+    ) -> Result<(f64, f64), MrvisError> {
         if a.placement == BoxPlacement::Outside || b.placement == BoxPlacement::Outside {
             return Ok((0.0, 0.0));
         }
@@ -574,10 +581,12 @@ where
     ctx.round_unit = ctx.rounding_unit();
     let d = ctx.node_data(node)?;
     let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
-    Ok((d.placement == BoxPlacement::Inside).then_some(ClusterBound {
-        error: d.bound.error + allowance,
-        ..d.bound
-    }))
+    Ok(
+        (d.placement == BoxPlacement::Inside).then_some(ClusterBound {
+            error: d.bound.error + allowance,
+            ..d.bound
+        }),
+    )
 }
 
 /// The correlation interval `[ε̲12, ε̂12]` of the children of internal node

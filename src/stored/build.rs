@@ -101,7 +101,11 @@ pub fn backend_name(spec: &CodecSpec) -> &'static str {
 ///
 /// # Errors
 /// [`MrvisError::Storage`] if the codec refuses the parameters or the data.
-pub fn encode_with(spec: &CodecSpec, enc: &Enclosure<Circle>, envelope: Envelope) -> Result<AnyFunction, MrvisError> {
+pub fn encode_with(
+    spec: &CodecSpec,
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+) -> Result<AnyFunction, MrvisError> {
     let plan = codec::plan(spec, enc, envelope)?;
     Ok(codec::encode(&plan, enc)?)
 }
@@ -190,7 +194,11 @@ pub struct Prepared {
 /// # Errors
 /// The errors of the hierarchy build (empty scene, bad leaf size) and of the
 /// precomputation (bad cell count).
-pub fn prepare(scene: &Scene, params: &StoreParams, progress: Option<Progress<'_>>) -> Result<Prepared, MrvisError> {
+pub fn prepare(
+    scene: &Scene,
+    params: &StoreParams,
+    progress: Option<Progress<'_>>,
+) -> Result<Prepared, MrvisError> {
     let hierarchy = Hierarchy::build(
         scene,
         BuildParams {
@@ -204,7 +212,9 @@ pub fn prepare(scene: &Scene, params: &StoreParams, progress: Option<Progress<'_
             cells: params.cells,
             r1_levels: params.r1_levels,
         },
-        pre_progress.as_ref().map(|f| f as &(dyn Fn(usize, usize) + Sync)),
+        pre_progress
+            .as_ref()
+            .map(|f| f as &(dyn Fn(usize, usize) + Sync)),
     )?;
     Ok(Prepared {
         hierarchy,
@@ -262,9 +272,18 @@ pub fn encode_prepared(
 ///
 /// # Errors
 /// Only if `p` is inconsistent (never for a [`prepare`] result).
-pub fn exact_prepared(p: &Prepared, params: &StoreParams) -> Result<StoredHierarchy<Enclosure<Circle>>, MrvisError> {
+pub fn exact_prepared(
+    p: &Prepared,
+    params: &StoreParams,
+) -> Result<StoredHierarchy<Enclosure<Circle>>, MrvisError> {
     let meta = meta_for(p, params, "exact", "\"Exact\"".into());
-    encode_enclosures(&p.hierarchy, &p.precomputed, meta, |enc, _| Ok(enc.clone()), |_, _| {})
+    encode_enclosures(
+        &p.hierarchy,
+        &p.precomputed,
+        meta,
+        |enc, _| Ok(enc.clone()),
+        |_, _| {},
+    )
 }
 
 /// [`prepare`] then [`encode_prepared`].

@@ -33,8 +33,8 @@
 mod build;
 
 pub use build::{
-    DEFAULT_UPPER_RELATIVE, FunctionKind, Prepared, Progress, StoreParams, backend_name, build_stored,
-    encode_enclosures, encode_prepared, encode_with, exact_prepared, prepare,
+    DEFAULT_UPPER_RELATIVE, FunctionKind, Prepared, Progress, StoreParams, backend_name,
+    build_stored, encode_enclosures, encode_prepared, encode_with, exact_prepared, prepare,
 };
 
 use std::path::Path;

@@ -61,7 +61,13 @@ pub fn case(kind: Kind, seed: u64, n: usize) -> (Scene, Segment, Segment) {
     let mut r = Rng::new(seed ^ 0x9e37_79b9);
     match kind {
         Kind::Canopy => {
-            let occ = canopy(seed, n, DVec2::new(-1.0, 0.8), DVec2::new(1.0, 1.3), 0.5 / (n as f64).sqrt());
+            let occ = canopy(
+                seed,
+                n,
+                DVec2::new(-1.0, 0.8),
+                DVec2::new(1.0, 1.3),
+                0.5 / (n as f64).sqrt(),
+            );
             let w = r.uniform(0.3, 1.2);
             let x = r.uniform(-0.5, 0.5);
             (
@@ -80,10 +86,19 @@ pub fn case(kind: Kind, seed: u64, n: usize) -> (Scene, Segment, Segment) {
             )
         }
         Kind::Tilted => {
-            let occ = canopy(seed, n, DVec2::new(-0.6, 0.4), DVec2::new(0.8, 1.2), 0.5 / (n as f64).sqrt());
+            let occ = canopy(
+                seed,
+                n,
+                DVec2::new(-0.6, 0.4),
+                DVec2::new(0.8, 1.2),
+                0.5 / (n as f64).sqrt(),
+            );
             let t1 = r.uniform(-0.5, 0.5);
             let t2 = r.uniform(-0.5, 0.5);
-            let (c1, c2) = (DVec2::new(r.uniform(-0.3, 0.3), 0.0), DVec2::new(r.uniform(-0.3, 0.3), 1.7));
+            let (c1, c2) = (
+                DVec2::new(r.uniform(-0.3, 0.3), 0.0),
+                DVec2::new(r.uniform(-0.3, 0.3), 1.7),
+            );
             let h1 = DVec2::new(t1.cos(), t1.sin()) * r.uniform(0.2, 0.6);
             let h2 = DVec2::new(t2.cos(), t2.sin()) * r.uniform(0.2, 0.6);
             (
@@ -93,7 +108,13 @@ pub fn case(kind: Kind, seed: u64, n: usize) -> (Scene, Segment, Segment) {
             )
         }
         Kind::NearS1 => {
-            let occ = canopy(seed, n, DVec2::new(-0.8, -0.02), DVec2::new(0.8, 0.1), 0.3 / (n as f64).sqrt());
+            let occ = canopy(
+                seed,
+                n,
+                DVec2::new(-0.8, -0.02),
+                DVec2::new(0.8, 0.1),
+                0.3 / (n as f64).sqrt(),
+            );
             (
                 Scene { occluders: occ },
                 seg(-0.6, 0.0, 0.6, 0.0),
@@ -101,7 +122,13 @@ pub fn case(kind: Kind, seed: u64, n: usize) -> (Scene, Segment, Segment) {
             )
         }
         Kind::Straddling => {
-            let occ = canopy(seed, n, DVec2::new(-2.0, 0.2), DVec2::new(2.0, 1.0), 1.0 / (n as f64).sqrt());
+            let occ = canopy(
+                seed,
+                n,
+                DVec2::new(-2.0, 0.2),
+                DVec2::new(2.0, 1.0),
+                1.0 / (n as f64).sqrt(),
+            );
             (
                 Scene { occluders: occ },
                 seg(-0.4, 0.0, 0.4, 0.0),
@@ -112,4 +139,10 @@ pub fn case(kind: Kind, seed: u64, n: usize) -> (Scene, Segment, Segment) {
 }
 
 /// All kinds.
-pub const KINDS: [Kind; 5] = [Kind::Canopy, Kind::Grille, Kind::Tilted, Kind::NearS1, Kind::Straddling];
+pub const KINDS: [Kind; 5] = [
+    Kind::Canopy,
+    Kind::Grille,
+    Kind::Tilted,
+    Kind::NearS1,
+    Kind::Straddling,
+];
