@@ -3,3 +3,12 @@
 pub mod beam;
 pub mod exact;
 pub mod integrate;
+
+pub mod bound;
+pub mod bound_correlation;
+pub mod bound_paper;
+pub mod bound_product;
+pub mod hform;
+pub mod query;
+pub mod recursive;
+pub mod report;
