@@ -1,19 +1,53 @@
 //! Per-cell angular enclosures of every cluster's directional functions
 //! (DESIGN.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
 //!
-//! For each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)`, widened by
-//! [`CELL_WIDENING`] on each side, and for each R1 window `δ_j = 2^j π/N`
-//! (the cell widened by `δ_j + CELL_WIDENING`), one bottom-up pass over the
-//! hierarchy builds every cluster's outer and inner blocked lists in its
-//! centred frame ([`super::enclosure`]): leaves from their occluders, a parent
-//! by merging its children's lists moved into its frame. The per-cluster
-//! bounds follow from the list lengths and the projection-length range.
-//! Cells are independent and run in parallel (rayon).
+//! # Passes
+//! Each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)` is cut into
+//! `K` equal sub-ranges ([`subcells_for`]: `K = clamp(2048/N, 2, 16)`, 8 at
+//! N = 256), each widened by [`CELL_WIDENING`] on both sides (so the first
+//! and last cover the widened cell, INTERFACES.md). For each sub-range one
+//! bottom-up pass over the hierarchy builds every cluster's outer and inner
+//! blocked lists in its centred frame ([`super::enclosure`]): leaves from
+//! their occluders, a parent by merging its children's lists moved into its
+//! frame. τ̄, R2, D and |P| are bounded on each sub-range from the list
+//! lengths ([`super::enclosure`]), and the cell's enclosure is the hull of
+//! its sub-ranges' (the width of outer minus inner grows linearly with the
+//! range's width, so sub-ranges make τ̄ about `K` times tighter than one
+//! pass over the whole cell). Cells are independent and run in parallel.
 //!
-//! Cost: `(1 + r1_levels)` passes per cell, each linear in the total list
-//! length over all levels, i.e. `O(occluders × depth)`; memory: the result,
-//! `clusters × (5 + r1_levels) × 2 × N` f64 (about 1.3 GB for 10⁵ occluders
-//! at `leaf_size` 8, N = 256), plus a bounded batch of per-cell buffers.
+//! # The R1 ladder, by chains
+//! For θ₁, θ₂ in one sub-range `s`, `|B(θ₁) Δ B(θ₂)| ≤ Δ_s = |Outer_s| −
+//! |Inner_s|`, and the symmetric difference obeys the triangle inequality
+//! (`A Δ C ⊆ (A Δ B) ∪ (B Δ C)`). So for θ and θ′ joined by a chain of
+//! sub-ranges, `|B(θ) Δ B(θ′)| ≤ Σ Δ_s` over the chain. Cut each cell into
+//! `P` equal chain parts ([`CHAIN_PARTS`] = 4, or `K` if smaller), part
+//! `q = cP + i` holding `H_q = Σ Δ_s` over its `K/P` sub-ranges. Since
+//! `δ_j = 2^j π/N` spans `L = P·2^j` parts, θ in part `q` with
+//! `|θ′ − θ| ≤ δ_j` is joined to θ′ through parts `q..q + L` (forward) or
+//! `q − L..q` (backward), the 1e-12 widening of every sub-range absorbing
+//! the rounding of the boundaries. Hence
+//!
+//! `R1(θ; δ_j)² ≤ max_{q in cell c} max(W_j(q), W_j(q − L))`,
+//! `W_j(q) = Σ_{i=q}^{q+L} H_i` (indices mod PN: `B(θ + π)` is the
+//! mirror image of `B(θ)`, so the `Δ`s are π-periodic),
+//!
+//! capped using `S = |B(θ)| + |B(θ′)| ∈ [s_lo, s_hi]` (from the cells'
+//! lower and upper bounds of the blocked length over the cells `c − 2^j..c
+//! + 2^j` that θ′ can reach) and the width `p_w` of the largest centred
+//! projection there (both sets lie in it): `|B Δ B′| = S − 2|B ∩ B′| ≤ S`
+//! and `|B ∩ B′| ≥ S − p_w`, so `|B Δ B′| ≤ min(S, 2p_w − S)`, maximised
+//! over `[s_lo, s_hi]`. The first cap matters for sparse clusters, the
+//! second for dense ones. The chain is tighter than
+//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j`, whose
+//! width counts the motion over `2δ_j + w` instead of `δ_j`.
+//!
+//! # Cost and memory
+//! `K` passes per cell, each linear in the total list length over all
+//! levels, i.e. `O(occluders × depth)`; the ladder is `O(N · r1_levels)` per
+//! cluster by doubling. Memory: the result, `clusters × (5 + r1_levels) × 2 ×
+//! N` f64 (about 1.3 GB for 10⁵ occluders at `leaf_size` 8, N = 256; the
+//! chain data live in the R1 lower-end arrays until the ladder is built),
+//! plus a bounded batch of per-cell buffers.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -22,10 +56,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::enclosure::{
-    AngleRange, ROUNDING, discrepancy_upper, down, occluder_outer_inner, r1_upper, r2_bounds,
+    AngleRange, ROUNDING, discrepancy_upper, down, fmax, fmin, occluder_outer_inner, r2_bounds,
     transmittance_bounds, up,
 };
-use super::slice::measure;
 use crate::hierarchy::Hierarchy;
 use crate::{DVec2, Interval, MrvisError};
 
@@ -33,7 +66,8 @@ use crate::{DVec2, Interval, MrvisError};
 pub const DEFAULT_CELLS: usize = 256;
 /// Default number of R1 windows (the ladder `δ_j = 2^j π/N`, `j < R1_LEVELS`).
 pub const R1_LEVELS: usize = 6;
-/// Each cell is widened by this many radians on both sides (INTERFACES.md).
+/// Each cell (and each of its sub-ranges) is widened by this many radians on
+/// both sides (INTERFACES.md).
 pub const CELL_WIDENING: f64 = 1e-12;
 
 /// Parameters of [`precompute`].
@@ -56,8 +90,9 @@ impl Default for PrecomputeParams {
 
 /// The enclosures of one cluster's directional functions, one interval per cell.
 ///
-/// `r2`'s lower ends are rigorous lower bounds; `discrepancy` and `r1` have
-/// the trivially safe lower end 0 (they are upper-only functions).
+/// `transmittance`, `r2` and `projection_len` have rigorous lower and upper
+/// ends; `discrepancy` and `r1` have the trivially safe lower end 0 (they are
+/// upper-only functions).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClusterEnclosures {
     /// τ̄, the directional transmittance.
@@ -94,12 +129,29 @@ impl Precomputed {
     }
 }
 
-/// The widened angle range of cell `c` of `domain`, further widened by
-/// `delta` on both sides: `[cw − δ − 1e-12, (c+1)w + δ + 1e-12]`.
+/// The number `K` of sub-ranges per cell for `cells` cells:
+/// `clamp(2048 / cells, 2, 16)` (a power of two).
 #[must_use]
-pub fn cell_angle_range(domain: &Circle, c: usize, delta: f64) -> AngleRange {
+pub fn subcells_for(cells: usize) -> usize {
+    (2048 / cells.max(1)).clamp(2, 16)
+}
+
+/// The `k` sub-ranges of cell `c`, each widened by [`CELL_WIDENING`] on both sides.
+#[must_use]
+pub fn cell_subranges(domain: &Circle, c: usize, k: usize) -> Vec<AngleRange> {
     let (a, b) = domain.cell_range(c);
-    AngleRange::new(a - delta - CELL_WIDENING, b + delta + CELL_WIDENING)
+    let step = (b - a) / k as f64;
+    (0..k)
+        .map(|s| {
+            let lo = if s == 0 { a } else { a + step * s as f64 };
+            let hi = if s + 1 == k {
+                b
+            } else {
+                a + step * (s + 1) as f64
+            };
+            AngleRange::new(lo - CELL_WIDENING, hi + CELL_WIDENING)
+        })
+        .collect()
 }
 
 // Slots of the per-node, per-cell output row.
@@ -110,7 +162,13 @@ const R2_HI: usize = 3;
 const D_HI: usize = 4;
 const P_LO: usize = 5;
 const P_HI: usize = 6;
-const R1_0: usize = 7;
+const BO_MAX: usize = 7;
+const BI_MIN: usize = 8;
+/// First of the `parts` chain sums `H_q` of the cell.
+const H_BASE: usize = 9;
+
+/// The number of chain parts per cell (a power of two dividing `K`).
+const CHAIN_PARTS: usize = 4;
 
 #[derive(Clone, Copy)]
 struct NodeGeom {
@@ -163,8 +221,9 @@ impl ListStack {
         let sr = self.starts.pop().expect("right list");
         let (right, left) = self.data[sr..].split_at(sl - sr);
         scratch.clear();
+        let mut total = 0.0;
         let map = |iv: &Interval, d: (f64, f64)| {
-            Interval::new((iv.lo + d.0).max(clip.lo), (iv.hi + d.1).min(clip.hi))
+            Interval::new(fmax(iv.lo + d.0, clip.lo), fmin(iv.hi + d.1, clip.hi))
         };
         let (mut i, mut j) = (0usize, 0usize);
         loop {
@@ -199,13 +258,17 @@ impl ListStack {
                     }
                     continue;
                 }
+                total += last.hi - last.lo;
             }
             scratch.push(next);
         }
         self.data.truncate(sr);
         self.starts.push(sr);
         self.data.extend_from_slice(scratch);
-        measure(scratch)
+        if let Some(last) = scratch.last() {
+            total += last.hi - last.lo;
+        }
+        total
     }
 }
 
@@ -218,15 +281,18 @@ struct Workspace {
     leaf_inner: Vec<Interval>,
 }
 
-/// Computes one cell: `out` has `nodes × row` entries.
+/// Computes one cell over its sub-ranges: `out` has `nodes × (H_BASE + parts)`
+/// entries; sub-range `k` adds its spread to chain part `k·parts/K`.
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
     ranges: &[AngleRange],
-    row: usize,
+    parts: usize,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
+    let row = H_BASE + parts;
+    let per_part = ranges.len() / parts;
     for (k, range) in ranges.iter().enumerate() {
         ws.outer.clear();
         ws.inner.clear();
@@ -243,8 +309,14 @@ fn compute_cell(
                     ws.leaf_inner.clear();
                     for &(u, v) in &points[g.start..g.end] {
                         let (o, i) = occluder_outer_inner(range, u, v, m);
-                        ws.leaf_outer.push(o.intersect(&hull));
-                        ws.leaf_inner.push(i.intersect(&core));
+                        insert_sorted(
+                            &mut ws.leaf_outer,
+                            Interval::new(fmax(o.lo, hull.lo), fmin(o.hi, hull.hi)),
+                        );
+                        insert_sorted(
+                            &mut ws.leaf_inner,
+                            Interval::new(fmax(i.lo, core.lo), fmin(i.hi, core.hi)),
+                        );
                     }
                     let bo = small_union(&mut ws.leaf_outer);
                     let bi = small_union(&mut ws.leaf_inner);
@@ -275,42 +347,64 @@ fn compute_cell(
             let inner = ws.inner.top();
             let slack =
                 ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + g.count + 2.0);
-            let bo = up(bo + slack);
+            let bo = up(bo + slack).min(up(2.0 * (rmax + m)));
             let bi = down(bi - slack).max(0.0);
+            let pmin = down(2.0 * (rmin - m)).max(0.0);
+            let pmax = up(2.0 * (rmax + m));
+            let tau = transmittance_bounds(bo, bi, pmin, pmax);
+            let r2 = r2_bounds(bo, bi, pmin, pmax);
+            let d = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
+            let spread = up((bo - bi).max(0.0));
             let o = &mut out[id * row..(id + 1) * row];
             if k == 0 {
-                let pmin = down(2.0 * (rmin - m)).max(0.0);
-                let pmax = up(2.0 * (rmax + m));
-                let tau = transmittance_bounds(bo, bi, pmin, pmax);
-                let r2 = r2_bounds(bo, bi, pmin, pmax);
                 o[TAU_LO] = tau.0;
                 o[TAU_HI] = tau.1;
                 o[R2_LO] = r2.0;
                 o[R2_HI] = r2.1;
-                o[D_HI] = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
+                o[D_HI] = d;
                 o[P_LO] = pmin;
                 o[P_HI] = pmax;
+                o[H_BASE..].fill(0.0);
+                o[BO_MAX] = bo;
+                o[BI_MIN] = bi;
             } else {
-                o[R1_0 + k - 1] = r1_upper(bo, bi);
+                o[TAU_LO] = o[TAU_LO].min(tau.0);
+                o[TAU_HI] = o[TAU_HI].max(tau.1);
+                o[R2_LO] = o[R2_LO].min(r2.0);
+                o[R2_HI] = o[R2_HI].max(r2.1);
+                o[D_HI] = o[D_HI].max(d);
+                o[P_LO] = o[P_LO].min(pmin);
+                o[P_HI] = o[P_HI].max(pmax);
+                o[BO_MAX] = o[BO_MAX].max(bo);
+                o[BI_MIN] = o[BI_MIN].min(bi);
             }
+            let part = H_BASE + k / per_part;
+            o[part] = up(o[part] + spread);
         }
     }
 }
 
-/// Union of a few intervals in place (insertion sort by lower end, then
-/// join); empty ones are dropped. Returns the measure.
-fn small_union(v: &mut Vec<Interval>) -> f64 {
-    v.retain(|iv| iv.hi > iv.lo);
-    for i in 1..v.len() {
-        let x = v[i];
-        let mut j = i;
-        while j > 0 && v[j - 1].lo > x.lo {
-            v[j] = v[j - 1];
-            j -= 1;
-        }
-        v[j] = x;
+/// Inserts a non-empty interval into a list sorted by lower end
+/// (insertion sort step); empty intervals are skipped.
+#[inline]
+fn insert_sorted(v: &mut Vec<Interval>, iv: Interval) {
+    if iv.hi <= iv.lo {
+        return;
     }
+    let mut j = v.len();
+    v.push(iv);
+    while j > 0 && v[j - 1].lo > iv.lo {
+        v[j] = v[j - 1];
+        j -= 1;
+    }
+    v[j] = iv;
+}
+
+/// Joins a list sorted by lower end into an interval list in place and
+/// returns its measure.
+fn small_union(v: &mut Vec<Interval>) -> f64 {
     let mut w = 0usize;
+    let mut total = 0.0;
     for r in 0..v.len() {
         let iv = v[r];
         if w > 0 && iv.lo <= v[w - 1].hi {
@@ -318,12 +412,101 @@ fn small_union(v: &mut Vec<Interval>) -> f64 {
                 v[w - 1].hi = iv.hi;
             }
         } else {
+            if w > 0 {
+                total += v[w - 1].hi - v[w - 1].lo;
+            }
             v[w] = iv;
             w += 1;
         }
     }
+    if w > 0 {
+        total += v[w - 1].hi - v[w - 1].lo;
+    }
     v.truncate(w);
-    measure(v)
+    total
+}
+
+/// Per-cell data of one cluster from which its R1 ladder is built.
+struct ChainData<'a> {
+    /// `H_q` for the `parts·N` chain parts.
+    chain: &'a [f64],
+    /// Chain parts per cell.
+    parts: usize,
+    /// Per cell, an upper bound of `|B(θ)|` over the cell.
+    bo_max: &'a [f64],
+    /// Per cell, a lower bound of `|B(θ)|` over the cell.
+    bi_min: &'a [f64],
+    /// Per cell, an upper bound of `|P(θ)|` over the cell.
+    p_max: &'a [f64],
+}
+
+/// The R1 ladder of one cluster (module documentation); writes upper
+/// bounds of R1(·; δ_j) into `out[j][c]`.
+fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
+    let n = d.bo_max.len();
+    let chain = d.chain;
+    let parts = d.parts;
+    let m = chain.len();
+    let log_parts = parts.trailing_zeros() as usize;
+    // t = T_p: sums of 2^p consecutive parts starting at q (periodic), by doubling.
+    let mut t: Vec<f64> = chain.to_vec();
+    let mut t_next = vec![0.0; m];
+    let mut p = 0usize;
+    // Window extremes over cells c − 2^j..c + 2^j, by doubling from c − 1..c + 1.
+    let window3 = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
+        (0..n)
+            .map(|c| pick(pick(x[(c + n - 1) % n], x[c]), x[(c + 1) % n]))
+            .collect::<Vec<f64>>()
+    };
+    let mut mbo = window3(d.bo_max, f64::max);
+    let mut mbi = window3(d.bi_min, f64::min);
+    let mut mp = window3(d.p_max, f64::max);
+    for (j, dst) in out.iter_mut().enumerate() {
+        if j > 0 {
+            let h = (1usize << (j - 1)) % n;
+            let next = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
+                (0..n)
+                    .map(|c| pick(x[(c + n - h) % n], x[(c + h) % n]))
+                    .collect::<Vec<f64>>()
+            };
+            mbo = next(&mbo, f64::max);
+            mbi = next(&mbi, f64::min);
+            mp = next(&mp, f64::max);
+        }
+        // δ_j spans L = parts·2^j chain parts; bring t up to T_{log2 L}:
+        // T_{p+1}(q) = T_p(q) + T_p(q + 2^p).
+        while p < j + log_parts {
+            let step = (1usize << p) % m;
+            for q in 0..m {
+                t_next[q] = up(t[q] + t[(q + step) % m]);
+            }
+            std::mem::swap(&mut t, &mut t_next);
+            p += 1;
+        }
+        // W_j(q) = T_{log2 L}(q) + H_{q + L}: the L + 1 parts from q.
+        let len = (parts << j) % m;
+        let w = |q: usize| up(t[q] + chain[(q + len) % m]);
+        for c in 0..n {
+            let mut bound = 0.0f64;
+            for q in c * parts..(c + 1) * parts {
+                bound = bound.max(w(q)).max(w((q + m - len) % m));
+            }
+            // Caps: with S = |B| + |B′| ∈ [s_lo, s_hi] and both sets in a
+            // centred hull of width pw, |B Δ B′| ≤ min(S, 2·pw − S).
+            let s_hi = up(d.bo_max[c] + mbo[c]);
+            let s_lo = down(d.bi_min[c] + mbi[c]).max(0.0);
+            let pw = mp[c];
+            let cap = if s_lo >= pw {
+                up(2.0 * pw - s_lo)
+            } else if s_hi <= pw {
+                s_hi
+            } else {
+                pw
+            };
+            let r1sq = bound.min(cap);
+            dst[c] = up(up(r1sq.max(0.0)).sqrt());
+        }
+    }
 }
 
 /// Precomputes the enclosures of every cluster of `h` over the cells of
@@ -353,12 +536,12 @@ pub fn precompute(
             reason: format!("must be at most 24, found {}", params.r1_levels),
         });
     }
+    let levels = params.r1_levels;
     let domain = Circle::half_turn(n)?;
     let width = domain.cell_width();
     // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
-    let r1_deltas: Vec<f64> = (0..params.r1_levels)
-        .map(|j| (1u64 << j) as f64 * width)
-        .collect();
+    let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
+    let k_sub = subcells_for(n);
     let nodes = h.nodes();
     let geom: Vec<NodeGeom> = nodes
         .iter()
@@ -394,15 +577,32 @@ pub fn precompute(
         }
     }
     let nn = geom.len();
-    let row = R1_0 + params.r1_levels;
-    // Result arrays: per node, per function, lo and hi over cells.
-    let slots = 4 + params.r1_levels + 1;
+    // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and hi over cells.
+    let slots = 4 + levels;
     let mut lo: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
     let mut hi: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
+    // Chain data per node: parts (parts·N), Bo max (N); |P| max is in hi[3].
+    let parts = CHAIN_PARTS.min(k_sub);
+    let row = H_BASE + parts;
+    let mut chains: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; parts * n]).collect()
+    } else {
+        Vec::new()
+    };
+    let mut bo_max: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; n]).collect()
+    } else {
+        Vec::new()
+    };
+    let mut bi_min: Vec<Vec<f64>> = if levels > 0 {
+        (0..nn).map(|_| vec![0.0; n]).collect()
+    } else {
+        Vec::new()
+    };
     let done = AtomicUsize::new(0);
     let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
     let mut first = 0usize;
@@ -411,12 +611,9 @@ pub fn precompute(
         let rows: Vec<Vec<f64>> = (first..last)
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
-                let ranges: Vec<AngleRange> = std::iter::once(0.0)
-                    .chain(r1_deltas.iter().copied())
-                    .map(|d| cell_angle_range(&domain, c, d))
-                    .collect();
+                let ranges = cell_subranges(&domain, c, k_sub);
                 let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &ranges, row, &mut out, ws);
+                compute_cell(&geom, &points, &ranges, parts, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
@@ -430,7 +627,6 @@ pub fn precompute(
             for (ci, out) in rows.iter().enumerate() {
                 let c = first + ci;
                 let o = &out[id * row..(id + 1) * row];
-                // Slot order: τ̄, R2, D, |P|, R1_0.. .
                 l[0][c] = o[TAU_LO];
                 u[0][c] = o[TAU_HI];
                 l[1][c] = o[R2_LO];
@@ -438,13 +634,35 @@ pub fn precompute(
                 u[2][c] = o[D_HI];
                 l[3][c] = o[P_LO];
                 u[3][c] = o[P_HI];
-                for j in 0..params.r1_levels {
-                    u[4 + j][c] = o[R1_0 + j];
+                if levels > 0 {
+                    chains[id][c * parts..(c + 1) * parts].copy_from_slice(&o[H_BASE..]);
+                    bo_max[id][c] = o[BO_MAX];
+                    bi_min[id][c] = o[BI_MIN];
                 }
             }
         }
         first = last;
     }
+    if levels > 0 {
+        hi.par_iter_mut()
+            .zip(chains.par_iter())
+            .zip(bo_max.par_iter().zip(bi_min.par_iter()))
+            .for_each(|((u, ch), (bm, bmin))| {
+                let (head, tail) = u.split_at_mut(4);
+                let mut dst: Vec<&mut Vec<f64>> = tail.iter_mut().collect();
+                let data = ChainData {
+                    chain: ch,
+                    parts,
+                    bo_max: bm,
+                    bi_min: bmin,
+                    p_max: &head[3],
+                };
+                r1_ladder(&data, &mut dst);
+            });
+    }
+    drop(chains);
+    drop(bo_max);
+    drop(bi_min);
     let mut clusters = Vec::with_capacity(nn);
     for (l, u) in lo.into_iter().zip(hi) {
         let mut pairs = l
@@ -456,8 +674,8 @@ pub fn precompute(
         let r2 = next()?;
         let discrepancy = next()?;
         let projection_len = next()?;
-        let mut r1 = Vec::with_capacity(params.r1_levels);
-        for _ in 0..params.r1_levels {
+        let mut r1 = Vec::with_capacity(levels);
+        for _ in 0..levels {
             r1.push(next()?);
         }
         clusters.push(ClusterEnclosures {

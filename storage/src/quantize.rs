@@ -195,13 +195,24 @@ impl PackedCodes {
 /// the value it stands for ([`Quantized::upper`] / [`Quantized::lower`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quantized {
+    #[serde(with = "f32_wire")]
     base: f64,
+    #[serde(with = "f32_wire")]
     step: f64,
     codes: PackedCodes,
 }
 
 impl Quantized {
-    fn grid(values: &[f64], bits: u8, base: f64) -> Result<(f64, u32), StorageError> {
+    /// The step (signed: positive for an ascending grid from `base`) of a
+    /// `bits`-wide grid that reaches from `base` past the far end of the
+    /// values, as an `f32`-representable number (the wire form stores
+    /// `f32`). Returns `(0, 0)` for `bits = 0` or constant values.
+    fn grid(
+        values: &[f64],
+        bits: u8,
+        base: f64,
+        ascending: bool,
+    ) -> Result<(f64, u32), StorageError> {
         let (vmin, vmax) = min_max(values);
         if bits == 0 || vmax <= vmin {
             return Ok((0.0, 0));
@@ -213,27 +224,37 @@ impl Quantized {
             });
         }
         let levels = (1u32 << bits) - 1;
-        let mut step = next_up((vmax - vmin) / f64::from(levels));
-        if !step.is_finite() {
-            return Err(StorageError::BadInput(format!(
-                "value range [{vmin}, {vmax}] too wide to quantise"
-            )));
-        }
-        // Make the top code reach past the far end of the range.
-        let far = if base == vmin { vmax } else { vmin };
+        let far = if ascending { vmax } else { vmin };
+        let mut step = f64::from(f32_up((far - base).abs() / f64::from(levels)));
         let mut guard = 0;
-        while (base == vmin && base + f64::from(levels) * step < far)
-            || (base != vmin && base - f64::from(levels) * step > far)
-        {
-            step = next_up(step * (1.0 + 4.0 * f64::EPSILON));
-            guard += 1;
-            if guard > 64 || !step.is_finite() {
+        loop {
+            if !step.is_finite() || guard > 64 {
                 return Err(StorageError::BadInput(format!(
-                    "cannot build a quantisation grid over [{vmin}, {vmax}]"
+                    "value range [{vmin}, {vmax}] too wide to quantise"
                 )));
             }
+            let top = if ascending {
+                base + f64::from(levels) * step
+            } else {
+                base - f64::from(levels) * step
+            };
+            if (ascending && top >= far) || (!ascending && top <= far) {
+                break;
+            }
+            step = f64::from(next_up_f32(step as f32));
+            guard += 1;
         }
-        Ok((step, levels))
+        Ok((if ascending { step } else { -step }, levels))
+    }
+
+    fn wire_base(x: f64) -> Result<f64, StorageError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(StorageError::BadInput(format!(
+                "value {x} outside the f32 range of quantiser grids"
+            )))
+        }
     }
 
     /// Codes every value so that `decode(i) ≥ values[i]`. The grid runs from
@@ -245,16 +266,24 @@ impl Quantized {
     /// for non-finite values or a range too wide to quantise.
     pub fn upper(values: &[f64], bits: u8) -> Result<Self, StorageError> {
         check_finite(values)?;
-        let (vmin, vmax) = min_max(values);
-        let (step, levels) = Self::grid(values, bits, vmin)?;
-        if levels == 0 {
+        if values.is_empty() {
             return Ok(Self {
-                base: if values.is_empty() { 0.0 } else { vmax },
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_down(vmin)))?;
+        let (step, levels) = Self::grid(values, bits, base, true)?;
+        if levels == 0 {
+            let top = f64::from(f32_up(vmax));
+            return Ok(Self {
+                base: Self::wire_base(top)?,
                 step: 0.0,
                 codes: PackedCodes::pack(0, &vec![0; values.len()])?,
             });
         }
-        let base = vmin;
         let mut codes = Vec::with_capacity(values.len());
         for &v in values {
             let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
@@ -277,18 +306,25 @@ impl Quantized {
     /// As [`Quantized::upper`].
     pub fn lower(values: &[f64], bits: u8) -> Result<Self, StorageError> {
         check_finite(values)?;
-        let (vmin, vmax) = min_max(values);
-        let (step, levels) = Self::grid(values, bits, vmax)?;
-        if levels == 0 {
+        if values.is_empty() {
             return Ok(Self {
-                base: if values.is_empty() { 0.0 } else { vmin },
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_up(vmax)))?;
+        // decode = base + q·step with a negative step: the grid descends.
+        let (step, levels) = Self::grid(values, bits, base, false)?;
+        if levels == 0 {
+            let bottom = f64::from(f32_down(vmin));
+            return Ok(Self {
+                base: Self::wire_base(bottom)?,
                 step: 0.0,
                 codes: PackedCodes::pack(0, &vec![0; values.len()])?,
             });
         }
-        // decode = base + q·step with a negative step: the grid descends.
-        let base = vmax;
-        let step = -step;
         let mut codes = Vec::with_capacity(values.len());
         for &v in values {
             let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
@@ -370,6 +406,7 @@ impl Quantized {
 /// zig-zag varints: one byte while `|k| ≤ 125`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QuantCoeffs {
+    #[serde(with = "f32_wire")]
     step: f64,
     k: Vec<i32>,
 }
@@ -385,6 +422,14 @@ impl QuantCoeffs {
             return Err(StorageError::BadParameter {
                 name: "coeff_step",
                 reason: format!("must be finite and positive, found {step}"),
+            });
+        }
+        // The wire stores the step as f32: use that value.
+        let step = f64::from(f32_up(step));
+        if !(step.is_finite() && step > 0.0) {
+            return Err(StorageError::BadParameter {
+                name: "coeff_step",
+                reason: format!("step {step} outside the f32 range"),
             });
         }
         let mut k = Vec::with_capacity(values.len());
@@ -454,6 +499,52 @@ impl QuantCoeffs {
             });
         }
         Ok(())
+    }
+}
+
+/// Serde adapter: an `f64` field holding an `f32`-representable value,
+/// written as 4 bytes. Constructors round such fields outward to `f32`
+/// first, so the round trip is exact (the law tests check it).
+pub mod f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `f32`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::trivially_copy_pass_by_ref)]
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        (*v as f32).serialize(s)
+    }
+
+    /// Reads an `f32` as `f64` (exact).
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        f32::deserialize(d).map(f64::from)
+    }
+}
+
+/// Serde adapter for `Option<f64>` fields holding `f32` values.
+pub mod opt_f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `Option<f32>`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::ref_option)]
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        v.map(|x| x as f32).serialize(s)
+    }
+
+    /// Reads an `Option<f32>` as `Option<f64>`.
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Option::<f32>::deserialize(d).map(|o| o.map(f64::from))
     }
 }
 
@@ -527,5 +618,277 @@ mod tests {
         }
         let (a, b) = (0.1f64, 0.3f64);
         assert!(sub_up(b, a) >= 0.2);
+    }
+}
+
+/// Bit writer for [`RiceCoded`].
+struct BitWriter {
+    bytes: Vec<u8>,
+    bit: usize,
+}
+
+impl BitWriter {
+    fn push(&mut self, v: bool) {
+        if self.bit % 8 == 0 {
+            self.bytes.push(0);
+        }
+        if v {
+            let last = self.bytes.len() - 1;
+            self.bytes[last] |= 1 << (self.bit % 8);
+        }
+        self.bit += 1;
+    }
+    fn push_bits(&mut self, v: u32, n: u8) {
+        for k in 0..n {
+            self.push((v >> k) & 1 == 1);
+        }
+    }
+}
+
+/// Bit reader for [`RiceCoded`]; every read is bounds-checked.
+struct BitReader<'a> {
+    bytes: &'a [u8],
+    bit: usize,
+}
+
+impl BitReader<'_> {
+    fn pull(&mut self) -> Option<bool> {
+        let b = self.bytes.get(self.bit / 8)?;
+        let v = (b >> (self.bit % 8)) & 1 == 1;
+        self.bit += 1;
+        Some(v)
+    }
+    fn pull_bits(&mut self, n: u8) -> Option<u32> {
+        let mut v = 0u32;
+        for k in 0..n {
+            if self.pull()? {
+                v |= 1 << k;
+            }
+        }
+        Some(v)
+    }
+}
+
+/// A [`Quantized`] sequence stored as Rice-coded prediction residuals of
+/// its codes (entropy coding of packed residuals, issue 3's size lever).
+///
+/// Codes `q_c` on the grid `base + q · step` are predicted from the
+/// previous ones (`order` 1: `q_{c−1}`; order 2: `2q_{c−1} − q_{c−2}`); the
+/// residual is zig-zag mapped and Rice coded with parameter `k` (unary
+/// quotient, then `k` low bits). Random access needs the prefix, so the
+/// codes are decoded once at load time into a [`Quantized`]; this form is
+/// for storage only.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RiceCoded {
+    #[serde(with = "f32_wire")]
+    base: f64,
+    #[serde(with = "f32_wire")]
+    step: f64,
+    bits: u8,
+    len: u32,
+    order: u8,
+    k: u8,
+    payload: Vec<u8>,
+}
+
+fn predict(order: u8, codes: &[i64], c: usize) -> i64 {
+    match (order, c) {
+        (_, 0) => 0,
+        (1, _) | (_, 1) => codes[c - 1],
+        _ => 2 * codes[c - 1] - codes[c - 2],
+    }
+}
+
+fn zigzag(r: i64) -> u64 {
+    ((r << 1) ^ (r >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    ((z >> 1) as i64) ^ -((z & 1) as i64)
+}
+
+impl RiceCoded {
+    /// Chooses codes on `grid`'s lattice so that every decoded value lies
+    /// in `[lo_c, hi_c]` (a band per cell; `lo_c ≤ hi_c`), each as close as
+    /// possible to its prediction ("lazy" quantisation: flat stretches cost
+    /// zero residuals), then Rice codes them with the best `k` and predictor
+    /// order.
+    ///
+    /// Returns `None` if some band holds no grid point.
+    #[must_use]
+    pub fn banded(grid: &Quantized, band_lo: &[f64], band_hi: &[f64]) -> Option<Self> {
+        let levels = if grid.bits() == 0 {
+            0
+        } else {
+            (1i64 << grid.bits()) - 1
+        };
+        let dec = |q: i64| grid.base + q as f64 * grid.step;
+        let n = band_lo.len();
+        let mut best: Option<Self> = None;
+        for order in [1u8, 2] {
+            let mut codes: Vec<i64> = Vec::with_capacity(n);
+            for c in 0..n {
+                // Feasible codes: decode(q) in [band_lo, band_hi].
+                let (a, b) = (band_lo[c], band_hi[c]);
+                let (qa, qb) = if grid.step > 0.0 {
+                    (
+                        ((a - grid.base) / grid.step).ceil(),
+                        ((b - grid.base) / grid.step).floor(),
+                    )
+                } else if grid.step < 0.0 {
+                    (
+                        ((b - grid.base) / grid.step).ceil(),
+                        ((a - grid.base) / grid.step).floor(),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                // The estimate is within one code of the exact ends: widen
+                // by one, then shrink with the exact decoder (monotone in q,
+                // so the feasible codes form one interval).
+                let mut qa = ((qa as i64) - 1).clamp(0, levels);
+                let mut qb = ((qb as i64) + 1).clamp(0, levels);
+                let ok = |q: i64| dec(q) >= a && dec(q) <= b;
+                while qa <= qb && !ok(qa) {
+                    qa += 1;
+                }
+                while qb >= qa && !ok(qb) {
+                    qb -= 1;
+                }
+                if qa > qb {
+                    return None;
+                }
+                let p = predict(order, &codes, c).clamp(qa, qb);
+                codes.push(p);
+            }
+            let res: Vec<u64> = (0..n)
+                .map(|c| zigzag(codes[c] - predict(order, &codes, c)))
+                .collect();
+            let (k, _) = (0..=16u8)
+                .map(|k| {
+                    let cost: u64 = res.iter().map(|&z| (z >> k) + 1 + u64::from(k)).sum();
+                    (k, cost)
+                })
+                .min_by_key(|&(_, c)| c)?;
+            let mut w = BitWriter {
+                bytes: Vec::new(),
+                bit: 0,
+            };
+            for &z in &res {
+                for _ in 0..(z >> k) {
+                    w.push(true);
+                }
+                w.push(false);
+                w.push_bits((z & ((1u64 << k) - 1)) as u32, k);
+            }
+            let cand = Self {
+                base: grid.base,
+                step: grid.step,
+                bits: grid.bits(),
+                len: n as u32,
+                order,
+                k,
+                payload: w.bytes,
+            };
+            if best
+                .as_ref()
+                .is_none_or(|b| cand.payload.len() < b.payload.len())
+            {
+                best = Some(cand);
+            }
+        }
+        best
+    }
+
+    /// Serialised payload bytes.
+    #[must_use]
+    pub fn payload_len(&self) -> usize {
+        self.payload.len()
+    }
+
+    /// Code width of the grid.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.bits
+    }
+
+    /// Number of values.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether there are no values.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Releases spare capacity.
+    pub fn shrink(&mut self) {
+        self.payload.shrink_to_fit();
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.payload.capacity()
+    }
+
+    /// Decodes into random-access form.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] if the payload ends early, a code leaves
+    /// the grid, or the parameters are invalid.
+    pub fn decode(&self) -> Result<Quantized, StorageError> {
+        let bad = |r: &str| StorageError::Corrupt {
+            offset: 0,
+            reason: format!("rice-coded values: {r}"),
+        };
+        if self.bits > 16 || self.k > 16 || !(self.order == 1 || self.order == 2) {
+            return Err(bad("bad parameters"));
+        }
+        let levels = if self.bits == 0 {
+            0
+        } else {
+            (1i64 << self.bits) - 1
+        };
+        let n = self.len as usize;
+        if n > 8 * self.payload.len() + 1 && n > 0 {
+            // Every code takes at least one bit.
+            return Err(bad("more codes than payload bits"));
+        }
+        let mut r = BitReader {
+            bytes: &self.payload,
+            bit: 0,
+        };
+        let mut codes: Vec<i64> = Vec::with_capacity(n);
+        for c in 0..n {
+            let mut q = 0u64;
+            while r.pull().ok_or_else(|| bad("truncated"))? {
+                q += 1;
+                if q > (1u64 << 20) {
+                    return Err(bad("residual too large"));
+                }
+            }
+            let low = r.pull_bits(self.k).ok_or_else(|| bad("truncated"))?;
+            let z = (q << self.k) | u64::from(low);
+            let v = predict(self.order, &codes, c) + unzigzag(z);
+            if v < 0 || v > levels {
+                return Err(bad("code off the grid"));
+            }
+            codes.push(v);
+        }
+        if r.bit.div_ceil(8) != self.payload.len() {
+            return Err(bad("trailing bytes"));
+        }
+        let codes: Vec<u32> = codes.iter().map(|&v| v as u32).collect();
+        let q = Quantized {
+            base: self.base,
+            step: self.step,
+            codes: PackedCodes::pack(self.bits, &codes)?,
+        };
+        q.validate()?;
+        Ok(q)
     }
 }
