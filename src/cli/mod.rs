@@ -1,7 +1,13 @@
 //! Command-line interface: one file per command.
 
+mod choose;
+mod compare;
+mod demo;
 mod eval;
+mod inspect;
 mod precompute;
+mod sweep;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,8 +25,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run the main job on an embedded default scene.
-    Demo,
+    /// The main job on an embedded scene: every backend, the comparison table, charts (a)-(d) in ./mrvis-out/.
+    Demo(demo::DemoArgs),
     /// The exact reference form factor between two segments through a scene.
     Exact(exact::ExactArgs),
     /// Generate a scene (canopy, periodic grille, paper setup).
@@ -29,6 +35,16 @@ enum Command {
     Precompute(precompute::PrecomputeArgs),
     /// An error-bounded form factor between two segments through a stored hierarchy.
     Eval(eval::EvalArgs),
+    /// Show what a .mrvis file holds: header, backend, counts, bytes per function kind, depth, compression.
+    Inspect(inspect::InspectArgs),
+    /// Check a .mrvis file against its scene: every stored function vs exact enclosures, random configurations vs the exact reference.
+    Validate(validate::ValidateArgs),
+    /// Measure every backend and parameter ladder on a scene: table and charts (memory, time, bound inflation).
+    Compare(compare::CompareArgs),
+    /// Recommend a backend and parameters under limits on bytes, time or bound inflation.
+    Choose(choose::ChooseArgs),
+    /// The ε sweep (paper §8.2) for one pair: CSV and SVG of error, bound, time and clusters against ε.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to exit codes:
@@ -36,11 +52,16 @@ enum Command {
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), mrvis::MrvisError> = match cli.command {
-        Command::Demo => Ok(()),
+        Command::Demo(a) => demo::run(&a),
         Command::Exact(a) => exact::run(&a),
         Command::Generate(a) => generate::run(&a),
         Command::Precompute(a) => precompute::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
+        Command::Validate(a) => validate::run(&a),
+        Command::Compare(a) => compare::run(&a),
+        Command::Choose(a) => choose::run(&a),
+        Command::Sweep(a) => sweep::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -199,7 +199,10 @@ pub fn describe_codec(codec: &str, spec: &CodecSpec) -> (String, String) {
         ("dense-f32", _) => "f32".into(),
         ("dense-auto", v) => format!("auto, slack {}", v.unwrap_or_else(|| "default".into())),
         ("dense-rice", v) => format!("rice, slack {}", v.unwrap_or_else(|| "default".into())),
-        ("harmonic-continuous", v) => format!("continuous, slack {}", v.unwrap_or_else(|| "default".into())),
+        ("harmonic-continuous", v) => format!(
+            "continuous, slack {}",
+            v.unwrap_or_else(|| "default".into())
+        ),
         ("d6", v) => format!("D6, slack {}", v.unwrap_or_else(|| "default".into())),
         ("d4", v) | ("daubechies", v) => {
             format!("D4, slack {}", v.unwrap_or_else(|| "default".into()))
