@@ -50,11 +50,25 @@ impl BarChart {
                 "every bar series needs one value per category",
             )?;
         }
-        let values = self.series.iter().flat_map(|s| s.values.iter().copied());
+        let values: Vec<f64> = self
+            .series
+            .iter()
+            .flat_map(|s| s.values.iter().copied())
+            .collect();
+        let top = values
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let probe = Axis::fit(values.iter().copied(), self.y_scale)?;
+        // Headroom above the tallest bar for the legend.
+        let headroom = if probe.is_log() { top * 8.0 } else { top * 1.3 };
         let ya = match self.y_scale {
             // Bars on a linear axis start at zero.
-            Scale::Linear => Axis::fit(values.chain([0.0]), Scale::Linear)?,
-            s => Axis::fit(values, s)?,
+            Scale::Linear => {
+                Axis::fit(values.iter().copied().chain([0.0, headroom]), Scale::Linear)?
+            }
+            s => Axis::fit(values.iter().copied().chain([headroom]), s)?,
         };
         let base = if ya.is_log() { ya.floor() } else { 0.0 };
         let n = self.categories.len();

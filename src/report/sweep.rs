@@ -191,9 +191,9 @@ pub fn bounds_table(rows: &[BoundRow]) -> Table {
             r.name.clone(),
             r.description.clone(),
             r.paper_bound
-                .map_or_else(|| "n/a".into(), |b| format!("{b:e}")),
-            format!("{:e}", r.tight_bound),
-            format!("{:e}", r.true_error),
+                .map_or_else(|| "n/a".into(), |b| format!("{b:.3e}")),
+            format!("{:.3e}", r.tight_bound),
+            format!("{:.3e}", r.true_error),
             r.paper_bound
                 .map_or_else(|| "n/a".into(), |b| ratio(b, r.true_error)),
             ratio(r.tight_bound, r.true_error),
