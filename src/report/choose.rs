@@ -90,42 +90,69 @@ pub fn default_objective(constraints: &[Constraint]) -> Quantity {
         .unwrap_or(Quantity::Inflation)
 }
 
-/// Ranking: the objective first, then inflation, bytes, time.
-fn key(m: &Measurement, objective: Quantity) -> [f64; 4] {
-    [
-        objective.of(m),
-        m.inflation,
-        m.bytes_per_cluster,
-        m.ns_per_lookup,
-    ]
+/// Configurations whose objective is within this relative margin of the
+/// best are treated as equally good, and the tie is broken by the other
+/// costs (measurements of this kind do not resolve finer differences).
+pub const TIE_MARGIN: f64 = 0.01;
+
+/// The other two costs, in the order that breaks ties of `objective`.
+fn secondary(m: &Measurement, objective: Quantity) -> [f64; 2] {
+    match objective {
+        Quantity::Inflation => [m.ns_per_lookup, m.bytes_per_cluster],
+        Quantity::Bytes => [m.inflation, m.ns_per_lookup],
+        Quantity::Ns => [m.inflation, m.bytes_per_cluster],
+    }
 }
 
+fn lexicographic(a: &[f64], b: &[f64]) -> std::cmp::Ordering {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.total_cmp(y))
+        .find(|o| o.is_ne())
+        .unwrap_or(std::cmp::Ordering::Equal)
+}
+
+/// The feasible configurations, best first: those within [`TIE_MARGIN`] of
+/// the best objective, ordered by the other costs; then the rest by
+/// objective.
 fn ranked<'a>(
     rows: &'a [Measurement],
     constraints: &[Constraint],
     objective: Quantity,
 ) -> Vec<&'a Measurement> {
-    let mut ok: Vec<&Measurement> = rows
+    let ok: Vec<&Measurement> = rows
         .iter()
         // A configuration whose bounds failed against the exact reference is
         // never recommended.
         .filter(|m| m.worst_error_ratio.is_none_or(|r| r <= 1.0))
         .filter(|m| constraints.iter().all(|c| c.holds(m)))
-        .filter(|m| key(m, objective).iter().all(|v| !v.is_nan()))
+        .filter(|m| {
+            !objective.of(m).is_nan() && secondary(m, objective).iter().all(|v| !v.is_nan())
+        })
         .collect();
-    ok.sort_by(|a, b| {
-        let (ka, kb) = (key(a, objective), key(b, objective));
-        ka.iter()
-            .zip(&kb)
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(std::cmp::Ordering::Equal)
+    let best = ok
+        .iter()
+        .map(|m| objective.of(m))
+        .fold(f64::INFINITY, f64::min);
+    let tied = |m: &Measurement| objective.of(m) <= best + TIE_MARGIN * best.abs();
+    let mut ranked = ok;
+    ranked.sort_by(|a, b| {
+        let key = |m: &Measurement| -> [f64; 4] {
+            let s = secondary(m, objective);
+            if tied(m) {
+                [0.0, s[0], s[1], objective.of(m)]
+            } else {
+                [1.0, objective.of(m), s[0], s[1]]
+            }
+        };
+        lexicographic(&key(a), &key(b))
     });
-    ok
+    ranked
 }
 
 /// Recommends the configuration minimising `objective` (default:
-/// [`default_objective`]) among those meeting every constraint.
+/// [`default_objective`]) among those meeting every constraint; near ties
+/// (within [`TIE_MARGIN`]) go to the configuration better in the other costs.
 ///
 /// # Errors
 /// [`MrvisError::BadParameter`] when a limit is not a finite positive number
@@ -187,7 +214,7 @@ pub fn choose<'a>(
             .map(|(_, c)| *c)
             .collect();
         if let Some(&free) = ranked(rows, &others, objective).first()
-            && objective.of(free) < objective.of(best)
+            && objective.of(free) + TIE_MARGIN * objective.of(best).abs() < objective.of(best)
         {
             binding.push((*c, free));
         }
@@ -334,6 +361,33 @@ mod tests {
         assert_eq!(c.best.backend, "exact");
         assert!(c.binding.is_empty());
         assert!(c.explain().contains("no constraint binds"));
+    }
+
+    #[test]
+    fn near_ties_are_broken_by_time_then_bytes() {
+        let r = vec![
+            m("slow", 1400.0, 150.0, 1.014),
+            m("fast", 1430.0, 7.0, 1.015),
+            m("loose", 1000.0, 5.0, 1.2),
+        ];
+        let c = choose(
+            &r,
+            &[Constraint {
+                quantity: Quantity::Bytes,
+                max: 1500.0,
+            }],
+            None,
+        )
+        .unwrap();
+        assert_eq!(
+            c.best.backend, "fast",
+            "within 1 % of the best inflation, 20× faster"
+        );
+        assert_eq!(c.runner_up.unwrap().backend, "slow");
+        assert!(
+            c.binding.is_empty(),
+            "the limit does not exclude anything better"
+        );
     }
 
     #[test]

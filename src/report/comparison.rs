@@ -103,9 +103,9 @@ pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
         title: format!("Access time against memory ({scene})"),
         x_label: "bytes per cluster (serialised, log scale)".into(),
-        y_label: "ns per upper(θ) lookup (median)".into(),
+        y_label: "ns per upper(θ) lookup (median, log scale)".into(),
         x_scale: Scale::Log,
-        y_scale: Scale::Auto,
+        y_scale: Scale::Log,
         series: by_backend(rows, |m| m.ns_per_lookup),
         mark_pareto: true,
     }
