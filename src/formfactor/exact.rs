@@ -260,7 +260,10 @@ impl Frame {
     fn new(beam: &Beam, clipped: &[Segment]) -> Self {
         let (s1, s2) = (beam.s1(), beam.s2());
         let origin = (s1.a + s1.b + s2.a + s2.b) * 0.25;
-        let ends: Vec<[DVec2; 2]> = clipped.iter().map(|o| [o.a - origin, o.b - origin]).collect();
+        let ends: Vec<[DVec2; 2]> = clipped
+            .iter()
+            .map(|o| [o.a - origin, o.b - origin])
+            .collect();
         let polar = ends
             .iter()
             .map(|e| e.map(|p| (p.y.atan2(p.x), p.length())))
@@ -296,8 +299,10 @@ impl Frame {
         let margin = 1e-13 * self.beam_pts.iter().map(|p| p.length()).fold(0.0, f64::max);
         let polar_of = |p: DVec2| (p.y.atan2(p.x), p.length());
         let win = |i: usize, j: usize| {
-            let (l1, h1) = sinusoid_range(self.beam_pts[i], polar_of(self.beam_pts[i]), a, b, na, nb);
-            let (l2, h2) = sinusoid_range(self.beam_pts[j], polar_of(self.beam_pts[j]), a, b, na, nb);
+            let (l1, h1) =
+                sinusoid_range(self.beam_pts[i], polar_of(self.beam_pts[i]), a, b, na, nb);
+            let (l2, h2) =
+                sinusoid_range(self.beam_pts[j], polar_of(self.beam_pts[j]), a, b, na, nb);
             (l1.min(l2), h1.max(h2))
         };
         let (w1lo, w1hi) = win(0, 1);
@@ -374,7 +379,8 @@ impl Frame {
             return;
         }
         let subset: Vec<Segment> = kept.iter().map(|&k| clipped[k as usize]).collect();
-        let mut sweep = Sweep::with_origin(beam, &subset, ArcWindow { start: a, end: b }, self.origin);
+        let mut sweep =
+            Sweep::with_origin(beam, &subset, ArcWindow { start: a, end: b }, self.origin);
         sweep.run(b);
         acc.add(sweep.total + sweep.comp);
         acc.events += sweep.events;
@@ -742,7 +748,10 @@ impl IndexedHeap {
         }
         let p = p as usize;
         self.pos[slot] = u32::MAX;
-        let last = self.heap.pop().expect("a present slot implies a non-empty heap");
+        let last = self
+            .heap
+            .pop()
+            .expect("a present slot implies a non-empty heap");
         if p < self.heap.len() {
             self.heap[p] = last;
             self.pos[last.1 as usize] = p as u32;

@@ -94,6 +94,7 @@ pub fn backend_name(spec: &CodecSpec) -> &'static str {
         CodecSpec::Haar { .. } => "haar",
         CodecSpec::Daubechies { .. } => "daubechies",
         CodecSpec::Harmonic { .. } => "harmonic",
+        CodecSpec::DenseRice { .. } => "dense-rice",
     }
 }
 
