@@ -737,7 +737,7 @@ fn occluders_near_s1_distance_ladder() {
     let mut worst = 0.0f64;
     let mut n = 0;
     let (s1, s2) = (seg(-1.0, -1.0, 1.0, -1.0), seg(-1.0, 1.0, 1.0, 1.0));
-    for &eps in &[1e-6, 1e-8, 1e-9, 1e-10] {
+    for &eps in &[1e-6, 1e-8, 1e-9, 1e-10, 1e-11] {
         let occ = [
             seg(-0.5, -1.0 + eps, 0.5, -1.0 + eps),
             seg(0.6, -1.0 + eps, 0.8, 1.0 - eps),
@@ -884,5 +884,57 @@ fn cli_exact_json_matches_reference() {
     assert!(
         f > 0.0 && f < f0,
         "the scene should block some but not all light: F {f}, F0 {f0}"
+    );
+}
+
+#[test]
+fn stress_shallow_crossings_thin_beams_and_long_occluders() {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let (s1, s2) = (seg(0.0, 0.0, 2.0, 0.0), seg(0.0, 1.0, 2.0, 1.0));
+    // Occluders crossing S1 (or S2) at shallow angles: the part inside the
+    // hull is a sliver within 1e-3 .. 1e-4 of S1. (Shallower crossings are
+    // ill-conditioned in f64 for any method: the crossing point moves by
+    // ~1e-16/angle; the reference's per-θ interpolation then becomes noisy.)
+    for &h in &[1e-3, 1e-4] {
+        let occ = [seg(0.2, -h, 1.8, h), seg(1.9, 1.0 + h, 0.1, 1.0 - h)];
+        worst = worst.max(compare(&format!("shallow crossing {h}"), s1, s2, &occ));
+        n += 1;
+    }
+    // Occluder crossing S1 exactly at its end point, and ends on S1/S2 end points.
+    let occ = [
+        seg(-0.5, -0.5, 0.5, 0.5),
+        seg(2.0, 1.0, 1.0, 0.2),
+        seg(2.0, 0.0, 1.5, 0.5),
+    ];
+    worst = worst.max(compare("through end points", s1, s2, &occ));
+    // Very long occluders (1e3) crossing the hull.
+    let occ = [seg(-500.0, 0.3, 1.0, 0.35), seg(1.5, -400.0, 1.51, 600.0)];
+    worst = worst.max(compare("very long occluders", s1, s2, &occ));
+    let occ = [seg(-500.0, -500.0, 500.0, 500.5)];
+    worst = worst.max(compare("very long diagonal", s1, s2, &occ));
+    // An end of S2 on the supporting line of S1 (outside S1), and a thin,
+    // nearly collinear beam.
+    let (t1, t2) = (seg(0.0, 0.0, 1.0, 0.0), seg(2.0, 0.0, 3.0, 2.0));
+    let occ = [seg(1.5, 0.05, 1.6, 0.3), seg(1.2, -0.1, 1.4, 0.2)];
+    worst = worst.max(compare("S2 end on line(S1)", t1, t2, &occ));
+    let (t1, t2) = (seg(0.0, 0.0, 1.0, 0.0), seg(2.0, 1e-3, 3.0, 2e-3));
+    let occ = [seg(1.5, 0.0, 1.5, 2e-3), seg(1.2, 4e-4, 1.3, 5e-4)];
+    worst = worst.max(compare("thin beam", t1, t2, &occ));
+    // A tiny S2 far from a long S1.
+    let (t1, t2) = (seg(-5.0, 0.0, 5.0, 0.0), seg(0.0, 10.0, 1e-3, 10.0));
+    let occ = [seg(-0.1, 5.0, 0.0, 5.0), seg(-3.0, 2.0, -1.0, 2.0)];
+    worst = worst.max(compare("tiny S2", t1, t2, &occ));
+    n += 6;
+    // A larger canopy (150 leaves) on a tilted pair, once.
+    let (t1, t2) = (seg(0.0, 0.0, 3.0, 0.5), seg(0.5, 2.5, 2.5, 3.0));
+    let mut rng = Rng::new(8080);
+    let occ = clumped_canopy(&mut rng, t1, t2, 150, 4, 0.25, 0.3);
+    worst = worst.max(compare("150-leaf canopy", t1, t2, &occ));
+    n += 1;
+    report(
+        "stress: shallow crossings, end points, long occluders, thin beams",
+        worst,
+        n,
     );
 }
