@@ -227,9 +227,10 @@ pub fn run(args: &CompareArgs) -> Result<(), MrvisError> {
     } else {
         print!("{}", comparison_table(&rows).render());
         println!(
-            "bytes/cluster: serialised bytes of τ̄, R2, D and the R1 ladder per cluster; \
+            "\nbytes/cluster: serialised bytes of τ̄, R2, D and the R1 ladder per cluster \
+             (resident: in memory); ns/lookup: median upper(θ) over every cluster's τ̄; \
              inflation: tight bound from stored ÷ from exact values over {} queries × clusters; \
-             eval at ε = {}% of F0",
+             eval: median evaluator time at ε = {}% of F0; worst |err|/bound against the exact reference",
             queries.len(),
             a.eps_percent
         );

@@ -291,6 +291,7 @@ mod tests {
             params: String::new(),
             codec: backend.into(),
             bytes_per_cluster: bytes,
+            resident_per_cluster: bytes,
             ns_per_lookup: ns,
             inflation: infl,
             worst_inflation: infl,

@@ -15,8 +15,13 @@ pub struct Measurement {
     pub params: String,
     /// The `--codec` argument that reproduces this configuration.
     pub codec: String,
-    /// Serialised bytes of all directional functions, per cluster.
+    /// Serialised bytes of all directional functions, per cluster (what a
+    /// file or a transfer costs).
     pub bytes_per_cluster: f64,
+    /// Resident bytes in memory of all directional functions, per cluster
+    /// (some backends decode to tables at load time: RAM can exceed the
+    /// serialised size).
+    pub resident_per_cluster: f64,
     /// Median nanoseconds per `upper(θ)` lookup.
     pub ns_per_lookup: f64,
     /// Median bound inflation over the queries: bound from stored values ÷
@@ -50,6 +55,7 @@ pub fn comparison_table(rows: &[Measurement]) -> Table {
         "backend",
         "params",
         "bytes/cluster",
+        "resident/cluster",
         "ns/lookup",
         "inflation (median)",
         "inflation (worst)",
@@ -66,6 +72,7 @@ pub fn comparison_table(rows: &[Measurement]) -> Table {
                 m.params.clone()
             },
             format!("{:.1}", m.bytes_per_cluster),
+            format!("{:.1}", m.resident_per_cluster),
             format!("{:.2}", m.ns_per_lookup),
             format!("{:.4}", m.inflation),
             format!("{:.4}", m.worst_inflation),
@@ -136,6 +143,7 @@ mod tests {
             params: params.into(),
             codec: backend.into(),
             bytes_per_cluster: bytes,
+            resident_per_cluster: bytes * 2.0,
             ns_per_lookup: ns,
             inflation: infl,
             worst_inflation: infl * 1.5,

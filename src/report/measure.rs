@@ -283,6 +283,17 @@ where
 {
     let clusters = stored.len().max(1);
     let bytes_per_cluster = stored.function_bytes() as f64 / clusters as f64;
+    let mut resident = 0usize;
+    for id in 0..stored.len() as u32 {
+        let f = &stored.node(id)?.functions;
+        resident += f.transmittance.resident_bytes()
+            + f.r2.resident_bytes()
+            + f.discrepancy.resident_bytes()
+            + f.r1
+                .iter()
+                .map(DirectionalFunction::resident_bytes)
+                .sum::<usize>();
+    }
     // Seeded angles over [0, π): the lookups a walk over the hierarchy makes.
     let mut rng = super::check::SplitMix64::new(0x00AC_CE55);
     let angles: Vec<f64> = (0..4096)
@@ -320,6 +331,7 @@ where
         params,
         codec,
         bytes_per_cluster,
+        resident_per_cluster: resident as f64 / clusters as f64,
         ns_per_lookup,
         inflation,
         worst_inflation,
