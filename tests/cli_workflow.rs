@@ -102,6 +102,8 @@ fn compare_and_choose_on_a_hand_written_scene() {
     let svg = std::fs::read_to_string(out.join("access-vs-memory.svg")).unwrap();
     assert!(svg.contains("Pareto front") && svg.contains("dense"));
 
+    // Limit the inflation, minimise bytes: deterministic (bytes and bounds
+    // do not depend on timing, unlike a tie broken by ns).
     let o = mrvis(&[
         "choose",
         "--scene",
@@ -110,14 +112,18 @@ fn compare_and_choose_on_a_hand_written_scene() {
         "64",
         "--codecs",
         "exact,dense:8,dense:4",
-        "--max-bytes",
-        "2500",
+        "--max-inflation",
+        "1.05",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let t = stdout(&o);
     assert!(t.contains("recommended: dense 8 bits"), "{t}");
-    assert!(t.contains("binding: bytes/cluster ≤ 2500"), "{t}");
-    assert!(t.contains("runner-up: dense 4 bits"), "{t}");
+    assert!(t.contains("objective: smallest bytes/cluster"), "{t}");
+    assert!(
+        t.contains("binding: bound inflation ≤ 1.05 — without it the choice would be dense 4 bits"),
+        "{t}"
+    );
+    assert!(t.contains("runner-up: exact"), "{t}");
     assert!(t.contains("use: --codec dense:8"), "{t}");
     std::fs::remove_dir_all(&d).unwrap();
 }
