@@ -84,11 +84,15 @@ pub fn comparison_table(rows: &[Measurement]) -> Table {
     t
 }
 
-fn by_backend(rows: &[Measurement], y: impl Fn(&Measurement) -> f64) -> Vec<ScatterSeries> {
+fn by_backend(
+    rows: &[Measurement],
+    x: impl Fn(&Measurement) -> f64,
+    y: impl Fn(&Measurement) -> f64,
+) -> Vec<ScatterSeries> {
     let mut series: Vec<ScatterSeries> = Vec::new();
     for m in rows {
         let point = ScatterPoint {
-            x: m.bytes_per_cluster,
+            x: x(m),
             y: y(m),
             label: (!m.params.is_empty()).then(|| m.params.clone()),
         };
@@ -103,23 +107,24 @@ fn by_backend(rows: &[Measurement], y: impl Fn(&Measurement) -> f64) -> Vec<Scat
     series
 }
 
-/// Chart (a): ns per lookup against bytes per cluster, one series per
-/// backend, Pareto front marked.
+/// Chart (a): ns per lookup against *resident* bytes per cluster (the memory
+/// a lookup runs in; some backends decode to tables at load time), one
+/// series per backend, Pareto front marked.
 #[must_use]
 pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
         title: format!("Access time against memory ({scene})"),
-        x_label: "bytes per cluster (serialised, log scale)".into(),
+        x_label: "resident bytes per cluster in memory (log scale)".into(),
         y_label: "ns per upper(θ) lookup (median, log scale)".into(),
         x_scale: Scale::Log,
         y_scale: Scale::Log,
-        series: by_backend(rows, |m| m.ns_per_lookup),
+        series: by_backend(rows, |m| m.resident_per_cluster, |m| m.ns_per_lookup),
         mark_pareto: true,
     }
 }
 
-/// Chart (b): median bound inflation against bytes per cluster, Pareto front
-/// marked (both are costs).
+/// Chart (b): median bound inflation against serialised bytes per cluster
+/// (what storage and transfer cost), Pareto front marked (both are costs).
 #[must_use]
 pub fn inflation_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
@@ -128,7 +133,7 @@ pub fn inflation_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
         y_label: "bound from stored ÷ bound from exact values (median)".into(),
         x_scale: Scale::Log,
         y_scale: Scale::Auto,
-        series: by_backend(rows, |m| m.inflation),
+        series: by_backend(rows, |m| m.bytes_per_cluster, |m| m.inflation),
         mark_pareto: true,
     }
 }
