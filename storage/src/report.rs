@@ -69,6 +69,12 @@ pub fn table_codecs() -> Vec<TableCodec> {
             block_shift: None,
             coeff_step: None,
         }),
+        ("harmonic-cont", |s| CodecSpec::Harmonic {
+            continuous: true,
+            target: slack(s),
+            block_shift: None,
+            coeff_step: None,
+        }),
     ]
 }
 
