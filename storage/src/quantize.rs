@@ -691,7 +691,18 @@ pub struct RiceCoded {
     payload: Vec<u8>,
 }
 
-fn predict(order: u8, codes: &[i64], c: usize) -> i64 {
+/// Prediction of code `c` from the codes before it; order 3 predicts from
+/// a reference sequence (the other envelope) keeping the previous gap:
+/// `ref_c − (ref_{c−1} − q_{c−1})`.
+fn predict(order: u8, codes: &[i64], c: usize, reference: Option<&[i64]>) -> i64 {
+    if let (3, Some(r)) = (order, reference) {
+        let rc = r.get(c).copied().unwrap_or(0);
+        return if c == 0 {
+            rc
+        } else {
+            rc - (r.get(c - 1).copied().unwrap_or(0) - codes[c - 1])
+        };
+    }
     match (order, c) {
         (_, 0) => 0,
         (1, _) | (_, 1) => codes[c - 1],
@@ -717,6 +728,19 @@ impl RiceCoded {
     /// Returns `None` if some band holds no grid point.
     #[must_use]
     pub fn banded(grid: &Quantized, band_lo: &[f64], band_hi: &[f64]) -> Option<Self> {
+        Self::banded_with(grid, band_lo, band_hi, None)
+    }
+
+    /// As [`RiceCoded::banded`], predicting from `reference` codes on the
+    /// same grid (order 3) when given, e.g. the lower envelope from the
+    /// upper one.
+    #[must_use]
+    pub fn banded_with(
+        grid: &Quantized,
+        band_lo: &[f64],
+        band_hi: &[f64],
+        reference: Option<&[i64]>,
+    ) -> Option<Self> {
         let levels = if grid.bits() == 0 {
             0
         } else {
@@ -725,7 +749,12 @@ impl RiceCoded {
         let dec = |q: i64| grid.base + q as f64 * grid.step;
         let n = band_lo.len();
         let mut best: Option<Self> = None;
-        for order in [1u8, 2] {
+        let orders: &[u8] = if reference.is_some() {
+            &[3, 1]
+        } else {
+            &[1, 2]
+        };
+        for &order in orders {
             let mut codes: Vec<i64> = Vec::with_capacity(n);
             for c in 0..n {
                 // Feasible codes: decode(q) in [band_lo, band_hi].
@@ -758,11 +787,11 @@ impl RiceCoded {
                 if qa > qb {
                     return None;
                 }
-                let p = predict(order, &codes, c).clamp(qa, qb);
+                let p = predict(order, &codes, c, reference).clamp(qa, qb);
                 codes.push(p);
             }
             let res: Vec<u64> = (0..n)
-                .map(|c| zigzag(codes[c] - predict(order, &codes, c)))
+                .map(|c| zigzag(codes[c] - predict(order, &codes, c, reference)))
                 .collect();
             let (k, _) = (0..=16u8)
                 .map(|k| {
@@ -841,11 +870,50 @@ impl RiceCoded {
     /// [`StorageError::Corrupt`] if the payload ends early, a code leaves
     /// the grid, or the parameters are invalid.
     pub fn decode(&self) -> Result<Quantized, StorageError> {
+        self.decode_with(None)
+    }
+
+    /// The codes of a decoded sequence (for use as a reference).
+    #[must_use]
+    pub fn codes_of(q: &Quantized) -> Vec<i64> {
+        (0..q.len()).map(|i| i64::from(q.codes.get(i))).collect()
+    }
+
+    /// Whether this sequence is predicted from a reference (order 3).
+    #[must_use]
+    pub fn uses_reference(&self) -> bool {
+        self.order == 3
+    }
+
+    /// Decodes, with the reference codes an order-3 sequence needs.
+    ///
+    /// # Errors
+    /// As [`RiceCoded::decode`]; also if an order-3 sequence lacks its
+    /// reference or the reference has another grid or length.
+    pub fn decode_with(&self, reference: Option<&Quantized>) -> Result<Quantized, StorageError> {
+        let reference_codes = match (self.order, reference) {
+            (3, Some(r)) => {
+                if r.base != self.base || r.step != self.step || r.len() != self.len as usize {
+                    return Err(StorageError::Corrupt {
+                        offset: 0,
+                        reason: "rice-coded values: reference grid differs".into(),
+                    });
+                }
+                Some(Self::codes_of(r))
+            }
+            (3, None) => {
+                return Err(StorageError::Corrupt {
+                    offset: 0,
+                    reason: "rice-coded values: reference missing".into(),
+                });
+            }
+            _ => None,
+        };
         let bad = |r: &str| StorageError::Corrupt {
             offset: 0,
             reason: format!("rice-coded values: {r}"),
         };
-        if self.bits > 16 || self.k > 16 || !(self.order == 1 || self.order == 2) {
+        if self.bits > 16 || self.k > 16 || !(1..=3).contains(&self.order) {
             return Err(bad("bad parameters"));
         }
         let levels = if self.bits == 0 {
@@ -873,7 +941,7 @@ impl RiceCoded {
             }
             let low = r.pull_bits(self.k).ok_or_else(|| bad("truncated"))?;
             let z = (q << self.k) | u64::from(low);
-            let v = predict(self.order, &codes, c) + unzigzag(z);
+            let v = predict(self.order, &codes, c, reference_codes.as_deref()) + unzigzag(z);
             if v < 0 || v > levels {
                 return Err(bad("code off the grid"));
             }

@@ -23,7 +23,7 @@
 
 use super::{WindowIndex, check_circle, corrupt};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up};
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -150,7 +150,7 @@ impl TryFrom<DenseWire> for DenseFunction {
                 let l = match lo {
                     Some(lo) => {
                         lo.shrink();
-                        let l = lo.decode()?;
+                        let l = lo.decode_with(Some(&h))?;
                         if l.len() != m {
                             return Err(corrupt(format!(
                                 "dense rice: {} lower codes for {m} cells",
@@ -270,12 +270,7 @@ impl DenseFunction {
         }
         let packed = Self::build(enc, envelope, bits, downsample)?;
         let f = 1usize << packed.wire.merge_shift;
-        let DenseValues::Packed { hi: qh, lo: ql } = &packed.wire.values else {
-            return Err(StorageError::BadParameter {
-                name: "bits",
-                reason: "internal: packed grid expected".into(),
-            });
-        };
+        let two = envelope == Envelope::TwoSided;
         let band = |vals: &[f64], up: bool| -> (Vec<f64>, Vec<f64>) {
             vals.chunks(f)
                 .zip(allowed.chunks(f))
@@ -299,18 +294,23 @@ impl DenseFunction {
                 .unzip()
         };
         let (ha, hb) = band(enc.hi(), true);
-        let Some(hi) = RiceCoded::banded(qh, &ha, &hb) else {
+        // One ascending grid over [min lo, max hi] for both envelopes, so
+        // that the lower codes can be predicted from the upper ones.
+        let span = [min_max(enc.lo()).0, min_max(enc.hi()).1];
+        let grid = Quantized::upper(if two { &span } else { &ha[..] }, bits)?;
+        let Some(hi) = RiceCoded::banded(&grid, &ha, &hb) else {
             return Ok(None);
         };
-        let lo = match ql {
-            Some(ql) => {
-                let (la, lb) = band(enc.lo(), false);
-                match RiceCoded::banded(ql, &la, &lb) {
-                    Some(r) => Some(r),
-                    None => return Ok(None),
-                }
+        let lo = if two {
+            let (la, lb) = band(enc.lo(), false);
+            let hq = hi.decode()?;
+            let refc = RiceCoded::codes_of(&hq);
+            match RiceCoded::banded_with(&grid, &la, &lb, Some(&refc)) {
+                Some(r) => Some(r),
+                None => return Ok(None),
             }
-            None => None,
+        } else {
+            None
         };
         let f = Self::try_from(DenseWire {
             domain: packed.wire.domain,
