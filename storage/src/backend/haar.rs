@@ -231,7 +231,10 @@ impl TryFrom<HaarWire> for HaarFunction {
             rank.push(acc);
             acc += w.count_ones();
         }
-        let amps = wire.coeffs.values();
+        let mut amps = wire.coeffs.values();
+        // Sentinel 0.0 at index K: absent coefficients read it (branch-free query).
+        amps.push(0.0);
+        amps.shrink_to_fit();
         let mut f = Self {
             width: domain.cell_width(),
             wire,
@@ -293,7 +296,7 @@ impl HaarFunction {
     /// Number of kept coefficients.
     #[must_use]
     pub fn kept(&self) -> usize {
-        self.amps.len()
+        self.amps.len() - 1
     }
 
     /// The stored offsets.
@@ -302,33 +305,31 @@ impl HaarFunction {
         &self.wire.offsets
     }
 
+    /// The amplitude of coefficient `t`, 0 if it is not kept (reads the
+    /// sentinel; no data-dependent branch).
     #[inline]
-    fn coef(&self, t: usize) -> Option<f64> {
+    fn amp(&self, t: usize) -> f64 {
         let w = self.words.get(t / 64).copied().unwrap_or(0);
         let bit = t % 64;
-        if (w >> bit) & 1 == 0 {
-            return None;
-        }
+        let has = ((w >> bit) & 1) as usize;
         let r = self.rank.get(t / 64).copied().unwrap_or(0) as usize
             + (w & ((1u64 << bit) - 1)).count_ones() as usize;
-        self.amps.get(r).copied()
+        let sentinel = self.amps.len() - 1;
+        let idx = r * has + sentinel * (1 - has);
+        self.amps.get(idx).copied().unwrap_or(0.0)
     }
 
     /// The reconstruction `g` at cell `c` (fixed summation order: mean,
-    /// then levels coarse to fine).
+    /// then levels coarse to fine; the sign of a level's term is the bit
+    /// of `c` below the level, applied by flipping the sign bit).
     #[inline]
     fn base(&self, c: usize) -> f64 {
         let j_max = self.levels;
-        let mut g = self.coef(0).unwrap_or(0.0);
+        let mut g = self.amp(0);
         for j in 0..j_max {
             let t = (1usize << j) | (c >> (j_max - j));
-            if let Some(v) = self.coef(t) {
-                if (c >> (j_max - j - 1)) & 1 == 0 {
-                    g += v;
-                } else {
-                    g -= v;
-                }
-            }
+            let neg = ((c >> (j_max - j - 1)) & 1) as u64;
+            g += f64::from_bits(self.amp(t).to_bits() ^ (neg << 63));
         }
         g
     }

@@ -128,6 +128,41 @@ pub fn fit(domain: &Circle, s: &[f64], terms: usize) -> Vec<f64> {
     out
 }
 
+/// `(sin x, cos x)` by quadrant reduction (Cody–Waite, π/2 in two parts)
+/// and Taylor polynomials to degree 13/14 on `|r| ≤ π/4` (truncation error
+/// < 3·10⁻¹⁴). Pure IEEE arithmetic, so bit-identical across platforms —
+/// unlike libm. Accuracy only affects the quality of the fit, never the
+/// laws: centre-mode offsets are computed from these very values.
+#[inline]
+#[must_use]
+pub fn sin_cos_poly(x: f64) -> (f64, f64) {
+    const PIO2_HI: f64 = 1.570_796_326_734_125_6;
+    const PIO2_LO: f64 = 6.077_100_506_506_192e-11;
+    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    let r = (x - k * PIO2_HI) - k * PIO2_LO;
+    let r2 = r * r;
+    let s = r + r
+        * r2
+        * (-1.0 / 6.0
+            + r2 * (1.0 / 120.0
+                + r2 * (-1.0 / 5040.0
+                    + r2 * (1.0 / 362_880.0
+                        + r2 * (-1.0 / 39_916_800.0 + r2 * (1.0 / 6_227_020_800.0))))));
+    let c = 1.0
+        + r2 * (-0.5
+            + r2 * (1.0 / 24.0
+                + r2 * (-1.0 / 720.0
+                    + r2 * (1.0 / 40_320.0
+                        + r2 * (-1.0 / 3_628_800.0
+                            + r2 * (1.0 / 479_001_600.0 + r2 * (-1.0 / 87_178_291_200.0)))))));
+    match (k as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// Half the cell width, widened for the rounding of the cell mapping.
 pub(crate) fn half_width(domain: &Circle) -> f64 {
     0.5 * domain.cell_width() * (1.0 + 1e-9)
@@ -281,14 +316,22 @@ impl HarmonicFunction {
     /// `f̂(t)` by Clenshaw's recurrence, `t` already wrapped into `[0, P)`.
     #[inline]
     fn eval(&self, t: f64) -> f64 {
-        let (s1, c1) = (self.omega * t).sin_cos();
+        let x = self.omega * t;
+        // Centre mode: pure IEEE arithmetic, identical on every platform, so
+        // the values checked at build time are the values queries return.
+        let (s1, c1) = if self.wire.continuous {
+            x.sin_cos()
+        } else {
+            sin_cos_poly(x)
+        };
         let two_c = 2.0 * c1;
         let (mut u1, mut u2, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0);
         for &(a, b) in self.ab.iter().rev() {
-            let u0 = a + two_c * u1 - u2;
+            // (a − u₂) first: the dependent path is one multiply-add.
+            let u0 = (a - u2) + two_c * u1;
             u2 = u1;
             u1 = u0;
-            let v0 = b + two_c * v1 - v2;
+            let v0 = (b - v2) + two_c * v1;
             v2 = v1;
             v1 = v0;
         }
@@ -389,6 +432,18 @@ impl DirectionalFunction for HarmonicFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn poly_sin_cos_is_accurate() {
+        for i in 0..10_000 {
+            let x = -10.0 + 20.0 * f64::from(i) / 10_000.0;
+            let (s, c) = sin_cos_poly(x);
+            assert!(
+                (s - x.sin()).abs() < 1e-13 && (c - x.cos()).abs() < 1e-13,
+                "{x}"
+            );
+        }
+    }
 
     #[test]
     fn exact_trig_polynomial_is_fitted() {
