@@ -307,6 +307,15 @@ pub enum PlanChoice {
         /// Cells merged per value.
         downsample: u32,
     },
+    /// Dense on a log-scale grid (relative precision `relative`, upper-only).
+    DenseLog {
+        /// Bits per code.
+        bits: u8,
+        /// Cells merged per value.
+        downsample: u32,
+        /// The relative slack `r`.
+        relative: f64,
+    },
     /// Dense with Rice-coded residuals inside the slack band of `precision`.
     DenseRice {
         /// Grid bits.
@@ -364,6 +373,15 @@ impl fmt::Display for Plan {
                 } else {
                     format!("{bits}-bit")
                 },
+                self.cells
+            )?,
+            PlanChoice::DenseLog {
+                bits,
+                downsample,
+                relative,
+            } => write!(
+                f,
+                "dense log-scale {bits}-bit ×{downsample}, relative {relative} ({} cells, {env})",
                 self.cells
             )?,
             PlanChoice::DenseRice {
@@ -578,6 +596,21 @@ fn build(
         PlanChoice::Dense { bits, downsample } => {
             AnyFunction::Dense(DenseFunction::build(enc, envelope, *bits, *downsample)?)
         }
+        PlanChoice::DenseLog {
+            bits,
+            downsample,
+            relative,
+        } => AnyFunction::Dense(
+            DenseFunction::build_log(enc, envelope, *relative, *bits, *downsample)?.ok_or_else(
+                || StorageError::BadParameter {
+                    name: "bits",
+                    reason: format!(
+                        "a {bits}-bit log grid does not fit this enclosure (negative values, \
+                         two-sided, or range too wide)"
+                    ),
+                },
+            )?,
+        ),
         PlanChoice::DenseRice {
             bits,
             downsample,
@@ -750,6 +783,31 @@ fn plan_dense_for(
                     best = Some(p);
                 }
                 break;
+            }
+        }
+        // Relative precision on an upper envelope: a log-scale grid.
+        if let (Precision::Relative(r), Envelope::UpperOnly) = (precision, envelope) {
+            if (1e-6..=1.0).contains(&r) {
+                for bits in 1..=16u8 {
+                    let Some(f) = DenseFunction::build_log(enc, envelope, r, bits, ds)? else {
+                        continue;
+                    };
+                    let choice = PlanChoice::DenseLog {
+                        bits,
+                        downsample: ds,
+                        relative: r,
+                    };
+                    let (p, slack) = finish(choice, &AnyFunction::Dense(f), enc, envelope)?;
+                    if meets(&slack, &allowed) {
+                        if best
+                            .as_ref()
+                            .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+                        {
+                            best = Some(p);
+                        }
+                        break;
+                    }
+                }
             }
         }
         ds *= 2;

@@ -318,3 +318,40 @@ fn codec_names_parse() {
     let text = p.to_string();
     assert!(text.contains("haar") && text.contains("bytes"), "{text}");
 }
+
+#[test]
+fn relative_precision_uses_a_log_grid_for_upper_envelopes() {
+    // An R2-like envelope: ≥ 0, zero on part of the circle, scale ~20.
+    for n in [64usize, 256] {
+        let enc = enclosure(Kind::Scaled, n, 21);
+        let spec = CodecSpec::DenseFor {
+            precision: Precision::Relative(0.05),
+            max_downsample: 1,
+        };
+        let f = check_spec(&spec, &enc, Envelope::UpperOnly, 5).unwrap();
+        let p = mrvis_storage::plan(&spec, &enc, Envelope::UpperOnly).unwrap();
+        assert!(
+            matches!(p.choice, mrvis_storage::codec::PlanChoice::DenseLog { .. }),
+            "{p}"
+        );
+        // The linear grid meeting the same relative target is larger.
+        let lin = mrvis_storage::plan(
+            &CodecSpec::DenseRice {
+                precision: Precision::Relative(0.05),
+                max_downsample: 1,
+            },
+            &enc,
+            Envelope::UpperOnly,
+        );
+        if let Ok(l) = lin {
+            assert!(p.predicted_bytes < l.predicted_bytes + 64, "log {p} vs {l}");
+        }
+        // Exactly-zero cells stay exactly zero.
+        let d = enc.domain();
+        for c in 0..n {
+            if enc.hi()[c] == 0.0 {
+                assert_eq!(f.upper((c as f64 + 0.5) * d.cell_width()), 0.0);
+            }
+        }
+    }
+}

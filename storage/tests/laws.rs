@@ -6,7 +6,7 @@ mod support;
 use mrvis_storage::codec::{Envelope, Precision, Target};
 use mrvis_storage::{ArcWindow, CodecSpec, DirectionalFunction, StorageError, wire};
 use proptest::prelude::*;
-use support::strategies::{angle, enclosure, envelope, probe, window};
+use support::strategies::{angle, enclosure, envelope, nonneg_enclosure, probe, window};
 
 fn slack(s: f64) -> Target {
     Target::Slack(Precision::Absolute(s))
@@ -34,14 +34,14 @@ fn build(
 }
 
 macro_rules! laws {
-    ($($name:ident: $pow2:expr, $spec:expr;)*) => {$(
+    ($($name:ident: $strat:expr, $spec:expr;)*) => {$(
         mod $name {
             use super::*;
             proptest! {
                 #![proptest_config(ProptestConfig::with_cases(128))]
                 #[test]
                 fn laws_hold(
-                    enc in enclosure($pow2),
+                    enc in $strat,
                     env in envelope(),
                     probes in proptest::collection::vec(probe(), 1..40),
                     windows in proptest::collection::vec(window(), 1..20),
@@ -79,20 +79,21 @@ macro_rules! laws {
 }
 
 laws! {
-    exact: false, CodecSpec::Exact;
-    dense_f32: false, CodecSpec::Dense { bits: 0, downsample: 1 };
-    dense_packed: false, CodecSpec::Dense { bits: 3, downsample: 1 };
-    dense_merged: false, CodecSpec::Dense { bits: 7, downsample: 4 };
-    dense_for: false, CodecSpec::DenseFor { precision: Precision::Relative(0.05), max_downsample: 2 };
-    dense_rice: false, CodecSpec::DenseRice { precision: Precision::Absolute(0.01), max_downsample: 2 };
-    dense_rice_relative: false, CodecSpec::DenseRice { precision: Precision::Relative(0.1), max_downsample: 1 };
-    haar_slack: true, CodecSpec::Haar { target: slack(0.01), block_shift: None, coeff_step: None };
-    haar_coeffs: true, CodecSpec::Haar { target: Target::Coefficients(4), block_shift: None, coeff_step: None };
-    haar_bytes: true, CodecSpec::Haar { target: Target::Bytes(70), block_shift: None, coeff_step: None };
-    d4_slack: true, CodecSpec::Daubechies { taps: 4, target: slack(0.02), block_shift: None, coeff_step: None };
-    d6_coeffs: true, CodecSpec::Daubechies { taps: 6, target: Target::Coefficients(6), block_shift: Some(2), coeff_step: None };
-    harmonic_coeffs: false, CodecSpec::Harmonic { continuous: false, target: Target::Coefficients(3), block_shift: None, coeff_step: None };
-    harmonic_continuous: false, CodecSpec::Harmonic { continuous: true, target: Target::Coefficients(5), block_shift: None, coeff_step: None };
-    harmonic_continuous_slack: false, CodecSpec::Harmonic { continuous: true, target: slack(0.1), block_shift: Some(1), coeff_step: None };
-    harmonic_slack: false, CodecSpec::Harmonic { continuous: false, target: slack(0.05), block_shift: None, coeff_step: None };
+    exact: enclosure(false), CodecSpec::Exact;
+    dense_f32: enclosure(false), CodecSpec::Dense { bits: 0, downsample: 1 };
+    dense_packed: enclosure(false), CodecSpec::Dense { bits: 3, downsample: 1 };
+    dense_merged: enclosure(false), CodecSpec::Dense { bits: 7, downsample: 4 };
+    dense_for: enclosure(false), CodecSpec::DenseFor { precision: Precision::Relative(0.05), max_downsample: 2 };
+    dense_rice: enclosure(false), CodecSpec::DenseRice { precision: Precision::Absolute(0.01), max_downsample: 2 };
+    dense_rice_relative: enclosure(false), CodecSpec::DenseRice { precision: Precision::Relative(0.1), max_downsample: 1 };
+    dense_log: nonneg_enclosure(), CodecSpec::DenseFor { precision: Precision::Relative(0.03), max_downsample: 2 };
+    haar_slack: enclosure(true), CodecSpec::Haar { target: slack(0.01), block_shift: None, coeff_step: None };
+    haar_coeffs: enclosure(true), CodecSpec::Haar { target: Target::Coefficients(4), block_shift: None, coeff_step: None };
+    haar_bytes: enclosure(true), CodecSpec::Haar { target: Target::Bytes(70), block_shift: None, coeff_step: None };
+    d4_slack: enclosure(true), CodecSpec::Daubechies { taps: 4, target: slack(0.02), block_shift: None, coeff_step: None };
+    d6_coeffs: enclosure(true), CodecSpec::Daubechies { taps: 6, target: Target::Coefficients(6), block_shift: Some(2), coeff_step: None };
+    harmonic_coeffs: enclosure(false), CodecSpec::Harmonic { continuous: false, target: Target::Coefficients(3), block_shift: None, coeff_step: None };
+    harmonic_continuous: enclosure(false), CodecSpec::Harmonic { continuous: true, target: Target::Coefficients(5), block_shift: None, coeff_step: None };
+    harmonic_continuous_slack: enclosure(false), CodecSpec::Harmonic { continuous: true, target: slack(0.1), block_shift: Some(1), coeff_step: None };
+    harmonic_slack: enclosure(false), CodecSpec::Harmonic { continuous: false, target: slack(0.05), block_shift: None, coeff_step: None };
 }

@@ -23,7 +23,7 @@
 
 use super::{WindowIndex, check_circle, corrupt};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
+use crate::quantize::{PackedCodes, Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -45,6 +45,20 @@ pub enum DenseValues {
         hi: RiceCoded,
         /// Lower ends (`None` for upper-only).
         lo: Option<RiceCoded>,
+    },
+    /// Log-scale codes for a non-negative upper envelope (relative
+    /// precision, issue 3): code 0 is the value 0, code `q ≥ 1` is
+    /// `m0 · ratio^(q−1)` (computed by repeated squaring, pure IEEE
+    /// arithmetic), decoded at load into an f32 table rounded up. Upper-only.
+    Log {
+        /// The smallest positive level.
+        #[serde(with = "crate::quantize::f32_wire")]
+        m0: f64,
+        /// The ratio between consecutive levels (`1 + r`, rounded down).
+        #[serde(with = "crate::quantize::f32_wire")]
+        ratio: f64,
+        /// One code per merged cell.
+        hi: PackedCodes,
     },
     /// Bit-packed codes over the function's own range.
     Packed {
@@ -75,6 +89,8 @@ pub struct DenseFunction {
     wire: DenseWire,
     /// Rice form only: the codes decoded for random access (resident).
     decoded: Option<(Quantized, Option<Quantized>)>,
+    /// Log form only: the decoded upper values (resident).
+    log_table: Vec<f32>,
     index: WindowIndex,
 }
 
@@ -116,6 +132,17 @@ impl TryFrom<DenseWire> for DenseFunction {
                 lo.shrink_to_fit();
             }
             DenseValues::Rice { .. } => {}
+            DenseValues::Log { m0, ratio, hi } => {
+                hi.validate()?;
+                hi.shrink();
+                let ok = m0.is_finite() && *m0 > 0.0 && ratio.is_finite() && *ratio > 1.0;
+                if !ok || hi.len() != m || !upper_only {
+                    return Err(corrupt(format!(
+                        "dense log: m0 {m0}, ratio {ratio}, {} codes for {m} cells",
+                        hi.len()
+                    )));
+                }
+            }
             DenseValues::Packed { hi, lo } => {
                 hi.validate()?;
                 hi.shrink();
@@ -165,10 +192,17 @@ impl TryFrom<DenseWire> for DenseFunction {
             }
             _ => None,
         };
+        let log_table = match &wire.values {
+            DenseValues::Log { m0, ratio, hi } => (0..m)
+                .map(|i| f32_up(log_level(*m0, *ratio, hi.get(i))))
+                .collect(),
+            _ => Vec::new(),
+        };
         let mut f = Self {
             width: domain.cell_width(),
             wire,
             decoded,
+            log_table,
             index: WindowIndex::default(),
         };
         let n = domain.cells();
@@ -322,6 +356,90 @@ impl DenseFunction {
         Ok(Some(f))
     }
 
+    /// Encodes a non-negative upper envelope on a log-scale grid for a
+    /// relative slack `r` (`Precision::Relative(r)`, floor
+    /// [`RELATIVE_FLOOR`](crate::codec::RELATIVE_FLOOR)): levels
+    /// `0, m0, m0(1+r), m0(1+r)², …` with `m0 = r · F · max hi`, so every
+    /// cell's slack is at most `r · max(hi, F · max hi)`. Returns `Ok(None)`
+    /// if `bits` cannot reach `max hi`, the envelope is not upper-only, or
+    /// some `hi` is negative.
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] for `bits` outside 1..=16, `r` not in
+    /// `[1e-6, 1]`, or a bad `downsample`.
+    pub fn build_log(
+        enc: &Enclosure<Circle>,
+        envelope: Envelope,
+        r: f64,
+        bits: u8,
+        downsample: u32,
+    ) -> Result<Option<Self>, StorageError> {
+        if bits == 0 || bits > 16 {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: format!("log-scale dense needs 1..=16 bits, found {bits}"),
+            });
+        }
+        if !(1e-6..=1.0).contains(&r) {
+            return Err(StorageError::BadParameter {
+                name: "precision",
+                reason: format!("relative precision must be in [1e-6, 1], found {r}"),
+            });
+        }
+        let packed = Self::build(enc, envelope, 0, downsample)?;
+        let (vmin, vmax) = min_max(enc.hi());
+        if envelope != Envelope::UpperOnly || vmin < 0.0 {
+            return Ok(None);
+        }
+        let f = 1usize << packed.wire.merge_shift;
+        let mhi: Vec<f64> = enc
+            .hi()
+            .chunks(f)
+            .map(|c| c.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)))
+            .collect();
+        // 2^-22 of room absorbs the rounding of the levels up to f32.
+        let ratio = f64::from(f32_down(1.0 + r - f64::from(f32::EPSILON) / 2.0));
+        let m0 = f64::from(f32_down(r * crate::codec::RELATIVE_FLOOR * vmax));
+        if !(ratio > 1.0 && m0 > 0.0) {
+            // All-zero input (or r too small for f32): nothing to gain here.
+            return Ok(None);
+        }
+        let top = (1u32 << bits) - 1;
+        let level = |q: u32| f64::from(f32_up(log_level(m0, ratio, q)));
+        if level(top) < vmax {
+            return Ok(None);
+        }
+        let mut codes = Vec::with_capacity(mhi.len());
+        for &v in &mhi {
+            let mut q = if v <= 0.0 {
+                0
+            } else if v <= m0 {
+                1
+            } else {
+                (((v / m0).ln() / ratio.ln()).floor() as u32 + 1).min(top)
+            };
+            while q > 0 && level(q - 1) >= v {
+                q -= 1;
+            }
+            while q < top && level(q) < v {
+                q += 1;
+            }
+            codes.push(q);
+        }
+        let f = Self::try_from(DenseWire {
+            domain: packed.wire.domain,
+            merge_shift: packed.wire.merge_shift,
+            values: DenseValues::Log {
+                m0,
+                ratio,
+                hi: PackedCodes::pack(bits, &codes)?,
+            },
+            floor: packed.wire.floor,
+        })?;
+        super::verify_cells(&f, enc, false)?;
+        Ok(Some(f))
+    }
+
     /// Bits per value (0 = f32).
     #[must_use]
     pub fn bits(&self) -> u8 {
@@ -329,6 +447,7 @@ impl DenseFunction {
             DenseValues::F32 { .. } => 0,
             DenseValues::Packed { hi, .. } => hi.bits(),
             DenseValues::Rice { hi, .. } => hi.bits(),
+            DenseValues::Log { hi, .. } => hi.bits(),
         }
     }
 
@@ -354,6 +473,10 @@ impl DenseFunction {
                 .decoded
                 .as_ref()
                 .map_or(f64::INFINITY, |(h, _)| h.decode(m)),
+            DenseValues::Log { .. } => self
+                .log_table
+                .get(m)
+                .map_or(f64::INFINITY, |&v| f64::from(v)),
         }
     }
 
@@ -373,8 +496,26 @@ impl DenseFunction {
                 .as_ref()
                 .and_then(|(_, l)| l.as_ref())
                 .map_or(f64::NEG_INFINITY, |q| q.decode(m)),
+            DenseValues::Log { .. } => f64::NEG_INFINITY,
         }
     }
+}
+
+/// Level `q` of the log grid: 0 for `q = 0`, else `m0 · ratio^(q−1)` by
+/// repeated squaring (a fixed sequence of IEEE multiplications).
+fn log_level(m0: f64, ratio: f64, q: u32) -> f64 {
+    if q == 0 {
+        return 0.0;
+    }
+    let (mut e, mut base, mut acc) = (q - 1, ratio, 1.0f64);
+    while e > 0 {
+        if e & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        e >>= 1;
+    }
+    m0 * acc
 }
 
 impl DirectionalFunction for DenseFunction {
@@ -426,6 +567,7 @@ impl DirectionalFunction for DenseFunction {
                         h.heap_bytes() + l.as_ref().map_or(0, Quantized::heap_bytes)
                     })
             }
+            DenseValues::Log { hi, .. } => hi.heap_bytes() + self.log_table.capacity() * 4,
         };
         std::mem::size_of::<Self>() + values + self.index.heap_bytes()
     }

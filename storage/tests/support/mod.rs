@@ -431,6 +431,16 @@ pub mod strategies {
             })
     }
 
+    /// A random enclosure with `0 ≤ lo ≤ hi` (an R1/R2/D-like upper
+    /// envelope), exact zeros included.
+    pub fn nonneg_enclosure() -> impl Strategy<Value = Enclosure<Circle>> {
+        enclosure(false).prop_map(|e| {
+            let lo: Vec<f64> = e.lo().iter().map(|v| v.max(0.0)).collect();
+            let hi: Vec<f64> = e.hi().iter().map(|v| v.max(0.0)).collect();
+            Enclosure::try_new(*e.domain(), lo, hi).unwrap()
+        })
+    }
+
     /// Either envelope.
     pub fn envelope() -> impl Strategy<Value = Envelope> {
         prop_oneof![Just(Envelope::TwoSided), Just(Envelope::UpperOnly)]
