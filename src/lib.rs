@@ -6,7 +6,9 @@ pub mod error;
 pub mod formfactor;
 pub mod geometry;
 pub mod hierarchy;
+pub mod report;
 pub mod scene;
+pub mod stored;
 pub mod visibility;
 
 pub use error::MrvisError;

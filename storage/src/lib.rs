@@ -11,6 +11,7 @@
 pub mod atomic;
 pub mod backend;
 pub mod codec;
+pub mod container;
 pub mod domain;
 pub mod enclosure;
 pub mod error;
