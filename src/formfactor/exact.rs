@@ -212,9 +212,20 @@ struct IntervalUnion {
     map: std::collections::BTreeMap<OrdF64, f64>,
 }
 
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+/// An `f64` ordered by `total_cmp`, as a map key.
+#[derive(Clone, Copy)]
 struct OrdF64(f64);
+impl PartialEq for OrdF64 {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.total_cmp(&o.0).is_eq()
+    }
+}
 impl Eq for OrdF64 {}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
 impl Ord for OrdF64 {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&o.0)
@@ -260,7 +271,10 @@ impl Frame {
     fn new(beam: &Beam, clipped: &[Segment]) -> Self {
         let (s1, s2) = (beam.s1(), beam.s2());
         let origin = (s1.a + s1.b + s2.a + s2.b) * 0.25;
-        let ends: Vec<[DVec2; 2]> = clipped.iter().map(|o| [o.a - origin, o.b - origin]).collect();
+        let ends: Vec<[DVec2; 2]> = clipped
+            .iter()
+            .map(|o| [o.a - origin, o.b - origin])
+            .collect();
         let polar = ends
             .iter()
             .map(|e| e.map(|p| (p.y.atan2(p.x), p.length())))
@@ -296,8 +310,10 @@ impl Frame {
         let margin = 1e-13 * self.beam_pts.iter().map(|p| p.length()).fold(0.0, f64::max);
         let polar_of = |p: DVec2| (p.y.atan2(p.x), p.length());
         let win = |i: usize, j: usize| {
-            let (l1, h1) = sinusoid_range(self.beam_pts[i], polar_of(self.beam_pts[i]), a, b, na, nb);
-            let (l2, h2) = sinusoid_range(self.beam_pts[j], polar_of(self.beam_pts[j]), a, b, na, nb);
+            let (l1, h1) =
+                sinusoid_range(self.beam_pts[i], polar_of(self.beam_pts[i]), a, b, na, nb);
+            let (l2, h2) =
+                sinusoid_range(self.beam_pts[j], polar_of(self.beam_pts[j]), a, b, na, nb);
             (l1.min(l2), h1.max(h2))
         };
         let (w1lo, w1hi) = win(0, 1);
@@ -374,7 +390,8 @@ impl Frame {
             return;
         }
         let subset: Vec<Segment> = kept.iter().map(|&k| clipped[k as usize]).collect();
-        let mut sweep = Sweep::with_origin(beam, &subset, ArcWindow { start: a, end: b }, self.origin);
+        let mut sweep =
+            Sweep::with_origin(beam, &subset, ArcWindow { start: a, end: b }, self.origin);
         sweep.run(b);
         acc.add(sweep.total + sweep.comp);
         acc.events += sweep.events;
@@ -472,6 +489,9 @@ struct Sweep {
     comp: f64,
     events: u64,
     since_refresh: usize,
+    /// End of the arc and `n(end)`, for the cheap no-swap test.
+    end: f64,
+    n_end: DVec2,
 }
 
 impl Sweep {
@@ -527,6 +547,8 @@ impl Sweep {
             comp: 0.0,
             events: 0,
             since_refresh: 0,
+            end: range.end,
+            n_end: crate::geometry::normal(range.end),
         };
         let mut d = Depth::default();
         for g in 0..m.saturating_sub(1) {
@@ -569,6 +591,12 @@ impl Sweep {
     fn schedule(&mut self, g: usize, end: f64) {
         let d = self.pts[self.order[g + 1] as usize] - self.pts[self.order[g] as usize];
         if d == DVec2::ZERO {
+            self.heap.remove(g);
+            return;
+        }
+        // Two zeros of d·n(θ) are π apart, so on an arc shorter than π/2 a pair
+        // in order now that is still in order at the end does not swap in between.
+        if end - self.now < 0.5 * PI && end == self.end && d.dot(self.n_end) > 0.0 {
             self.heap.remove(g);
             return;
         }
@@ -648,7 +676,10 @@ impl Sweep {
     }
 }
 
-/// A binary min-heap of at most one key per slot, with key updates; keys are
+/// Children per node of [`IndexedHeap`].
+const ARITY: usize = 4;
+
+/// A 4-ary min-heap of at most one key per slot, with key updates; keys are
 /// stored inline with their slot for locality.
 struct IndexedHeap {
     heap: Vec<(f64, u32)>,
@@ -676,7 +707,7 @@ impl IndexedHeap {
     fn up(&mut self, mut i: usize) {
         let item = self.heap[i];
         while i > 0 {
-            let p = (i - 1) / 2;
+            let p = (i - 1) / ARITY;
             let parent = self.heap[p];
             if Self::less(item, parent) {
                 self.heap[i] = parent;
@@ -694,16 +725,16 @@ impl IndexedHeap {
         let item = self.heap[i];
         let n = self.heap.len();
         loop {
-            let l = 2 * i + 1;
-            if l >= n {
+            let first = ARITY * i + 1;
+            if first >= n {
                 break;
             }
-            let r = l + 1;
-            let c = if r < n && Self::less(self.heap[r], self.heap[l]) {
-                r
-            } else {
-                l
-            };
+            let mut c = first;
+            for k in first + 1..(first + ARITY).min(n) {
+                if Self::less(self.heap[k], self.heap[c]) {
+                    c = k;
+                }
+            }
             let child = self.heap[c];
             if Self::less(child, item) {
                 self.heap[i] = child;
@@ -742,7 +773,10 @@ impl IndexedHeap {
         }
         let p = p as usize;
         self.pos[slot] = u32::MAX;
-        let last = self.heap.pop().expect("a present slot implies a non-empty heap");
+        let last = self
+            .heap
+            .pop()
+            .expect("a present slot implies a non-empty heap");
         if p < self.heap.len() {
             self.heap[p] = last;
             self.pos[last.1 as usize] = p as u32;
