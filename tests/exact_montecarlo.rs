@@ -160,3 +160,32 @@ fn t_junction_split_pair() {
         6,
     );
 }
+
+#[test]
+fn generated_paper_setup_and_layered_canopy() {
+    use mrvis::scene::generate::{CanopyParams, DensityProfile, PaperParams, canopy, paper};
+    let setup = paper(&PaperParams {
+        leaves: 80,
+        ..PaperParams::default()
+    })
+    .unwrap();
+    check("paper", setup.s1, setup.s2, &setup.scene.occluders, 7);
+    let layered = canopy(&CanopyParams {
+        count: 60,
+        leaf_length: 0.1,
+        region: mrvis::Aabb::new(DVec2::new(-0.5, 0.1), DVec2::new(1.5, 0.9)),
+        profile: DensityProfile::Layered {
+            layers: 3,
+            thickness: 0.2,
+        },
+        ..CanopyParams::default()
+    })
+    .unwrap();
+    check(
+        "layered",
+        seg(0.0, 0.0, 1.0, 0.0),
+        seg(1.0, 1.0, 0.0, 1.0),
+        &layered.occluders,
+        8,
+    );
+}

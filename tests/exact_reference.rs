@@ -297,3 +297,31 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn post_standing_on_s1_by_taut_crossed_strings() {
+    // Unit plates at distance 1, a post (0.5, 0)–(0.5, h) standing on S1. By
+    // symmetry F = M, the line measure from S1's left half to S2, which is
+    // Hottel's crossed − uncrossed strings pulled taut around the post:
+    // uncrossed: 1 and h + √(1/4 + (1−h)²) (up the post, then to (1, 1));
+    // crossed: √(5/4), and √2 or, for h > 1/2, √(1/4 + h²) + √(1/4 + (1−h)²).
+    // A post taller than the gap is clipped at S2 (h = 1: two separate halves).
+    for h_in in [0.05, 0.2, 0.5, 0.7, 0.99, 3.0] {
+        let h = f64::min(h_in, 1.0);
+        let up = (0.25 + (1.0f64 - h).powi(2)).sqrt();
+        let crossed = 1.25f64.sqrt()
+            + if h > 0.5 {
+                (0.25 + h * h).sqrt() + up
+            } else {
+                2f64.sqrt()
+            };
+        let uncrossed = 1.0 + h + up;
+        let expect = crossed - uncrossed;
+        let got = ff(
+            seg(0.0, 0.0, 1.0, 0.0),
+            seg(0.0, 1.0, 1.0, 1.0),
+            &[seg(0.5, 0.0, 0.5, h_in)],
+        );
+        assert!((got - expect).abs() < TOL, "h {h_in}: {got} vs {expect}");
+    }
+}

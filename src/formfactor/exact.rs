@@ -19,10 +19,33 @@
 //! depth of one gap and the coefficient vector `C` locally, in `O(1)`, and
 //! re-schedules three pairs in `O(log m)`.
 //!
-//! **Complexity**: `O((m + k) log m)` time and `O(m)` memory, where `k` is the
-//! number of neighbour swaps inside Θ (at most one per pair of points, so
-//! `k ≤ m²/2`; for a canopy between a ground and a sky segment only pairs
-//! whose difference points along the beam swap, a fraction of all pairs).
+//! # Angular slabs and exact culling
+//!
+//! Most end points of a dense canopy lie deep inside the blocked set, and
+//! their swaps change nothing. Θ is therefore cut recursively into slabs. On
+//! a slab, each occluder's projection lies inside its *outer* interval and
+//! contains its *inner* interval (exact extremes of the end-point sinusoids
+//! over the slab, DESIGN.md §2.3). Taking occluders by decreasing inner
+//! length, an occluder whose outer interval lies in the union of the inner
+//! intervals of those already kept is culled: for every θ of the slab its
+//! projection is covered by kept projections, so the union is unchanged. A
+//! slab whose whole window is covered contributes 0 without a sweep. A slab
+//! is split while a sweep would cost more than the culling of its halves
+//! (`m·w > π log₂ m` for `m` points on a slab of width `w`) and would make
+//! more than 5·10⁴ swaps (`m²·w/π`), always for the
+//! first 7 levels and below that only while culling keeps ≤ 85 % of its
+//! input; the kept occluders of a slab are the candidates of its halves.
+//!
+//! **Complexity**: a sweep costs `O((m + k) log m)` time and `O(m)` memory,
+//! `k` the number of neighbour swaps in its slab (each pair of points swaps
+//! at most once per half-turn, so `k ≤ m²/2`; for a canopy between a ground
+//! and a sky segment only pairs whose difference points along the beam swap
+//! inside Θ). Culling costs `O(c log c)` per slab for `c` candidates, and at
+//! most `2^20` slabs are made. For opaque canopies almost everything is
+//! culled (10⁴ leaves: ~10⁴ swaps instead of ~6·10⁷); for semi-transparent
+//! canopies of tiny leaves the union's boundary itself changes `Θ(n²)` times
+//! and the cost stays quadratic (10⁴ leaves at optical depth 0.7: 3.4·10⁷
+//! swaps, about 7 s of CPU).
 //!
 //! **Accuracy**: exact up to floating-point rounding. The pieces are placed at
 //! correctly rounded crossing angles, each piece is integrated without
@@ -114,7 +137,7 @@ pub fn exact_form_factor(
 ///
 /// Θ is cut recursively into angular slabs, and in each slab the occluders
 /// that cannot change the union are culled before the kinetic sweep runs on
-/// the rest (see [`cull`]). The culling is exact: a culled occluder's
+/// the rest (see the module doc). The culling is exact: a culled occluder's
 /// projection lies, for every θ of the slab, inside the projection of kept
 /// occluders, so the union, and the integral, are unchanged.
 #[must_use]
@@ -164,6 +187,8 @@ impl SlabTotals {
 const MAX_DEPTH: u32 = 20;
 /// Slab levels split whenever the sweep would be expensive (2^FREE_DEPTH slabs).
 const FREE_DEPTH: u32 = 7;
+/// A slab whose estimated swap count `m²·w/π` is below this is swept, not split.
+const MIN_SPLIT_SWAPS: f64 = 5e4;
 /// Below FREE_DEPTH, split only if the cull kept at most this share.
 const CULL_PROGRESS: f64 = 0.85;
 
@@ -382,7 +407,8 @@ impl Frame {
         // Split while a sweep would cost more than a cull of its children
         // (~m²·w/π swaps against ~m log m), and while culling still makes
         // progress (always for the first FREE_DEPTH levels).
-        let expensive = (m as f64) * (b - a) > PI * log_m;
+        let swaps = (m * m) as f64 * (b - a) / PI;
+        let expensive = (m as f64) * (b - a) > PI * log_m && swaps > MIN_SPLIT_SWAPS;
         if depth < MAX_DEPTH && expensive && (depth < FREE_DEPTH || progress) {
             let mid = 0.5 * (a + b);
             self.process(beam, clipped, a, mid, kept.clone(), depth + 1, acc);
