@@ -1,5 +1,8 @@
 //! Command-line interface: one file per command.
 
+mod eval;
+mod precompute;
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -22,6 +25,10 @@ enum Command {
     Exact(exact::ExactArgs),
     /// Generate a scene (canopy, periodic grille, paper setup).
     Generate(generate::GenerateArgs),
+    /// Build a scene's hierarchy, precompute and encode its directional functions, write a .mrvis file.
+    Precompute(precompute::PrecomputeArgs),
+    /// An error-bounded form factor between two segments through a stored hierarchy.
+    Eval(eval::EvalArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to exit codes:
@@ -32,6 +39,8 @@ pub fn run() -> ExitCode {
         Command::Demo => Ok(()),
         Command::Exact(a) => exact::run(&a),
         Command::Generate(a) => generate::run(&a),
+        Command::Precompute(a) => precompute::run(&a),
+        Command::Eval(a) => eval::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,894 @@
+//! Outward rounding and conservative quantisation (DESIGN.md §2.7, §4).
+//!
+//! Every conversion here rounds in the safe direction: a value that must stay
+//! an upper bound is rounded up, one that must stay a lower bound is rounded
+//! down. The decoders are plain IEEE-754 expressions (`base + code · step`,
+//! no fused multiply-add, which Rust never introduces on its own), so the
+//! value an encoder checks is bit-for-bit the value a query returns.
+
+use crate::StorageError;
+use serde::{Deserialize, Serialize};
+
+/// The smallest `f64` strictly above `x` (`+∞` and NaN are returned as is).
+#[must_use]
+pub fn next_up(x: f64) -> f64 {
+    if x.is_nan() || x == f64::INFINITY {
+        return x;
+    }
+    if x == 0.0 {
+        return f64::from_bits(1);
+    }
+    let b = x.to_bits();
+    if x > 0.0 {
+        f64::from_bits(b + 1)
+    } else {
+        f64::from_bits(b - 1)
+    }
+}
+
+/// The largest `f64` strictly below `x` (`-∞` and NaN are returned as is).
+#[must_use]
+pub fn next_down(x: f64) -> f64 {
+    -next_up(-x)
+}
+
+fn next_up_f32(x: f32) -> f32 {
+    if x.is_nan() || x == f32::INFINITY {
+        return x;
+    }
+    if x == 0.0 {
+        return f32::from_bits(1);
+    }
+    let b = x.to_bits();
+    if x > 0.0 {
+        f32::from_bits(b + 1)
+    } else {
+        f32::from_bits(b - 1)
+    }
+}
+
+/// `x` as an `f32` that is `≥ x` (overflow goes to `+∞`).
+#[must_use]
+pub fn f32_up(x: f64) -> f32 {
+    let y = x as f32;
+    if f64::from(y) >= x { y } else { next_up_f32(y) }
+}
+
+/// `x` as an `f32` that is `≤ x` (overflow goes to `-∞`).
+#[must_use]
+pub fn f32_down(x: f64) -> f32 {
+    -f32_up(-x)
+}
+
+/// `x − y` rounded up: a float `≥` the exact real difference (the rounded
+/// difference is within half an ulp, so one step up covers it).
+#[must_use]
+pub fn sub_up(x: f64, y: f64) -> f64 {
+    next_up(x - y)
+}
+
+/// Fixed-width unsigned codes, bit-packed little-endian into bytes.
+///
+/// Width 0 stores nothing (every code is 0). Serialised as the width (1
+/// byte), the count (varint) and `⌈count · bits / 8⌉` bytes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PackedCodes {
+    bits: u8,
+    len: u32,
+    bytes: Vec<u8>,
+}
+
+impl PackedCodes {
+    /// Packs `codes`, each of which must fit in `bits` bits.
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] if `bits > 16` or a code does not fit.
+    pub fn pack(bits: u8, codes: &[u32]) -> Result<Self, StorageError> {
+        if bits > 16 {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: format!("must be in 0..=16, found {bits}"),
+            });
+        }
+        let limit = 1u64 << bits;
+        let nbits = codes.len() * usize::from(bits);
+        let mut bytes = vec![0u8; nbits.div_ceil(8)];
+        for (i, &c) in codes.iter().enumerate() {
+            if u64::from(c) >= limit {
+                return Err(StorageError::BadParameter {
+                    name: "codes",
+                    reason: format!("code {c} at {i} does not fit in {bits} bits"),
+                });
+            }
+            let bit = i * usize::from(bits);
+            for k in 0..usize::from(bits) {
+                if (c >> k) & 1 == 1 {
+                    let b = bit + k;
+                    bytes[b / 8] |= 1 << (b % 8);
+                }
+            }
+        }
+        let len = u32::try_from(codes.len()).map_err(|_| StorageError::BadParameter {
+            name: "codes",
+            reason: format!("at most 2^32 − 1 codes, found {}", codes.len()),
+        })?;
+        Ok(Self { bits, len, bytes })
+    }
+
+    /// Checks a deserialised value.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] if the width exceeds 16 or the byte count
+    /// does not match.
+    pub fn validate(&self) -> Result<(), StorageError> {
+        let need = (self.len as usize * usize::from(self.bits)).div_ceil(8);
+        if self.bits > 16 || self.bytes.len() != need {
+            return Err(StorageError::Corrupt {
+                offset: 0,
+                reason: format!(
+                    "packed codes: {} codes of {} bits need {need} bytes, found {}",
+                    self.len,
+                    self.bits,
+                    self.bytes.len()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Number of codes.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether there are no codes.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Code width in bits.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.bits
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.bytes.capacity()
+    }
+
+    /// Releases spare capacity (so that resident sizes are exact and small).
+    pub fn shrink(&mut self) {
+        self.bytes.shrink_to_fit();
+    }
+
+    /// Code `i`; 0 when `i` is out of range (never panics).
+    #[inline]
+    #[must_use]
+    pub fn get(&self, i: usize) -> u32 {
+        let bits = usize::from(self.bits);
+        if bits == 0 {
+            return 0;
+        }
+        let bit = i * bits;
+        let byte = bit / 8;
+        let shift = bit % 8;
+        let mask = (1u32 << bits) - 1;
+        // Fast path: four whole bytes available (shift ≤ 7, bits ≤ 16 → 23 bits).
+        if let Some(w) = self.bytes.get(byte..byte + 4) {
+            let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+            return (w >> shift) & mask;
+        }
+        let mut w = 0u32;
+        for k in 0..3 {
+            w |= u32::from(self.bytes.get(byte + k).copied().unwrap_or(0)) << (8 * k);
+        }
+        (w >> shift) & mask
+    }
+}
+
+/// Affine quantisation `value(i) = base + code(i) · step` with codes of a
+/// fixed width, built so that every decoded value is on the safe side of
+/// the value it stands for ([`Quantized::upper`] / [`Quantized::lower`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quantized {
+    #[serde(with = "f32_wire")]
+    base: f64,
+    #[serde(with = "f32_wire")]
+    step: f64,
+    codes: PackedCodes,
+}
+
+impl Quantized {
+    /// The step (signed: positive for an ascending grid from `base`) of a
+    /// `bits`-wide grid that reaches from `base` past the far end of the
+    /// values, as an `f32`-representable number (the wire form stores
+    /// `f32`). Returns `(0, 0)` for `bits = 0` or constant values.
+    fn grid(
+        values: &[f64],
+        bits: u8,
+        base: f64,
+        ascending: bool,
+    ) -> Result<(f64, u32), StorageError> {
+        let (vmin, vmax) = min_max(values);
+        if bits == 0 || vmax <= vmin {
+            return Ok((0.0, 0));
+        }
+        if bits > 16 {
+            return Err(StorageError::BadParameter {
+                name: "bits",
+                reason: format!("must be in 0..=16, found {bits}"),
+            });
+        }
+        let levels = (1u32 << bits) - 1;
+        let far = if ascending { vmax } else { vmin };
+        let mut step = f64::from(f32_up((far - base).abs() / f64::from(levels)));
+        let mut guard = 0;
+        loop {
+            if !step.is_finite() || guard > 64 {
+                return Err(StorageError::BadInput(format!(
+                    "value range [{vmin}, {vmax}] too wide to quantise"
+                )));
+            }
+            let top = if ascending {
+                base + f64::from(levels) * step
+            } else {
+                base - f64::from(levels) * step
+            };
+            if (ascending && top >= far) || (!ascending && top <= far) {
+                break;
+            }
+            step = f64::from(next_up_f32(step as f32));
+            guard += 1;
+        }
+        Ok((if ascending { step } else { -step }, levels))
+    }
+
+    fn wire_base(x: f64) -> Result<f64, StorageError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(StorageError::BadInput(format!(
+                "value {x} outside the f32 range of quantiser grids"
+            )))
+        }
+    }
+
+    /// Codes every value so that `decode(i) ≥ values[i]`. The grid runs from
+    /// the minimum to the maximum of `values` in `2^bits − 1` steps; `bits = 0`
+    /// (or a constant input) stores the maximum alone.
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] for `bits > 16`, [`StorageError::BadInput`]
+    /// for non-finite values or a range too wide to quantise.
+    pub fn upper(values: &[f64], bits: u8) -> Result<Self, StorageError> {
+        check_finite(values)?;
+        if values.is_empty() {
+            return Ok(Self {
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_down(vmin)))?;
+        let (step, levels) = Self::grid(values, bits, base, true)?;
+        if levels == 0 {
+            let top = f64::from(f32_up(vmax));
+            return Ok(Self {
+                base: Self::wire_base(top)?,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &vec![0; values.len()])?,
+            });
+        }
+        let mut codes = Vec::with_capacity(values.len());
+        for &v in values {
+            let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
+            while q < levels && base + f64::from(q) * step < v {
+                q += 1;
+            }
+            codes.push(q);
+        }
+        Ok(Self {
+            base,
+            step,
+            codes: PackedCodes::pack(bits, &codes)?,
+        })
+    }
+
+    /// Codes every value so that `decode(i) ≤ values[i]` (the mirror of
+    /// [`Quantized::upper`]: the grid runs down from the maximum).
+    ///
+    /// # Errors
+    /// As [`Quantized::upper`].
+    pub fn lower(values: &[f64], bits: u8) -> Result<Self, StorageError> {
+        check_finite(values)?;
+        if values.is_empty() {
+            return Ok(Self {
+                base: 0.0,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &[])?,
+            });
+        }
+        let (vmin, vmax) = min_max(values);
+        let base = Self::wire_base(f64::from(f32_up(vmax)))?;
+        // decode = base + q·step with a negative step: the grid descends.
+        let (step, levels) = Self::grid(values, bits, base, false)?;
+        if levels == 0 {
+            let bottom = f64::from(f32_down(vmin));
+            return Ok(Self {
+                base: Self::wire_base(bottom)?,
+                step: 0.0,
+                codes: PackedCodes::pack(0, &vec![0; values.len()])?,
+            });
+        }
+        let mut codes = Vec::with_capacity(values.len());
+        for &v in values {
+            let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
+            while q < levels && base + f64::from(q) * step > v {
+                q += 1;
+            }
+            codes.push(q);
+        }
+        Ok(Self {
+            base,
+            step,
+            codes: PackedCodes::pack(bits, &codes)?,
+        })
+    }
+
+    /// Decoded value `i` (`base` when `i` is out of range).
+    #[inline]
+    #[must_use]
+    pub fn decode(&self, i: usize) -> f64 {
+        self.base + f64::from(self.codes.get(i)) * self.step
+    }
+
+    /// Number of values.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.codes.len()
+    }
+
+    /// Whether there are no values.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+
+    /// Code width.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.codes.bits()
+    }
+
+    /// Quantisation step (negative for a [`Quantized::lower`] grid).
+    #[must_use]
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.codes.heap_bytes()
+    }
+
+    /// Releases spare capacity.
+    pub fn shrink(&mut self) {
+        self.codes.shrink();
+    }
+
+    /// Checks a deserialised value: finite base and step, consistent codes.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`].
+    pub fn validate(&self) -> Result<(), StorageError> {
+        self.codes.validate()?;
+        let top = self.base + f64::from((1u32 << self.codes.bits()) - 1) * self.step;
+        if !(self.base.is_finite() && self.step.is_finite() && top.is_finite()) {
+            return Err(StorageError::Corrupt {
+                offset: 0,
+                reason: format!(
+                    "quantiser base {} / step {} not finite",
+                    self.base, self.step
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Quantised coefficients `value(i) = k[i] · step` (`k` serialised as
+/// zig-zag varints: one byte while `|k| ≤ 125`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QuantCoeffs {
+    #[serde(with = "f32_wire")]
+    step: f64,
+    k: Vec<i32>,
+}
+
+impl QuantCoeffs {
+    /// Rounds each value to the nearest multiple of `step` (`step > 0`).
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] if `step` is not finite and positive or
+    /// a quotient exceeds the `i32` range.
+    pub fn quantize(values: &[f64], step: f64) -> Result<Self, StorageError> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(StorageError::BadParameter {
+                name: "coeff_step",
+                reason: format!("must be finite and positive, found {step}"),
+            });
+        }
+        // The wire stores the step as f32: use that value.
+        let step = f64::from(f32_up(step));
+        if !(step.is_finite() && step > 0.0) {
+            return Err(StorageError::BadParameter {
+                name: "coeff_step",
+                reason: format!("step {step} outside the f32 range"),
+            });
+        }
+        let mut k = Vec::with_capacity(values.len());
+        for &v in values {
+            let q = (v / step).round();
+            if q.is_nan() || q.abs() >= f64::from(i32::MAX) {
+                return Err(StorageError::BadParameter {
+                    name: "coeff_step",
+                    reason: format!("step {step} too small for coefficient {v}"),
+                });
+            }
+            k.push(q as i32);
+        }
+        Ok(Self { step, k })
+    }
+
+    /// The step.
+    #[must_use]
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
+    /// Number of coefficients.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.k.len()
+    }
+
+    /// Whether there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.k.is_empty()
+    }
+
+    /// Dequantised coefficient `i`.
+    #[must_use]
+    pub fn value(&self, i: usize) -> f64 {
+        f64::from(self.k.get(i).copied().unwrap_or(0)) * self.step
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.k.capacity() * std::mem::size_of::<i32>()
+    }
+
+    /// Releases spare capacity.
+    pub fn shrink(&mut self) {
+        self.k.shrink_to_fit();
+    }
+
+    /// All dequantised coefficients.
+    #[must_use]
+    pub fn values(&self) -> Vec<f64> {
+        (0..self.k.len()).map(|i| self.value(i)).collect()
+    }
+
+    /// Checks a deserialised value.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] if the step is not finite and positive.
+    pub fn validate(&self) -> Result<(), StorageError> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(StorageError::Corrupt {
+                offset: 0,
+                reason: format!("coefficient step {} not finite and positive", self.step),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Serde adapter: an `f64` field holding an `f32`-representable value,
+/// written as 4 bytes. Constructors round such fields outward to `f32`
+/// first, so the round trip is exact (the law tests check it).
+pub mod f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `f32`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::trivially_copy_pass_by_ref)]
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        (*v as f32).serialize(s)
+    }
+
+    /// Reads an `f32` as `f64` (exact).
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        f32::deserialize(d).map(f64::from)
+    }
+}
+
+/// Serde adapter for `Option<f64>` fields holding `f32` values.
+pub mod opt_f32_wire {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes `v` as `Option<f32>`.
+    ///
+    /// # Errors
+    /// The serializer's.
+    #[allow(clippy::ref_option)]
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        v.map(|x| x as f32).serialize(s)
+    }
+
+    /// Reads an `Option<f32>` as `Option<f64>`.
+    ///
+    /// # Errors
+    /// The deserializer's.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Option::<f32>::deserialize(d).map(|o| o.map(f64::from))
+    }
+}
+
+/// Minimum and maximum of a slice (`(+∞, −∞)` when empty).
+#[must_use]
+pub fn min_max(values: &[f64]) -> (f64, f64) {
+    values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        })
+}
+
+fn check_finite(values: &[f64]) -> Result<(), StorageError> {
+    if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(StorageError::BadInput(format!(
+            "value {i} is not finite: {v}"
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packed_round_trip_all_widths() {
+        for bits in 0..=16u8 {
+            let max = if bits == 0 { 0 } else { (1u32 << bits) - 1 };
+            let codes: Vec<u32> = (0..97u32).map(|i| (i * 2_654_435_761) & max).collect();
+            let p = PackedCodes::pack(bits, &codes).unwrap();
+            p.validate().unwrap();
+            for (i, &c) in codes.iter().enumerate() {
+                assert_eq!(p.get(i), c, "bits {bits} code {i}");
+            }
+        }
+        assert!(PackedCodes::pack(3, &[8]).is_err());
+        assert!(PackedCodes::pack(17, &[0]).is_err());
+    }
+
+    #[test]
+    fn quantized_is_outward() {
+        let vals: Vec<f64> = (0..200)
+            .map(|i| ((i as f64) * 0.37).sin() * 3.0 + 0.1)
+            .collect();
+        for bits in 0..=16u8 {
+            let u = Quantized::upper(&vals, bits).unwrap();
+            let l = Quantized::lower(&vals, bits).unwrap();
+            u.validate().unwrap();
+            l.validate().unwrap();
+            for (i, &v) in vals.iter().enumerate() {
+                assert!(u.decode(i) >= v, "bits {bits}: {} < {v}", u.decode(i));
+                assert!(l.decode(i) <= v, "bits {bits}: {} > {v}", l.decode(i));
+                if bits >= 4 {
+                    let w = 6.0 / f64::from((1u32 << bits) - 1);
+                    assert!(u.decode(i) - v <= w * 1.01 && v - l.decode(i) <= w * 1.01);
+                }
+            }
+        }
+        assert!(Quantized::upper(&[f64::MAX, -f64::MAX], 4).is_err());
+        assert!(Quantized::upper(&[f64::NAN], 4).is_err());
+    }
+
+    #[test]
+    fn outward_helpers() {
+        for x in [0.1f64, -0.1, 1e-40, -1e-40, 3.4e38, 1e39, -1e39, 0.0, 1.0] {
+            assert!(f64::from(f32_up(x)) >= x);
+            assert!(f64::from(f32_down(x)) <= x);
+            assert!(next_up(x) > x && next_down(x) < x);
+        }
+        let (a, b) = (0.1f64, 0.3f64);
+        assert!(sub_up(b, a) >= 0.2);
+    }
+}
+
+/// Bit writer for [`RiceCoded`].
+struct BitWriter {
+    bytes: Vec<u8>,
+    bit: usize,
+}
+
+impl BitWriter {
+    fn push(&mut self, v: bool) {
+        if self.bit % 8 == 0 {
+            self.bytes.push(0);
+        }
+        if v {
+            let last = self.bytes.len() - 1;
+            self.bytes[last] |= 1 << (self.bit % 8);
+        }
+        self.bit += 1;
+    }
+    fn push_bits(&mut self, v: u32, n: u8) {
+        for k in 0..n {
+            self.push((v >> k) & 1 == 1);
+        }
+    }
+}
+
+/// Bit reader for [`RiceCoded`]; every read is bounds-checked.
+struct BitReader<'a> {
+    bytes: &'a [u8],
+    bit: usize,
+}
+
+impl BitReader<'_> {
+    fn pull(&mut self) -> Option<bool> {
+        let b = self.bytes.get(self.bit / 8)?;
+        let v = (b >> (self.bit % 8)) & 1 == 1;
+        self.bit += 1;
+        Some(v)
+    }
+    fn pull_bits(&mut self, n: u8) -> Option<u32> {
+        let mut v = 0u32;
+        for k in 0..n {
+            if self.pull()? {
+                v |= 1 << k;
+            }
+        }
+        Some(v)
+    }
+}
+
+/// A [`Quantized`] sequence stored as Rice-coded prediction residuals of
+/// its codes (entropy coding of packed residuals, issue 3's size lever).
+///
+/// Codes `q_c` on the grid `base + q · step` are predicted from the
+/// previous ones (`order` 1: `q_{c−1}`; order 2: `2q_{c−1} − q_{c−2}`); the
+/// residual is zig-zag mapped and Rice coded with parameter `k` (unary
+/// quotient, then `k` low bits). Random access needs the prefix, so the
+/// codes are decoded once at load time into a [`Quantized`]; this form is
+/// for storage only.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RiceCoded {
+    #[serde(with = "f32_wire")]
+    base: f64,
+    #[serde(with = "f32_wire")]
+    step: f64,
+    bits: u8,
+    len: u32,
+    order: u8,
+    k: u8,
+    payload: Vec<u8>,
+}
+
+fn predict(order: u8, codes: &[i64], c: usize) -> i64 {
+    match (order, c) {
+        (_, 0) => 0,
+        (1, _) | (_, 1) => codes[c - 1],
+        _ => 2 * codes[c - 1] - codes[c - 2],
+    }
+}
+
+fn zigzag(r: i64) -> u64 {
+    ((r << 1) ^ (r >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    ((z >> 1) as i64) ^ -((z & 1) as i64)
+}
+
+impl RiceCoded {
+    /// Chooses codes on `grid`'s lattice so that every decoded value lies
+    /// in `[lo_c, hi_c]` (a band per cell; `lo_c ≤ hi_c`), each as close as
+    /// possible to its prediction ("lazy" quantisation: flat stretches cost
+    /// zero residuals), then Rice codes them with the best `k` and predictor
+    /// order.
+    ///
+    /// Returns `None` if some band holds no grid point.
+    #[must_use]
+    pub fn banded(grid: &Quantized, band_lo: &[f64], band_hi: &[f64]) -> Option<Self> {
+        let levels = if grid.bits() == 0 {
+            0
+        } else {
+            (1i64 << grid.bits()) - 1
+        };
+        let dec = |q: i64| grid.base + q as f64 * grid.step;
+        let n = band_lo.len();
+        let mut best: Option<Self> = None;
+        for order in [1u8, 2] {
+            let mut codes: Vec<i64> = Vec::with_capacity(n);
+            for c in 0..n {
+                // Feasible codes: decode(q) in [band_lo, band_hi].
+                let (a, b) = (band_lo[c], band_hi[c]);
+                let (qa, qb) = if grid.step > 0.0 {
+                    (
+                        ((a - grid.base) / grid.step).ceil(),
+                        ((b - grid.base) / grid.step).floor(),
+                    )
+                } else if grid.step < 0.0 {
+                    (
+                        ((b - grid.base) / grid.step).ceil(),
+                        ((a - grid.base) / grid.step).floor(),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                // The estimate is within one code of the exact ends: widen
+                // by one, then shrink with the exact decoder (monotone in q,
+                // so the feasible codes form one interval).
+                let mut qa = ((qa as i64) - 1).clamp(0, levels);
+                let mut qb = ((qb as i64) + 1).clamp(0, levels);
+                let ok = |q: i64| dec(q) >= a && dec(q) <= b;
+                while qa <= qb && !ok(qa) {
+                    qa += 1;
+                }
+                while qb >= qa && !ok(qb) {
+                    qb -= 1;
+                }
+                if qa > qb {
+                    return None;
+                }
+                let p = predict(order, &codes, c).clamp(qa, qb);
+                codes.push(p);
+            }
+            let res: Vec<u64> = (0..n)
+                .map(|c| zigzag(codes[c] - predict(order, &codes, c)))
+                .collect();
+            let (k, _) = (0..=16u8)
+                .map(|k| {
+                    let cost: u64 = res.iter().map(|&z| (z >> k) + 1 + u64::from(k)).sum();
+                    (k, cost)
+                })
+                .min_by_key(|&(_, c)| c)?;
+            let mut w = BitWriter {
+                bytes: Vec::new(),
+                bit: 0,
+            };
+            for &z in &res {
+                for _ in 0..(z >> k) {
+                    w.push(true);
+                }
+                w.push(false);
+                w.push_bits((z & ((1u64 << k) - 1)) as u32, k);
+            }
+            let cand = Self {
+                base: grid.base,
+                step: grid.step,
+                bits: grid.bits(),
+                len: n as u32,
+                order,
+                k,
+                payload: w.bytes,
+            };
+            if best
+                .as_ref()
+                .is_none_or(|b| cand.payload.len() < b.payload.len())
+            {
+                best = Some(cand);
+            }
+        }
+        best
+    }
+
+    /// Serialised payload bytes.
+    #[must_use]
+    pub fn payload_len(&self) -> usize {
+        self.payload.len()
+    }
+
+    /// Code width of the grid.
+    #[must_use]
+    pub fn bits(&self) -> u8 {
+        self.bits
+    }
+
+    /// Number of values.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether there are no values.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Releases spare capacity.
+    pub fn shrink(&mut self) {
+        self.payload.shrink_to_fit();
+    }
+
+    /// Heap bytes held.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.payload.capacity()
+    }
+
+    /// Decodes into random-access form.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] if the payload ends early, a code leaves
+    /// the grid, or the parameters are invalid.
+    pub fn decode(&self) -> Result<Quantized, StorageError> {
+        let bad = |r: &str| StorageError::Corrupt {
+            offset: 0,
+            reason: format!("rice-coded values: {r}"),
+        };
+        if self.bits > 16 || self.k > 16 || !(self.order == 1 || self.order == 2) {
+            return Err(bad("bad parameters"));
+        }
+        let levels = if self.bits == 0 {
+            0
+        } else {
+            (1i64 << self.bits) - 1
+        };
+        let n = self.len as usize;
+        if n > 8 * self.payload.len() + 1 && n > 0 {
+            // Every code takes at least one bit.
+            return Err(bad("more codes than payload bits"));
+        }
+        let mut r = BitReader {
+            bytes: &self.payload,
+            bit: 0,
+        };
+        let mut codes: Vec<i64> = Vec::with_capacity(n);
+        for c in 0..n {
+            let mut q = 0u64;
+            while r.pull().ok_or_else(|| bad("truncated"))? {
+                q += 1;
+                if q > (1u64 << 20) {
+                    return Err(bad("residual too large"));
+                }
+            }
+            let low = r.pull_bits(self.k).ok_or_else(|| bad("truncated"))?;
+            let z = (q << self.k) | u64::from(low);
+            let v = predict(self.order, &codes, c) + unzigzag(z);
+            if v < 0 || v > levels {
+                return Err(bad("code off the grid"));
+            }
+            codes.push(v);
+        }
+        if r.bit.div_ceil(8) != self.payload.len() {
+            return Err(bad("trailing bytes"));
+        }
+        let codes: Vec<u32> = codes.iter().map(|&v| v as u32).collect();
+        let q = Quantized {
+            base: self.base,
+            step: self.step,
+            codes: PackedCodes::pack(self.bits, &codes)?,
+        };
+        q.validate()?;
+        Ok(q)
+    }
+}
