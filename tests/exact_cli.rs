@@ -66,5 +66,15 @@ fn generate_then_exact_with_negative_coordinates_and_json() {
         msg.contains("bad.scene:2:") && msg.contains("translucent"),
         "{msg}"
     );
+
+    // Generator parameters that do not apply are refused, not ignored.
+    let out = mrvis()
+        .args(["generate", "canopy", "--layers", "2", "--out"])
+        .arg(dir.join("x.scene"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--profile layered"));
+    assert!(!dir.join("x.scene").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -93,18 +93,18 @@ struct CanopyArgs {
     /// Density profile.
     #[arg(long, value_enum, default_value_t = Profile::Uniform)]
     profile: Profile,
-    /// Clumps (profile clumped).
-    #[arg(long, default_value_t = 4)]
-    clumps: usize,
-    /// Clump standard deviation relative to the box side (profile clumped).
-    #[arg(long, default_value_t = 0.1)]
-    clump_spread: f64,
-    /// Layers (profile layered).
-    #[arg(long, default_value_t = 3)]
-    layers: usize,
-    /// Layer thickness relative to the layer spacing (profile layered).
-    #[arg(long, default_value_t = 0.3)]
-    thickness: f64,
+    /// Clumps (profile clumped; default 4).
+    #[arg(long)]
+    clumps: Option<usize>,
+    /// Clump standard deviation relative to the box side (profile clumped; default 0.1).
+    #[arg(long)]
+    clump_spread: Option<f64>,
+    /// Layers (profile layered; default 3).
+    #[arg(long)]
+    layers: Option<usize>,
+    /// Layer thickness relative to the layer spacing (profile layered; default 0.3).
+    #[arg(long)]
+    thickness: Option<f64>,
     /// Output file (written atomically).
     #[arg(long)]
     out: PathBuf,
@@ -133,9 +133,9 @@ struct PeriodicArgs {
     /// Rotation of each slat about its centre, radians.
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
     tilt: f64,
-    /// Accepted for uniformity with the other kinds; the grille is not random.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Not accepted: the grille is not random (an error says so).
+    #[arg(long)]
+    seed: Option<u64>,
     /// Output file (written atomically).
     #[arg(long)]
     out: PathBuf,
@@ -171,15 +171,25 @@ fn write(out: &std::path::Path, scene: &Scene, header: Vec<String>) -> Result<()
 pub fn run(args: &GenerateArgs) -> Result<(), MrvisError> {
     match &args.kind {
         Kind::Canopy(a) => {
+            let misplaced = |name: &'static str, profile: &str| MrvisError::BadParameter {
+                name,
+                reason: format!("applies only with --profile {profile}"),
+            };
+            let clumped_args = a.clumps.is_some() || a.clump_spread.is_some();
+            let layered_args = a.layers.is_some() || a.thickness.is_some();
             let profile = match a.profile {
+                Profile::Uniform if clumped_args => return Err(misplaced("clumps", "clumped")),
+                Profile::Uniform if layered_args => return Err(misplaced("layers", "layered")),
                 Profile::Uniform => DensityProfile::Uniform,
+                Profile::Clumped if layered_args => return Err(misplaced("layers", "layered")),
                 Profile::Clumped => DensityProfile::Clumped {
-                    clumps: a.clumps,
-                    spread: a.clump_spread,
+                    clumps: a.clumps.unwrap_or(4),
+                    spread: a.clump_spread.unwrap_or(0.1),
                 },
+                Profile::Layered if clumped_args => return Err(misplaced("clumps", "clumped")),
                 Profile::Layered => DensityProfile::Layered {
-                    layers: a.layers,
-                    thickness: a.thickness,
+                    layers: a.layers.unwrap_or(3),
+                    thickness: a.thickness.unwrap_or(0.3),
                 },
             };
             let p = CanopyParams {
@@ -200,6 +210,12 @@ pub fn run(args: &GenerateArgs) -> Result<(), MrvisError> {
             )
         }
         Kind::Periodic(a) => {
+            if let Some(seed) = a.seed {
+                return Err(MrvisError::BadParameter {
+                    name: "seed",
+                    reason: format!("the periodic grille is not random; drop --seed {seed}"),
+                });
+            }
             let p = PeriodicParams {
                 slats: a.slats,
                 period: a.period,
