@@ -19,10 +19,33 @@
 //! depth of one gap and the coefficient vector `C` locally, in `O(1)`, and
 //! re-schedules three pairs in `O(log m)`.
 //!
-//! **Complexity**: `O((m + k) log m)` time and `O(m)` memory, where `k` is the
-//! number of neighbour swaps inside Θ (at most one per pair of points, so
-//! `k ≤ m²/2`; for a canopy between a ground and a sky segment only pairs
-//! whose difference points along the beam swap, a fraction of all pairs).
+//! # Angular slabs and exact culling
+//!
+//! Most end points of a dense canopy lie deep inside the blocked set, and
+//! their swaps change nothing. Θ is therefore cut recursively into slabs. On
+//! a slab, each occluder's projection lies inside its *outer* interval and
+//! contains its *inner* interval (exact extremes of the end-point sinusoids
+//! over the slab, DESIGN.md §2.3). Taking occluders by decreasing inner
+//! length, an occluder whose outer interval lies in the union of the inner
+//! intervals of those already kept is culled: for every θ of the slab its
+//! projection is covered by kept projections, so the union is unchanged. A
+//! slab whose whole window is covered contributes 0 without a sweep. A slab
+//! is split while a sweep would cost more than the culling of its halves
+//! (`m·w > π log₂ m` for `m` points on a slab of width `w`) and would make
+//! more than 5·10⁴ swaps (`m²·w/π`), always for the
+//! first 7 levels and below that only while culling keeps ≤ 85 % of its
+//! input; the kept occluders of a slab are the candidates of its halves.
+//!
+//! **Complexity**: a sweep costs `O((m + k) log m)` time and `O(m)` memory,
+//! `k` the number of neighbour swaps in its slab (each pair of points swaps
+//! at most once per half-turn, so `k ≤ m²/2`; for a canopy between a ground
+//! and a sky segment only pairs whose difference points along the beam swap
+//! inside Θ). Culling costs `O(c log c)` per slab for `c` candidates, and at
+//! most `2^20` slabs are made. For opaque canopies almost everything is
+//! culled (10⁴ leaves: ~10⁴ swaps instead of ~6·10⁷); for semi-transparent
+//! canopies of tiny leaves the union's boundary itself changes `Θ(n²)` times
+//! and the cost stays quadratic (10⁴ leaves at optical depth 0.7: 3.4·10⁷
+//! swaps, about 7 s of CPU).
 //!
 //! **Accuracy**: exact up to floating-point rounding. The pieces are placed at
 //! correctly rounded crossing angles, each piece is integrated without
@@ -114,7 +137,7 @@ pub fn exact_form_factor(
 ///
 /// Θ is cut recursively into angular slabs, and in each slab the occluders
 /// that cannot change the union are culled before the kinetic sweep runs on
-/// the rest (see [`cull`]). The culling is exact: a culled occluder's
+/// the rest (see the module doc). The culling is exact: a culled occluder's
 /// projection lies, for every θ of the slab, inside the projection of kept
 /// occluders, so the union, and the integral, are unchanged.
 #[must_use]
@@ -164,6 +187,8 @@ impl SlabTotals {
 const MAX_DEPTH: u32 = 20;
 /// Slab levels split whenever the sweep would be expensive (2^FREE_DEPTH slabs).
 const FREE_DEPTH: u32 = 7;
+/// A slab whose estimated swap count `m²·w/π` is below this is swept, not split.
+const MIN_SPLIT_SWAPS: f64 = 5e4;
 /// Below FREE_DEPTH, split only if the cull kept at most this share.
 const CULL_PROGRESS: f64 = 0.85;
 
@@ -212,9 +237,20 @@ struct IntervalUnion {
     map: std::collections::BTreeMap<OrdF64, f64>,
 }
 
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+/// An `f64` ordered by `total_cmp`, as a map key.
+#[derive(Clone, Copy)]
 struct OrdF64(f64);
+impl PartialEq for OrdF64 {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.total_cmp(&o.0).is_eq()
+    }
+}
 impl Eq for OrdF64 {}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
 impl Ord for OrdF64 {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&o.0)
@@ -371,7 +407,8 @@ impl Frame {
         // Split while a sweep would cost more than a cull of its children
         // (~m²·w/π swaps against ~m log m), and while culling still makes
         // progress (always for the first FREE_DEPTH levels).
-        let expensive = (m as f64) * (b - a) > PI * log_m;
+        let swaps = (m * m) as f64 * (b - a) / PI;
+        let expensive = (m as f64) * (b - a) > PI * log_m && swaps > MIN_SPLIT_SWAPS;
         if depth < MAX_DEPTH && expensive && (depth < FREE_DEPTH || progress) {
             let mid = 0.5 * (a + b);
             self.process(beam, clipped, a, mid, kept.clone(), depth + 1, acc);
@@ -478,6 +515,9 @@ struct Sweep {
     comp: f64,
     events: u64,
     since_refresh: usize,
+    /// End of the arc and `n(end)`, for the cheap no-swap test.
+    end: f64,
+    n_end: DVec2,
 }
 
 impl Sweep {
@@ -533,6 +573,8 @@ impl Sweep {
             comp: 0.0,
             events: 0,
             since_refresh: 0,
+            end: range.end,
+            n_end: crate::geometry::normal(range.end),
         };
         let mut d = Depth::default();
         for g in 0..m.saturating_sub(1) {
@@ -575,6 +617,12 @@ impl Sweep {
     fn schedule(&mut self, g: usize, end: f64) {
         let d = self.pts[self.order[g + 1] as usize] - self.pts[self.order[g] as usize];
         if d == DVec2::ZERO {
+            self.heap.remove(g);
+            return;
+        }
+        // Two zeros of d·n(θ) are π apart, so on an arc shorter than π/2 a pair
+        // in order now that is still in order at the end does not swap in between.
+        if end - self.now < 0.5 * PI && end == self.end && d.dot(self.n_end) > 0.0 {
             self.heap.remove(g);
             return;
         }
@@ -654,7 +702,10 @@ impl Sweep {
     }
 }
 
-/// A binary min-heap of at most one key per slot, with key updates; keys are
+/// Children per node of [`IndexedHeap`].
+const ARITY: usize = 4;
+
+/// A 4-ary min-heap of at most one key per slot, with key updates; keys are
 /// stored inline with their slot for locality.
 struct IndexedHeap {
     heap: Vec<(f64, u32)>,
@@ -682,7 +733,7 @@ impl IndexedHeap {
     fn up(&mut self, mut i: usize) {
         let item = self.heap[i];
         while i > 0 {
-            let p = (i - 1) / 2;
+            let p = (i - 1) / ARITY;
             let parent = self.heap[p];
             if Self::less(item, parent) {
                 self.heap[i] = parent;
@@ -700,16 +751,16 @@ impl IndexedHeap {
         let item = self.heap[i];
         let n = self.heap.len();
         loop {
-            let l = 2 * i + 1;
-            if l >= n {
+            let first = ARITY * i + 1;
+            if first >= n {
                 break;
             }
-            let r = l + 1;
-            let c = if r < n && Self::less(self.heap[r], self.heap[l]) {
-                r
-            } else {
-                l
-            };
+            let mut c = first;
+            for k in first + 1..(first + ARITY).min(n) {
+                if Self::less(self.heap[k], self.heap[c]) {
+                    c = k;
+                }
+            }
             let child = self.heap[c];
             if Self::less(child, item) {
                 self.heap[i] = child;
