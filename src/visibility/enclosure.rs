@@ -50,7 +50,7 @@
 //! - D: see [`discrepancy_upper`];
 //! - R1(θ; δ)²: for θ₁, θ₂ in the range, `B(θ₁) Δ B(θ₂) ⊆ Outer \ Inner`, so
 //!   `|B(θ₁) Δ B(θ₂)| ≤ |Outer| − |Inner|`; the ladder chains these over
-//!   consecutive sub-ranges ([`super::precompute`], module documentation).
+//!   consecutive parts of cells ([`super::precompute`], module documentation).
 //!
 //! # Rounding
 //! Every projected value carries a rounding error below `4ε|v|` (ε the

@@ -8,6 +8,7 @@
 //! - [`precompute`]: per-cell angular enclosures for every cluster, parallel
 //!   over cells.
 
+pub mod affine;
 pub mod enclosure;
 pub mod functions;
 pub mod precompute;

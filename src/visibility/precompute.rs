@@ -1,35 +1,42 @@
 //! Per-cell angular enclosures of every cluster's directional functions
 //! (DESIGN.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
 //!
-//! # Passes
-//! Each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)` is cut into
-//! `K` equal sub-ranges ([`subcells_for`]: `K = clamp(2048/N, 2, 16)`, 8 at
-//! N = 256), each widened by [`CELL_WIDENING`] on both sides (so the first
-//! and last cover the widened cell, INTERFACES.md). For each sub-range one
-//! bottom-up pass over the hierarchy builds every cluster's outer and inner
-//! blocked lists in its centred frame ([`super::enclosure`]): leaves from
-//! their occluders, a parent by merging its children's lists moved into its
-//! frame. τ̄, R2, D and |P| are bounded on each sub-range from the list
-//! lengths ([`super::enclosure`]), and the cell's enclosure is the hull of
-//! its sub-ranges' (the width of outer minus inner grows linearly with the
-//! range's width, so sub-ranges make τ̄ about `K` times tighter than one
-//! pass over the whole cell). Cells are independent and run in parallel.
+//! # One pass per cell
+//! For each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)`, widened by
+//! [`CELL_WIDENING`] on both sides (INTERFACES.md), one bottom-up pass over
+//! the hierarchy builds every cluster's ordered outer and inner *affine*
+//! lists in its centred frame ([`super::affine`]): leaves from their
+//! occluders, a parent by merging its children's lists moved into its frame
+//! by the (affine) shift of the centres. Cells are independent and run in
+//! parallel (rayon). From the lists, per cluster:
+//!
+//! - `|B(θ_m + Δ)| ∈ [Bi(Δ), Bo(Δ)]`, both affine in Δ;
+//! - τ̄: the static box `[1 − Bo′/P_min, 1 − Bi/P_max]` (DESIGN.md §2.3,
+//!   [`super::enclosure::transmittance_bounds`]) intersected with the affine
+//!   ratios `1 − Bo(Δ)/P_lo(Δ)`, `1 − Bi(Δ)/P_hi(Δ)`, monotone in Δ so taken
+//!   at `±h`;
+//! - R2: the maximum / minimum of `B(P − B)/P` over the `(B, P)` box of each
+//!   of the cell's [`CHAIN_PARTS`] parts ([`super::enclosure::r2_bounds`]);
+//! - D: the maximum-subarray bounds of [`super::enclosure::discrepancy_upper`]
+//!   evaluated at both ends of the cell (convex in Δ, [`super::affine`]),
+//!   capped by R2²;
+//! - |P|: its exact extremes over the cell ([`super::enclosure::AngleRange`]).
 //!
 //! # The R1 ladder, by chains
-//! For θ₁, θ₂ in one sub-range `s`, `|B(θ₁) Δ B(θ₂)| ≤ Δ_s = |Outer_s| −
-//! |Inner_s|`, and the symmetric difference obeys the triangle inequality
-//! (`A Δ C ⊆ (A Δ B) ∪ (B Δ C)`). So for θ and θ′ joined by a chain of
-//! sub-ranges, `|B(θ) Δ B(θ′)| ≤ Σ Δ_s` over the chain. Cut each cell into
-//! `P` equal chain parts ([`CHAIN_PARTS`] = 4, or `K` if smaller), part
-//! `q = cP + i` holding `H_q = Σ Δ_s` over its `K/P` sub-ranges. Since
-//! `δ_j = 2^j π/N` spans `L = P·2^j` parts, θ in part `q` with
-//! `|θ′ − θ| ≤ δ_j` is joined to θ′ through parts `q..q + L` (forward) or
-//! `q − L..q` (backward), the 1e-12 widening of every sub-range absorbing
-//! the rounding of the boundaries. Hence
+//! For θ₁, θ₂ in one part `s` of a cell, `|B(θ₁) Δ B(θ₂)| ≤ H_s` (the hull
+//! minus core measure of [`super::affine::part_spread`]), and the symmetric
+//! difference obeys the triangle inequality (`A Δ C ⊆ (A Δ B) ∪ (B Δ C)`).
+//! So for θ and θ′ joined by a chain of parts, `|B(θ) Δ B(θ′)| ≤ Σ H_s` over
+//! the chain. Cells are cut into `P` = [`CHAIN_PARTS`] equal parts (interior
+//! part boundaries widened by 1e-12 on both sides, cell ends by the cell's
+//! widening, so that rounding of the boundaries cannot open a gap); part
+//! `q = cP + i`. Since `δ_j = 2^j π/N` spans `L = P·2^j` parts, θ in part `q`
+//! with `|θ′ − θ| ≤ δ_j` is joined to θ′ through parts `q..q + L` (forward)
+//! or `q − L..q` (backward). Hence
 //!
 //! `R1(θ; δ_j)² ≤ max_{q in cell c} max(W_j(q), W_j(q − L))`,
 //! `W_j(q) = Σ_{i=q}^{q+L} H_i` (indices mod PN: `B(θ + π)` is the
-//! mirror image of `B(θ)`, so the `Δ`s are π-periodic),
+//! mirror image of `B(θ)`, so the `H`s are π-periodic),
 //!
 //! capped using `S = |B(θ)| + |B(θ′)| ∈ [s_lo, s_hi]` (from the cells'
 //! lower and upper bounds of the blocked length over the cells `c − 2^j..c
@@ -38,15 +45,16 @@
 //! and `|B ∩ B′| ≥ S − p_w`, so `|B Δ B′| ≤ min(S, 2p_w − S)`, maximised
 //! over `[s_lo, s_hi]`. The first cap matters for sparse clusters, the
 //! second for dense ones. The chain is tighter than
-//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j`, whose
-//! width counts the motion over `2δ_j + w` instead of `δ_j`.
+//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j` (DESIGN.md
+//! §2.3's suggestion), whose width counts the motion over `2δ_j + w` instead
+//! of `δ_j`.
 //!
 //! # Cost and memory
-//! `K` passes per cell, each linear in the total list length over all
-//! levels, i.e. `O(occluders × depth)`; the ladder is `O(N · r1_levels)` per
-//! cluster by doubling. Memory: the result, `clusters × (5 + r1_levels) × 2 ×
-//! N` f64 (about 1.3 GB for 10⁵ occluders at `leaf_size` 8, N = 256; the
-//! chain data live in the R1 lower-end arrays until the ladder is built),
+//! One pass per cell, linear in the total list length over all levels, i.e.
+//! `O(occluders × depth)` per cell; the ladder is `O(N · r1_levels)` per
+//! cluster by doubling. Memory: the result, `clusters × (4 + r1_levels) × 2
+//! × N` f64 (about 1.3 GB for 10⁵ occluders at `leaf_size` 8, N = 256),
+//! the chain data (`clusters × (P + 2) × N` f64 until the ladder is built),
 //! plus a bounded batch of per-cell buffers.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -55,18 +63,20 @@ use mrvis_storage::{Circle, Enclosure};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::affine::{
+    AffineInterval, CellFrame, max_window_at, measure_affine, part_spread, push_inner, push_outer,
+};
 use super::enclosure::{
-    AngleRange, ROUNDING, discrepancy_upper, down, fmax, fmin, occluder_outer_inner, r2_bounds,
-    transmittance_bounds, up,
+    AngleRange, ROUNDING, down, fmax, fmin, r2_bounds, transmittance_bounds, up,
 };
 use crate::hierarchy::Hierarchy;
-use crate::{DVec2, Interval, MrvisError};
+use crate::{DVec2, MrvisError};
 
 /// Default number of cells N on `[0, π)`.
 pub const DEFAULT_CELLS: usize = 256;
 /// Default number of R1 windows (the ladder `δ_j = 2^j π/N`, `j < R1_LEVELS`).
 pub const R1_LEVELS: usize = 6;
-/// Each cell (and each of its sub-ranges) is widened by this many radians on
+/// Each cell (and each interior chain-part boundary) is widened by this many radians on
 /// both sides (INTERFACES.md).
 pub const CELL_WIDENING: f64 = 1e-12;
 
@@ -129,29 +139,12 @@ impl Precomputed {
     }
 }
 
-/// The number `K` of sub-ranges per cell for `cells` cells:
-/// `clamp(2048 / cells, 2, 16)` (a power of two).
+/// The affine frame of cell `c`: mid-angle and half-width `w/2 + 1e-12`
+/// (the cell widened by [`CELL_WIDENING`] on both sides).
 #[must_use]
-pub fn subcells_for(cells: usize) -> usize {
-    (2048 / cells.max(1)).clamp(2, 16)
-}
-
-/// The `k` sub-ranges of cell `c`, each widened by [`CELL_WIDENING`] on both sides.
-#[must_use]
-pub fn cell_subranges(domain: &Circle, c: usize, k: usize) -> Vec<AngleRange> {
+pub fn cell_frame(domain: &Circle, c: usize) -> CellFrame {
     let (a, b) = domain.cell_range(c);
-    let step = (b - a) / k as f64;
-    (0..k)
-        .map(|s| {
-            let lo = if s == 0 { a } else { a + step * s as f64 };
-            let hi = if s + 1 == k {
-                b
-            } else {
-                a + step * (s + 1) as f64
-            };
-            AngleRange::new(lo - CELL_WIDENING, hi + CELL_WIDENING)
-        })
-        .collect()
+    CellFrame::new(0.5 * (a + b), 0.5 * (b - a) + CELL_WIDENING)
 }
 
 // Slots of the per-node, per-cell output row.
@@ -183,10 +176,10 @@ struct NodeGeom {
     end: usize,
 }
 
-/// A stack of interval lists in one buffer (children before parents).
+/// A stack of ordered affine lists in one buffer (children before parents).
 #[derive(Default)]
 struct ListStack {
-    data: Vec<Interval>,
+    data: Vec<AffineInterval>,
     starts: Vec<usize>,
 }
 
@@ -196,79 +189,50 @@ impl ListStack {
         self.starts.clear();
     }
 
-    fn push(&mut self, list: &[Interval]) {
+    fn push(&mut self, list: &[AffineInterval]) {
         self.starts.push(self.data.len());
         self.data.extend_from_slice(list);
     }
 
-    fn top(&self) -> &[Interval] {
+    fn top(&self) -> &[AffineInterval] {
         &self.data[*self.starts.last().expect("non-empty stack")..]
     }
 
-    /// Replaces the two top lists (top = left child, below = right child)
-    /// by their union, each interval `[l, h]` of the left list mapped to
-    /// `[l + dl.0, h + dl.1]` and of the right list to `[l + dr.0, h + dr.1]`,
-    /// clipped to `clip`; empty intervals are dropped. Returns the measure
-    /// of the merged list.
+    /// Replaces the two top lists (top = left child, below = right child) by
+    /// their union: each interval is mapped by `map_l` / `map_r` (the frame
+    /// shift; `None` drops it) and pushed in order of its mid-cell lower end
+    /// with `push`.
     fn merge_top_two(
         &mut self,
-        dl: (f64, f64),
-        dr: (f64, f64),
-        clip: Interval,
-        scratch: &mut Vec<Interval>,
-    ) -> f64 {
+        map_l: impl Fn(&AffineInterval) -> Option<AffineInterval>,
+        map_r: impl Fn(&AffineInterval) -> Option<AffineInterval>,
+        push: impl Fn(&mut Vec<AffineInterval>, AffineInterval),
+        scratch: &mut Vec<AffineInterval>,
+    ) {
         let sl = self.starts.pop().expect("left list");
         let sr = self.starts.pop().expect("right list");
         let (right, left) = self.data[sr..].split_at(sl - sr);
         scratch.clear();
-        let mut total = 0.0;
-        let map = |iv: &Interval, d: (f64, f64)| {
-            Interval::new(fmax(iv.lo + d.0, clip.lo), fmin(iv.hi + d.1, clip.hi))
-        };
-        let (mut i, mut j) = (0usize, 0usize);
+        let mut li = left.iter().filter_map(&map_l).peekable();
+        let mut ri = right.iter().filter_map(&map_r).peekable();
         loop {
-            let next = match (left.get(i), right.get(j)) {
+            let next = match (li.peek(), ri.peek()) {
                 (Some(x), Some(y)) => {
-                    let (mx, my) = (map(x, dl), map(y, dr));
-                    if mx.lo <= my.lo {
-                        i += 1;
-                        mx
+                    if x.lo0 <= y.lo0 {
+                        li.next()
                     } else {
-                        j += 1;
-                        my
+                        ri.next()
                     }
                 }
-                (Some(x), None) => {
-                    i += 1;
-                    map(x, dl)
-                }
-                (None, Some(y)) => {
-                    j += 1;
-                    map(y, dr)
-                }
+                (Some(_), None) => li.next(),
+                (None, Some(_)) => ri.next(),
                 (None, None) => break,
             };
-            if next.hi <= next.lo {
-                continue;
-            }
-            if let Some(last) = scratch.last_mut() {
-                if next.lo <= last.hi {
-                    if next.hi > last.hi {
-                        last.hi = next.hi;
-                    }
-                    continue;
-                }
-                total += last.hi - last.lo;
-            }
-            scratch.push(next);
+            push(scratch, next.expect("peeked"));
         }
         self.data.truncate(sr);
         self.starts.push(sr);
         self.data.extend_from_slice(scratch);
-        if let Some(last) = scratch.last() {
-            total += last.hi - last.lo;
-        }
-        total
     }
 }
 
@@ -276,154 +240,219 @@ impl ListStack {
 struct Workspace {
     outer: ListStack,
     inner: ListStack,
-    scratch: Vec<Interval>,
-    leaf_outer: Vec<Interval>,
-    leaf_inner: Vec<Interval>,
+    scratch: Vec<AffineInterval>,
+    leaf: Vec<(AffineInterval, Option<AffineInterval>)>,
+    leaf_outer: Vec<AffineInterval>,
+    leaf_inner: Vec<AffineInterval>,
 }
 
-/// Computes one cell over its sub-ranges: `out` has `nodes × (H_BASE + parts)`
-/// entries; sub-range `k` adds its spread to chain part `k·parts/K`.
+/// Affine bounds `(lo0, lo1, hi0, hi1)` of the projection half-width
+/// `r(θ_m + Δ)` of a box of extent `e` over the cell, or `None` if a
+/// quadrant boundary lies inside the cell (only for N = 1).
+///
+/// Inside a quadrant `r = (s_c e_x cos θ + s_s e_y sin θ)/2` is a sinusoid,
+/// bounded by [`CellFrame::project`]; the cell's 1e-12 widening may cross a
+/// quadrant boundary, where `r` differs from that sinusoid by at most
+/// `(e_x + e_y)·1e-12`, which is added.
+fn half_width_affine(
+    frame: &CellFrame,
+    range: &AngleRange,
+    e: DVec2,
+) -> Option<(f64, f64, f64, f64)> {
+    let q = std::f64::consts::FRAC_PI_2;
+    let inner_start = range.start() + 2.0 * CELL_WIDENING;
+    let inner_end = range.end() - 2.0 * CELL_WIDENING;
+    let k = (inner_start / q).floor();
+    if (k + 1.0) * q < inner_end {
+        return None;
+    }
+    let v = DVec2::new(
+        0.5 * frame.cos_m.signum() * e.x,
+        0.5 * frame.sin_m.signum() * e.y,
+    );
+    let (x, t, elo, ehi) = frame.project(v);
+    let allowance = (e.x + e.y) * 2.0 * CELL_WIDENING;
+    Some((x - elo - allowance, t, x + ehi + allowance, t))
+}
+
+/// Computes one cell: `out` has `nodes × (H_BASE + parts)` entries.
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
-    ranges: &[AngleRange],
+    frame: &CellFrame,
+    range: &AngleRange,
     parts: usize,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
     let row = H_BASE + parts;
-    let per_part = ranges.len() / parts;
-    for (k, range) in ranges.iter().enumerate() {
-        ws.outer.clear();
-        ws.inner.clear();
-        for id in (0..geom.len()).rev() {
-            let g = &geom[id];
-            let (rmin, rmax) = range.half_width_range(g.extent);
-            let m = ROUNDING * g.radius;
-            // B(θ) ⊆ P(θ) ⊆ [−r_max, r_max]; Inner ⊆ ∩_θ P(θ) = [−r_min, r_min].
-            let hull = Interval::new(-rmax - m, rmax + m);
-            let core = Interval::new(-rmin + m, rmin - m);
-            let (bo, bi) = match g.children {
-                None => {
-                    ws.leaf_outer.clear();
-                    ws.leaf_inner.clear();
-                    for &(u, v) in &points[g.start..g.end] {
-                        let (o, i) = occluder_outer_inner(range, u, v, m);
-                        insert_sorted(
-                            &mut ws.leaf_outer,
-                            Interval::new(fmax(o.lo, hull.lo), fmin(o.hi, hull.hi)),
-                        );
-                        insert_sorted(
-                            &mut ws.leaf_inner,
-                            Interval::new(fmax(i.lo, core.lo), fmin(i.hi, core.hi)),
-                        );
-                    }
-                    let bo = small_union(&mut ws.leaf_outer);
-                    let bi = small_union(&mut ws.leaf_inner);
-                    ws.outer.push(&ws.leaf_outer);
-                    ws.inner.push(&ws.leaf_inner);
-                    (bo, bi)
-                }
-                Some(_) => {
-                    // Shift of a child's frame: s(θ) = (c_child − c)·n(θ) ∈ [s_lo, s_hi].
-                    let (ll, lh) = range.sinusoid_range(g.to_left);
-                    let (rl, rh) = range.sinusoid_range(g.to_right);
-                    let bo = ws.outer.merge_top_two(
-                        (ll - m, lh + m),
-                        (rl - m, rh + m),
-                        hull,
-                        &mut ws.scratch,
-                    );
-                    let bi = ws.inner.merge_top_two(
-                        (lh + m, ll - m),
-                        (rh + m, rl - m),
-                        core,
-                        &mut ws.scratch,
-                    );
-                    (bo, bi)
-                }
-            };
-            let outer = ws.outer.top();
-            let inner = ws.inner.top();
-            let slack =
-                ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + g.count + 2.0);
-            let bo = up(bo + slack).min(up(2.0 * (rmax + m)));
-            let bi = down(bi - slack).max(0.0);
-            let pmin = down(2.0 * (rmin - m)).max(0.0);
-            let pmax = up(2.0 * (rmax + m));
-            let tau = transmittance_bounds(bo, bi, pmin, pmax);
-            let r2 = r2_bounds(bo, bi, pmin, pmax);
-            let d = discrepancy_upper(outer, inner, rmax + m, tau, r2.1 * r2.1, slack);
-            let spread = up((bo - bi).max(0.0));
-            let o = &mut out[id * row..(id + 1) * row];
-            if k == 0 {
-                o[TAU_LO] = tau.0;
-                o[TAU_HI] = tau.1;
-                o[R2_LO] = r2.0;
-                o[R2_HI] = r2.1;
-                o[D_HI] = d;
-                o[P_LO] = pmin;
-                o[P_HI] = pmax;
-                o[H_BASE..].fill(0.0);
-                o[BO_MAX] = bo;
-                o[BI_MIN] = bi;
+    let h = frame.h;
+    // Chain part boundaries; interior ones widened by 1e-12 on both sides.
+    let bounds: Vec<(f64, f64)> = (0..parts)
+        .map(|k| {
+            let a = if k == 0 {
+                -h
             } else {
-                o[TAU_LO] = o[TAU_LO].min(tau.0);
-                o[TAU_HI] = o[TAU_HI].max(tau.1);
-                o[R2_LO] = o[R2_LO].min(r2.0);
-                o[R2_HI] = o[R2_HI].max(r2.1);
-                o[D_HI] = o[D_HI].max(d);
-                o[P_LO] = o[P_LO].min(pmin);
-                o[P_HI] = o[P_HI].max(pmax);
-                o[BO_MAX] = o[BO_MAX].max(bo);
-                o[BI_MIN] = o[BI_MIN].min(bi);
+                -h + 2.0 * h * k as f64 / parts as f64 - CELL_WIDENING
+            };
+            let b = if k + 1 == parts {
+                h
+            } else {
+                -h + 2.0 * h * (k + 1) as f64 / parts as f64 + CELL_WIDENING
+            };
+            (a, b)
+        })
+        .collect();
+    ws.outer.clear();
+    ws.inner.clear();
+    for id in (0..geom.len()).rev() {
+        let g = &geom[id];
+        let m = ROUNDING * g.radius;
+        match g.children {
+            None => {
+                ws.leaf.clear();
+                for &(u, v) in &points[g.start..g.end] {
+                    ws.leaf.push(frame.occluder(u, v, m));
+                }
+                ws.leaf.sort_unstable_by(|p, q| p.0.lo0.total_cmp(&q.0.lo0));
+                ws.leaf_outer.clear();
+                for (o, _) in &ws.leaf {
+                    push_outer(&mut ws.leaf_outer, *o, h);
+                }
+                let mut inner: Vec<AffineInterval> = ws.leaf.iter().filter_map(|p| p.1).collect();
+                inner.sort_unstable_by(|p, q| p.lo0.total_cmp(&q.lo0));
+                ws.leaf_inner.clear();
+                for i in inner {
+                    push_inner(&mut ws.leaf_inner, i, h, m);
+                }
+                ws.outer.push(&ws.leaf_outer);
+                ws.inner.push(&ws.leaf_inner);
             }
-            let part = H_BASE + k / per_part;
-            o[part] = up(o[part] + spread);
+            Some(_) => {
+                // Shift of a child's frame: s(Δ) = (c_child − c)·n(θ_m + Δ).
+                let (xl, tl, ll, lh) = frame.project(g.to_left);
+                let (xr, tr, rl, rh) = frame.project(g.to_right);
+                let widen = |x: f64, t: f64, elo: f64, ehi: f64| {
+                    move |iv: &AffineInterval| {
+                        Some(AffineInterval {
+                            lo0: iv.lo0 + x - elo - m,
+                            lo1: iv.lo1 + t,
+                            hi0: iv.hi0 + x + ehi + m,
+                            hi1: iv.hi1 + t,
+                        })
+                    }
+                };
+                let narrow = |x: f64, t: f64, elo: f64, ehi: f64| {
+                    move |iv: &AffineInterval| {
+                        let j = AffineInterval {
+                            lo0: iv.lo0 + x + ehi + m,
+                            lo1: iv.lo1 + t,
+                            hi0: iv.hi0 + x - elo - m,
+                            hi1: iv.hi1 + t,
+                        };
+                        j.positive(h).then_some(j)
+                    }
+                };
+                ws.outer.merge_top_two(
+                    widen(xl, tl, ll, lh),
+                    widen(xr, tr, rl, rh),
+                    |l, x| push_outer(l, x, h),
+                    &mut ws.scratch,
+                );
+                ws.inner.merge_top_two(
+                    narrow(xl, tl, ll, lh),
+                    narrow(xr, tr, rl, rh),
+                    |l, x| push_inner(l, x, h, m),
+                    &mut ws.scratch,
+                );
+            }
+        }
+        let outer = ws.outer.top();
+        let inner = ws.inner.top();
+        let slack = ROUNDING * g.radius * (outer.len() as f64 + inner.len() as f64 + g.count + 2.0);
+        // Static projection bounds (exact extremes) and affine ones.
+        let (rmin, rmax) = range.half_width_range(g.extent);
+        let pmin = down(2.0 * (rmin - m)).max(0.0);
+        let pmax = up(2.0 * (rmax + m));
+        // Blocked-length bounds: affine in Δ, extremes at ±h.
+        let (bo0, bo1) = measure_affine(outer);
+        let (bi0, bi1) = measure_affine(inner);
+        let bo_ends = [up(bo0 - bo1 * h + slack), up(bo0 + bo1 * h + slack)];
+        let bi_ends = [
+            down(bi0 - bi1 * h - slack).max(0.0),
+            down(bi0 + bi1 * h - slack).max(0.0),
+        ];
+        let bo_max = fmin(fmax(bo_ends[0], bo_ends[1]), pmax);
+        let bi_min = fmin(bi_ends[0], bi_ends[1]);
+        // Affine bounds of |P(θ_m + Δ)| (None only for N = 1).
+        let p_aff = half_width_affine(frame, range, g.extent).map(|(l0, l1, h0, h1)| {
+            (
+                move |d: f64| 2.0 * (l0 + l1 * d) - 2.0 * m,
+                move |d: f64| 2.0 * (h0 + h1 * d) + 2.0 * m,
+            )
+        });
+        // τ̄: static box bounds, tightened by the affine ratios (monotone in Δ).
+        let (mut tau_lo, mut tau_hi) = transmittance_bounds(bo_max, bi_min, pmin, pmax);
+        if let Some((plo, phi)) = &p_aff {
+            let (plo, phi) = ([plo(-h), plo(h)], [phi(-h), phi(h)]);
+            if plo[0] > 0.0 && plo[1] > 0.0 {
+                let ratio = fmax(bo_ends[0] / plo[0], bo_ends[1] / plo[1]);
+                tau_lo = fmax(tau_lo, down(1.0 - ratio).max(0.0));
+            }
+            if phi[0] > 0.0 && phi[1] > 0.0 {
+                let ratio = fmin(bi_ends[0] / phi[0], bi_ends[1] / phi[1]);
+                tau_hi = fmin(tau_hi, up(1.0 - ratio).min(1.0));
+            }
+            tau_lo = fmin(tau_lo, tau_hi);
+        }
+        // R2 over each chain part: the (B, P) box of the part (affine extremes at its ends).
+        let mut r2 = (f64::INFINITY, 0.0f64);
+        for &(a, b) in &bounds {
+            let bo_p = fmin(
+                fmax(up(bo0 + bo1 * a + slack), up(bo0 + bo1 * b + slack)),
+                pmax,
+            );
+            let bi_p = fmin(
+                down(bi0 + bi1 * a - slack).max(0.0),
+                down(bi0 + bi1 * b - slack).max(0.0),
+            );
+            let (plo_p, phi_p) = match &p_aff {
+                Some((plo, phi)) => (
+                    fmax(fmin(plo(a), plo(b)), pmin),
+                    fmin(fmax(phi(a), phi(b)), pmax),
+                ),
+                None => (pmin, pmax),
+            };
+            let part = r2_bounds(bo_p, bi_p, plo_p, phi_p);
+            r2 = (fmin(r2.0, part.0), fmax(r2.1, part.1));
+        }
+        // D: Kadane at both ends of the cell (convex in Δ, module docs of affine).
+        let fbar_hi = 1.0 - tau_lo;
+        let fbar_lo = 1.0 - tau_hi;
+        let rm = rmax + m;
+        let mut d = 0.0f64;
+        for e in [-h, h] {
+            d = fmax(
+                d,
+                max_window_at(inner, e, Some((-rm, rm)), fbar_hi - 1.0, fbar_hi),
+            );
+            d = fmax(d, max_window_at(outer, e, None, 1.0 - fbar_lo, -fbar_lo));
+        }
+        let d = up(fmin(d, r2.1 * r2.1) + slack);
+        let o = &mut out[id * row..(id + 1) * row];
+        o[TAU_LO] = tau_lo;
+        o[TAU_HI] = tau_hi;
+        o[R2_LO] = r2.0;
+        o[R2_HI] = r2.1;
+        o[D_HI] = d;
+        o[P_LO] = pmin;
+        o[P_HI] = pmax;
+        o[BO_MAX] = bo_max;
+        o[BI_MIN] = bi_min;
+        for (k, &(a, b)) in bounds.iter().enumerate() {
+            o[H_BASE + k] = up(part_spread(outer, inner, a, b) + 2.0 * slack);
         }
     }
-}
-
-/// Inserts a non-empty interval into a list sorted by lower end
-/// (insertion sort step); empty intervals are skipped.
-#[inline]
-fn insert_sorted(v: &mut Vec<Interval>, iv: Interval) {
-    if iv.hi <= iv.lo {
-        return;
-    }
-    let mut j = v.len();
-    v.push(iv);
-    while j > 0 && v[j - 1].lo > iv.lo {
-        v[j] = v[j - 1];
-        j -= 1;
-    }
-    v[j] = iv;
-}
-
-/// Joins a list sorted by lower end into an interval list in place and
-/// returns its measure.
-fn small_union(v: &mut Vec<Interval>) -> f64 {
-    let mut w = 0usize;
-    let mut total = 0.0;
-    for r in 0..v.len() {
-        let iv = v[r];
-        if w > 0 && iv.lo <= v[w - 1].hi {
-            if iv.hi > v[w - 1].hi {
-                v[w - 1].hi = iv.hi;
-            }
-        } else {
-            if w > 0 {
-                total += v[w - 1].hi - v[w - 1].lo;
-            }
-            v[w] = iv;
-            w += 1;
-        }
-    }
-    if w > 0 {
-        total += v[w - 1].hi - v[w - 1].lo;
-    }
-    v.truncate(w);
-    total
 }
 
 /// Per-cell data of one cluster from which its R1 ladder is built.
@@ -541,7 +570,6 @@ pub fn precompute(
     let width = domain.cell_width();
     // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
     let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
-    let k_sub = subcells_for(n);
     let nodes = h.nodes();
     let geom: Vec<NodeGeom> = nodes
         .iter()
@@ -586,7 +614,7 @@ pub fn precompute(
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
     // Chain data per node: parts (parts·N), Bo max (N); |P| max is in hi[3].
-    let parts = CHAIN_PARTS.min(k_sub);
+    let parts = CHAIN_PARTS;
     let row = H_BASE + parts;
     let mut chains: Vec<Vec<f64>> = if levels > 0 {
         (0..nn).map(|_| vec![0.0; parts * n]).collect()
@@ -611,9 +639,11 @@ pub fn precompute(
         let rows: Vec<Vec<f64>> = (first..last)
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
-                let ranges = cell_subranges(&domain, c, k_sub);
+                let frame = cell_frame(&domain, c);
+                let (a, b) = domain.cell_range(c);
+                let range = AngleRange::new(a - CELL_WIDENING, b + CELL_WIDENING);
                 let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &ranges, parts, &mut out, ws);
+                compute_cell(&geom, &points, &frame, &range, parts, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
