@@ -1,12 +1,26 @@
 //! Exact per-direction visibility and per-cluster directional functions
 //! (DESIGN.md §2.3, the paper's §7.1 and §8.1).
 //!
-//! - [`slice`]: blocked sets at a fixed direction, in a cluster's centred
+//! - [`slice`](mod@slice): blocked sets at a fixed direction, in a cluster's centred
 //!   frame, and their bottom-up merge;
-//! - [`functions`]: τ̄, R2, D, |P| and the R1 pair distance at one direction;
-//! - [`enclosure`]: rigorous bounds of those functions over an angle range;
-//! - [`precompute`]: per-cell angular enclosures for every cluster, parallel
-//!   over cells.
+//! - [`functions`]: τ̄, R2, D, |P| and the R1 pair distance at one direction
+//!   ([`functions::exact_values`], [`functions::r1_pair`]), the oracle of
+//!   every enclosure;
+//! - [`enclosure`]: exact sinusoid and projection-length extremes over an
+//!   angle range, and the formulas turning blocked-length and projection
+//!   bounds into bounds of τ̄, R2 and D (with their derivations);
+//! - [`affine`]: outer / inner blocked lists whose ends move affinely with
+//!   the angle over a cell, with rigorous errors — what the precomputation
+//!   propagates bottom-up;
+//! - [`precompute`]: per-cell angular enclosures of every cluster, parallel
+//!   over cells, including the R1 ladder by chains.
+//!
+//! Conventions (INTERFACES.md): lines `L(θ, ρ) = {x : x·n(θ) = ρ}`,
+//! `n(θ) = (cos θ, sin θ)`; per-cluster functions in the frame centred at
+//! the cluster's box centre `c` (`ρ_local = ρ − c·n(θ)`); cells of
+//! `Circle::half_turn(N)` widened by 1e-12 rad; R1 ladder
+//! `δ_j = 2^j π/N`. Angles are used unwrapped (`n(θ)` for any real θ), which
+//! is the continuous parametrisation of lines across θ = 0 and θ = π.
 
 pub mod affine;
 pub mod enclosure;

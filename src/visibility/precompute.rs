@@ -160,8 +160,8 @@ const BI_MIN: usize = 8;
 /// First of the `parts` chain sums `H_q` of the cell.
 const H_BASE: usize = 9;
 
-/// The number of chain parts per cell (a power of two dividing `K`).
-const CHAIN_PARTS: usize = 4;
+/// The number of chain parts per cell (a power of two): the resolution of the R1 chains and of the R2 boxes.
+pub const CHAIN_PARTS: usize = 4;
 
 #[derive(Clone, Copy)]
 struct NodeGeom {
