@@ -25,7 +25,7 @@ fn covered(list: &[AffineInterval], x: f64, d: f64) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig::with_cases(512))]
 
     #[test]
     fn unions_are_ordered_and_valid(mut ivs in prop::collection::vec(interval(), 1..30), h in 0.001..0.1f64,

@@ -191,11 +191,11 @@ fn check_r1(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(160))]
 
     #[test]
     fn canopy_enclosures_contain_exact_values(
-        scene in canopy(60),
+        scene in canopy(150),
         leaf_size in 1usize..9,
         log_cells in 3u32..9,
         cells in prop::collection::vec(0.0..1.0f64, 3),

@@ -36,7 +36,7 @@ fn window_integral(blocked: &[Interval], tbar: f64, x: f64, y: f64) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
     fn bottom_up_equals_direct(scene in canopy(120), leaf_size in 1usize..9, thetas in prop::collection::vec(-4.0..4.0f64, 4)) {
