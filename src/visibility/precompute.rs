@@ -244,6 +244,7 @@ struct Workspace {
     leaf: Vec<(AffineInterval, Option<AffineInterval>)>,
     leaf_outer: Vec<AffineInterval>,
     leaf_inner: Vec<AffineInterval>,
+    leaf_sorted: Vec<AffineInterval>,
 }
 
 /// Affine bounds `(lo0, lo1, hi0, hi1)` of the projection half-width
@@ -319,10 +320,12 @@ fn compute_cell(
                 for (o, _) in &ws.leaf {
                     push_outer(&mut ws.leaf_outer, *o, h);
                 }
-                let mut inner: Vec<AffineInterval> = ws.leaf.iter().filter_map(|p| p.1).collect();
-                inner.sort_unstable_by(|p, q| p.lo0.total_cmp(&q.lo0));
+                ws.leaf_sorted.clear();
+                ws.leaf_sorted.extend(ws.leaf.iter().filter_map(|p| p.1));
+                ws.leaf_sorted
+                    .sort_unstable_by(|p, q| p.lo0.total_cmp(&q.lo0));
                 ws.leaf_inner.clear();
-                for i in inner {
+                for &i in &ws.leaf_sorted {
                     push_inner(&mut ws.leaf_inner, i, h, m);
                 }
                 ws.outer.push(&ws.leaf_outer);
