@@ -110,6 +110,58 @@ pub fn encode_with(
     Ok(codec::encode(&plan, enc)?)
 }
 
+/// The same spec with its slack target multiplied by `factor` (`None` for
+/// specs without a slack target).
+fn loosened(spec: &CodecSpec, factor: f64) -> Option<CodecSpec> {
+    let target = match spec {
+        CodecSpec::Haar { target, .. }
+        | CodecSpec::Daubechies { target, .. }
+        | CodecSpec::Harmonic { target, .. } => *target,
+        CodecSpec::DenseFor { precision, .. } => Target::Slack(*precision),
+        _ => return None,
+    };
+    match target {
+        Target::Slack(Precision::Absolute(a)) => {
+            Some(spec.with_target(Target::Slack(Precision::Absolute(a * factor))))
+        }
+        Target::Slack(Precision::Relative(r)) => {
+            Some(spec.with_target(Target::Slack(Precision::Relative(r * factor))))
+        }
+        _ => None,
+    }
+}
+
+/// Encodes with `spec`; if the codec cannot meet its slack target on this
+/// enclosure, retries with the target loosened 4× and 16×, and finally stores
+/// the enclosure densely in `f32` (outward rounded). Every outcome is a
+/// conservative envelope (the storage contract), so bounds stay valid; a
+/// fallback only costs bytes or tightness. Returns the function and whether
+/// a fallback was used.
+///
+/// # Errors
+/// [`MrvisError::Storage`] only if even the dense fallback fails (malformed enclosure).
+pub fn encode_robust(
+    spec: &CodecSpec,
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+) -> Result<(AnyFunction, bool), MrvisError> {
+    if let Ok(f) = encode_with(spec, enc, envelope) {
+        return Ok((f, false));
+    }
+    for factor in [4.0, 16.0] {
+        if let Some(s) = loosened(spec, factor) {
+            if let Ok(f) = encode_with(&s, enc, envelope) {
+                return Ok((f, true));
+            }
+        }
+    }
+    let dense = CodecSpec::Dense {
+        bits: 0,
+        downsample: 1,
+    };
+    Ok((encode_with(&dense, enc, envelope)?, true))
+}
+
 /// Encodes every function of every cluster of `pre` with `encode(enclosure,
 /// kind)` and assembles the stored hierarchy (leaves keep their occluders).
 ///
@@ -232,6 +284,7 @@ fn meta_for(p: &Prepared, params: &StoreParams, backend: &str, codec_json: Strin
         leaf_size: p.hierarchy.leaf_size(),
         backend: backend.to_string(),
         codec_json,
+        codec_fallbacks: 0,
     }
 }
 
@@ -250,20 +303,30 @@ pub fn encode_prepared(
     let codec_json = serde_json::to_string(&(&params.codec, &upper))
         .map_err(|e| MrvisError::Unsupported(format!("cannot describe the codec: {e}")))?;
     let meta = meta_for(p, params, backend_name(&params.codec), codec_json);
-    encode_enclosures(
+    let mut fallbacks = 0usize;
+    let mut stored = encode_enclosures(
         &p.hierarchy,
         &p.precomputed,
         meta,
-        |enc, kind| match kind {
-            FunctionKind::Transmittance => encode_with(&params.codec, enc, kind.envelope()),
-            _ => encode_with(&upper, enc, kind.envelope()),
+        |enc, kind| {
+            let spec = match kind {
+                FunctionKind::Transmittance => &params.codec,
+                _ => &upper,
+            };
+            let (f, fell_back) = encode_robust(spec, enc, kind.envelope())?;
+            if fell_back {
+                fallbacks += 1;
+            }
+            Ok(f)
         },
         |d, t| {
             if let Some(pr) = progress {
                 pr("encode", d, t);
             }
         },
-    )
+    )?;
+    stored.set_codec_fallbacks(fallbacks);
+    Ok(stored)
 }
 
 /// The exact-values baseline (`F = Enclosure<Circle>`: the precomputed

@@ -34,7 +34,8 @@ mod build;
 
 pub use build::{
     DEFAULT_UPPER_RELATIVE, FunctionKind, Prepared, Progress, StoreParams, backend_name,
-    build_stored, encode_enclosures, encode_prepared, encode_with, exact_prepared, prepare,
+    build_stored, encode_enclosures, encode_prepared, encode_robust, encode_with, exact_prepared,
+    prepare,
 };
 
 use std::path::Path;
@@ -109,6 +110,10 @@ pub struct StoredMeta {
     pub backend: String,
     /// The codec parameters as JSON (free-form, for display and provenance).
     pub codec_json: String,
+    /// Functions the codec could not encode at its target, stored with a
+    /// loosened target or densely instead ([`encode_robust`]).
+    #[serde(default)]
+    pub codec_fallbacks: usize,
 }
 
 /// A cluster hierarchy with stored directional functions (module docs).
@@ -238,6 +243,11 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             frames,
             reader: None,
         })
+    }
+
+    /// Records how many functions fell back to a looser encoding.
+    pub(crate) fn set_codec_fallbacks(&mut self, n: usize) {
+        self.meta.codec_fallbacks = n;
     }
 
     /// The description (cells, ladder, counts, backend).
