@@ -16,11 +16,12 @@ use mrvis::{DVec2, Scene, Segment};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// A canopy band `[-w, w] × [1, 1.6]` with `n` leaves of length ≈ 0.6·w/√n.
+/// A canopy band `[-4, 4] × [1, 1.6]` with `n` leaves of mean length `12/n`
+/// (about one expected crossing across the band: `F/F0 ≈ 0.3–0.5`).
 fn canopy(n: usize, seed: u64) -> Scene {
     let mut r = Rng::new(seed);
     let w = 4.0;
-    let leaf = 1.2 * w / (n as f64).sqrt();
+    let leaf = 16.0 / n as f64;
     let occluders = (0..n)
         .map(|_| {
             let c = DVec2::new(r.uniform(-w, w), r.uniform(1.0, 1.6));
@@ -71,7 +72,13 @@ fn bench(c: &mut Criterion) {
                 black_box(exact_form_factor(s1, s2, black_box(&scene.occluders)).expect("exact"))
             });
         });
-        for codec in ["dense", "haar"] {
+        // Haar encoding of 10⁴ occluders takes tens of seconds: dense only there.
+        let codecs: &[&str] = if n <= 1_000 {
+            &["dense", "haar"]
+        } else {
+            &["dense"]
+        };
+        for &codec in codecs {
             let mut p = params.clone();
             p.codec = codec.parse().expect("codec");
             let stored = encode_prepared(&prepared, &p, None).expect("encode");

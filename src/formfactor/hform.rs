@@ -16,7 +16,8 @@
 //! outside the hull are dropped, straddling internal members are always
 //! replaced, leaves are exact and cost nothing). The integration cost grows
 //! with the cut, so when the cut would hold more than [`H_MAX_POINTS`]
-//! projected points the evaluator stops refining and evaluates `F_C` exactly
+//! projected points (or when the first cut's bound is more than
+//! [`H_HOPELESS`] times the budget) the evaluator stops refining and evaluates `F_C` exactly
 //! with the reference sweep over all of `C`'s occluders (clipped). Either way
 //! the result is certified, and its bound fits the budget.
 
@@ -34,6 +35,10 @@ use crate::{DVec2, MrvisError, Segment};
 /// cluster, 2 per exact occluder) of a product integration; beyond it the
 /// cluster is evaluated exactly instead.
 pub const H_MAX_POINTS: usize = 64;
+
+/// When the first cut's bound exceeds this multiple of the budget, the
+/// product is not attempted and the cluster is evaluated exactly.
+pub const H_HOPELESS: f64 = 8.0;
 
 enum Member {
     Approx { data: NodeData, error: f64 },
@@ -128,6 +133,19 @@ where
         let [a, b] = children;
         self.push_member(a, &mut cut)?;
         self.push_member(b, &mut cut)?;
+        // Refining roughly halves a member's bound per level, and the point
+        // budget allows only a few levels: far above ε, go exact at once.
+        let first: f64 = cut
+            .iter()
+            .map(|m| match m {
+                Member::Approx { error, .. } => *error,
+                Member::Exact { .. } => 0.0,
+            })
+            .sum();
+        if first > H_HOPELESS * eps {
+            self.stats.h_exact += 1;
+            return Ok((self.exact_subtree(id)?, 0.0));
+        }
         loop {
             let points = 4 + cut.iter().map(Member::points).sum::<usize>();
             if points > H_MAX_POINTS {
