@@ -12,7 +12,15 @@ use mrvis::formfactor::recursive::{BoundForm, cluster_bound};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 
-const BACKENDS: [&str; 5] = ["dense", "dense-f32", "haar", "daubechies", "harmonic"];
+const BACKENDS: [&str; 7] = [
+    "dense",
+    "dense-f32",
+    "dense-rice",
+    "haar",
+    "daubechies",
+    "harmonic",
+    "harmonic-continuous",
+];
 
 fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
     let (scene, s1, s2) = case(KINDS[kind], seed, n);

@@ -17,7 +17,15 @@ use proptest::prelude::*;
 const REFERENCE_ACCURACY: f64 = 1e-12;
 
 /// The backends under test (codec names of `CodecSpec::from_str`).
-const BACKENDS: [&str; 5] = ["dense", "dense-f32", "haar", "daubechies", "harmonic"];
+const BACKENDS: [&str; 7] = [
+    "dense",
+    "dense-f32",
+    "dense-rice",
+    "haar",
+    "daubechies",
+    "harmonic",
+    "harmonic-continuous",
+];
 
 /// Runs every backend and form; returns the (accepted, recombinations) counts.
 fn check(

@@ -118,7 +118,9 @@ fn loosened(spec: &CodecSpec, factor: f64) -> Option<CodecSpec> {
         CodecSpec::Haar { target, .. }
         | CodecSpec::Daubechies { target, .. }
         | CodecSpec::Harmonic { target, .. } => *target,
-        CodecSpec::DenseFor { precision, .. } => Target::Slack(*precision),
+        CodecSpec::DenseFor { precision, .. } | CodecSpec::DenseRice { precision, .. } => {
+            Target::Slack(*precision)
+        }
         _ => return None,
     };
     match target {
