@@ -118,3 +118,71 @@ fn every_kind_at_fixed_seeds() {
         "accepted {accepted}, recombined {recombined}"
     );
 }
+
+/// Pairs the beam must split (one segment cut by the other's supporting
+/// line), pairs sharing an end point, and collinear pairs.
+#[test]
+fn split_shared_and_collinear_pairs() {
+    use eval_support::{canopy, seg};
+    use mrvis::{DVec2, Scene};
+    let scene = Scene {
+        occluders: canopy(3, 80, DVec2::new(-0.5, 0.2), DVec2::new(1.5, 1.2), 0.1),
+    };
+    let mut params = StoreParams::new("dense".parse().unwrap());
+    params.cells = 64;
+    params.leaf_size = 4;
+    let stored = encode_prepared(&prepare(&scene, &params, None).unwrap(), &params, None).unwrap();
+    let pairs = [
+        // T-junction: line(S2) (x = 0.5) cuts S1.
+        (seg(-0.5, 0.0, 1.5, 0.0), seg(0.5, 0.3, 0.5, 1.4)),
+        // Perpendicular plates sharing an end point.
+        (seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 0.0, 0.0, 1.0)),
+        // Tilted facing pair.
+        (seg(-0.4, 0.0, 1.2, 0.3), seg(1.4, 1.5, -0.6, 1.3)),
+    ];
+    for (s1, s2) in pairs {
+        let truth = exact_form_factor(s1, s2, &scene.occluders).unwrap();
+        for frac in [0.3, 1e-2, 1e-4] {
+            let eps = frac * truth.unoccluded.max(1e-6);
+            for form in [BoundForm::Tight, BoundForm::Paper] {
+                let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, form)).unwrap();
+                let err = (r.form_factor - truth.form_factor).abs();
+                assert!(
+                    err <= r.bound + REFERENCE_ACCURACY,
+                    "{s1:?} {s2:?} {form}: {err:e} > {:e}",
+                    r.bound
+                );
+                assert!(r.bound <= eps, "{form}: bound {:e} > ε {eps:e}", r.bound);
+                assert!((r.unoccluded - truth.unoccluded).abs() < 1e-12);
+            }
+        }
+    }
+    // Collinear: no line meets both, F = F0 = 0.
+    let r = evaluate(
+        &stored,
+        seg(0.0, 0.0, 1.0, 0.0),
+        seg(2.0, 0.0, 3.0, 0.0),
+        &EvalParams::new(1e-3, BoundForm::Tight),
+    )
+    .unwrap();
+    assert_eq!((r.form_factor, r.unoccluded), (0.0, 0.0));
+    // Bad ε is an error, not a panic.
+    assert!(
+        evaluate(
+            &stored,
+            pairs[0].0,
+            pairs[0].1,
+            &EvalParams::new(0.0, BoundForm::Tight)
+        )
+        .is_err()
+    );
+    assert!(
+        evaluate(
+            &stored,
+            pairs[0].0,
+            pairs[0].1,
+            &EvalParams::new(f64::NAN, BoundForm::Tight)
+        )
+        .is_err()
+    );
+}
