@@ -6,6 +6,55 @@
 //!
 //! The true error of cluster `C` is `|F̂_C − F_C|` with `F_C` from the exact
 //! reference on `C`'s occluders ([`exact_form_factor`]).
+//!
+//! # Measured (2026-12-12, `paper` scene: 300 leaves, 256 cells, leaf size 8)
+//!
+//! Every cluster between the supporting lines of S1 and S2, for the paper
+//! pair and three other pairs (two tilted, one across), clusters of at most
+//! 400 occluders (428 samples with a true error above 1e-10):
+//!
+//! | backend | bytes | tight: median / worst bound÷error | paper: median / worst | inflation tight: median / worst | paper: median / worst |
+//! |---|---|---|---|---|---|
+//! | exact (enclosures) | 4 702 302 | 6.33 / 7 826 | 41.9 / 39 473 | 1 / 1 | 1 / 1 |
+//! | dense (8-bit) | 380 746 | 6.45 / 49 930 | 41.9 / 14 008 | 1.011 / 1.050 | 1.001 / 1.005 |
+//! | dense-f32 | 1 330 579 | 6.33 / 7 825 | 41.9 / 39 474 | 1.000 / 1.000 | 1.000 / 1.000 |
+//! | haar | 240 555 | 6.50 / 1 078 | 42.0 / 13 303 | 1.023 / 1.099 | 1.006 / 1.038 |
+//! | daubechies | 195 207 | 6.48 / 5 734 | 42.3 / 112 173 | 1.022 / 1.084 | 1.006 / 1.037 |
+//! | harmonic | 205 588 | 6.50 / 24 080 | 42.0 / 44 129 | 1.022 / 1.107 | 1.004 / 1.034 |
+//!
+//! No violation in any row; the smallest bound÷error is 1.02 (tight) and 7.65
+//! (paper), the smallest inflation 1.000. The worst ratios come from clusters
+//! whose true error is tiny (the bound is dominated by the `τ̄` enclosure
+//! width). The paper form is about 6.6× looser than the tight form at the
+//! median. Storage costs at most 11 % of bound (median 1–2 %): on this scene
+//! the bytes are cheap in tightness, and the bound is limited by the
+//! precomputed enclosures, not by compression.
+//!
+//! Reproduce with a program calling [`tightness`] on
+//! `mrvis::stored::prepare(&generate::paper(&Default::default())?.scene, …)`
+//! with the backends `exact, dense, dense-f32, haar, daubechies, harmonic`.
+//!
+//! # Where the method fails (measured, documented)
+//!
+//! - **Correlated siblings** (the paper's Fig. 2 grille; stacked halves of a
+//!   canopy): the correlation interval `[ε̲12, ε̂12]` is wide, recombination is
+//!   refused and HFormFactor runs; its product bound has no cancellation, so it
+//!   only certifies cuts made of leaves — on a grille the whole cut is exact
+//!   leaves and the product is integrated exactly (error ~1e-17). Below about
+//!   10 % of F0 on canopies the evaluator therefore ends in exact sweeps of whole
+//!   subtrees: correct, certified, but no faster than the exact reference.
+//! - **Large clusters of small occluders**: the per-cell enclosure of `τ̄` from
+//!   outer/inner unions is about `radius × cell width × occluders / |P|` wide,
+//!   which exceeds 1 for clusters much larger than their leaves; their BVE then
+//!   never passes. On the 10⁴-leaf bench canopy this confines acceptance to
+//!   near-leaf clusters, and the evaluator runs at the speed of the exact
+//!   reference (`benches/evaluator.rs`).
+//! - **Near-contact occluders** (leaves touching or crossing S1): clusters
+//!   there straddle the supporting line of S1, are descended and clipped at the
+//!   leaves; results stay within bound (tested in `tests/eval_contract.rs`).
+//! - **Step-rich functions under the harmonic backend**: the harmonic codec
+//!   meets its slack targets with more coefficients (or falls back, see
+//!   [`crate::stored::encode_robust`]); measured inflation stays ≤ 1.11 here.
 
 use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
