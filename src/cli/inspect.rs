@@ -185,6 +185,10 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             baseline,
             kb.functions
         ));
+        lines.push(format!(
+            "codec fallbacks {} functions stored with a looser target or densely (the codec could not meet its target)",
+            meta.codec_fallbacks
+        ));
         lines.push(String::new());
         lines.push(t.render());
         out["hierarchy"] = json!({
@@ -196,6 +200,7 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             "leaf_size": meta.leaf_size,
             "cells": meta.cells,
             "r1_levels": meta.r1_deltas.len(),
+            "codec_fallbacks": meta.codec_fallbacks,
         });
         out["function_bytes"] = json!({
             "transmittance": kb.transmittance,
