@@ -399,6 +399,48 @@ mod tests {
         assert_eq!(c.best.backend, "dense8");
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(128))]
+        /// The recommendation meets every limit, nothing feasible beats it
+        /// by more than the tie margin, and a binding limit really excludes
+        /// a better configuration.
+        #[test]
+        fn recommendation_is_feasible_and_optimal(
+            rows in proptest::collection::vec((1.0f64..5000.0, 1.0f64..300.0, 1.0f64..3.0), 1..12),
+            limit in 1.0f64..5000.0,
+            which in 0usize..3,
+        ) {
+            let rows: Vec<Measurement> = rows
+                .iter()
+                .enumerate()
+                .map(|(i, &(b, n, f))| m(&format!("c{i}"), b, n, f))
+                .collect();
+            let q = [Quantity::Bytes, Quantity::Ns, Quantity::Inflation][which];
+            let max = if q == Quantity::Inflation { 1.0 + limit / 2500.0 } else { limit };
+            let limits = [Constraint { quantity: q, max }];
+            match choose(&rows, &limits, None) {
+                Ok(c) => {
+                    proptest::prop_assert!(q.of(c.best) <= max);
+                    let obj = c.objective;
+                    for r in rows.iter().filter(|r| q.of(r) <= max) {
+                        proptest::prop_assert!(
+                            obj.of(r) + TIE_MARGIN * obj.of(c.best) >= obj.of(c.best),
+                            "{} beats the choice {}", r.backend, c.best.backend
+                        );
+                    }
+                    for (lim, free) in &c.binding {
+                        proptest::prop_assert!(lim.quantity.of(free) > lim.max);
+                        proptest::prop_assert!(obj.of(free) < obj.of(c.best));
+                    }
+                    if let Some(r) = c.runner_up {
+                        proptest::prop_assert!(q.of(r) <= max && r.backend != c.best.backend);
+                    }
+                }
+                Err(_) => proptest::prop_assert!(rows.iter().all(|r| q.of(r) > max)),
+            }
+        }
+    }
+
     #[test]
     fn infeasible_and_bad_limits_are_errors() {
         let r = rows();

@@ -165,8 +165,14 @@ pub fn default_queries(scene: &Scene) -> Result<Vec<Query>, MrvisError> {
         ),
         q(
             "walls",
-            seg((b.min.x - 0.5 * w, b.min.y), (b.min.x - 0.5 * w, b.max.y))?,
-            seg((b.max.x + 0.5 * w, b.min.y), (b.max.x + 0.5 * w, b.max.y))?,
+            seg(
+                (b.min.x - 0.5 * w, b.min.y - 0.1 * h),
+                (b.min.x - 0.5 * w, b.max.y + 0.1 * h),
+            )?,
+            seg(
+                (b.max.x + 0.5 * w, b.min.y - 0.1 * h),
+                (b.max.x + 0.5 * w, b.max.y + 0.1 * h),
+            )?,
         ),
     ])
 }
