@@ -192,3 +192,18 @@ fn demo_writes_every_chart_to_mrvis_out() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn inspect_shows_any_container_even_of_another_kind() {
+    let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("storage/tests/fixtures/container_v1.bin");
+    let o = mrvis(&["inspect", fixture.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["kind"], "mrvis.fixture");
+    assert_eq!(v["format_version"], 1);
+    assert!(
+        v.get("hierarchy").is_none(),
+        "no hierarchy section for another kind"
+    );
+}
