@@ -32,7 +32,7 @@
 //! slab whose whole window is covered contributes 0 without a sweep. A slab
 //! is split while a sweep would cost more than the culling of its halves
 //! (`m·w > π log₂ m` for `m` points on a slab of width `w`) and would make
-//! more than 5·10⁴ swaps (`m²·w/π`), always for the
+//! more than 5·10³ swaps (`m²·w/π`), always for the
 //! first 7 levels and below that only while culling keeps ≤ 85 % of its
 //! input; the kept occluders of a slab are the candidates of its halves.
 //!
@@ -188,7 +188,7 @@ const MAX_DEPTH: u32 = 20;
 /// Slab levels split whenever the sweep would be expensive (2^FREE_DEPTH slabs).
 const FREE_DEPTH: u32 = 7;
 /// A slab whose estimated swap count `m²·w/π` is below this is swept, not split.
-const MIN_SPLIT_SWAPS: f64 = 5e4;
+const MIN_SPLIT_SWAPS: f64 = 5e3;
 /// Below FREE_DEPTH, split only if the cull kept at most this share.
 const CULL_PROGRESS: f64 = 0.85;
 
