@@ -5,9 +5,9 @@
 //!
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
-use mrvis_storage::codec::Envelope;
+use mrvis_storage::codec::{Envelope, Precision};
 use mrvis_storage::report::{SizeTable, size_table};
-use mrvis_storage::synthetic::{canopy, smooth};
+use mrvis_storage::synthetic::{canopy, canopy_r2, smooth};
 
 fn main() {
     let verbose = std::env::args().any(|a| a == "--plans");
@@ -20,7 +20,7 @@ fn main() {
         ));
     }
     inputs.push(("smooth".to_string(), smooth(n, 5).expect("smooth")));
-    let slacks = [0.001, 0.004, 0.01];
+    let slacks = [0.001, 0.004, 0.01].map(Precision::Absolute);
     for (label, env) in [
         ("upper-only", Envelope::UpperOnly),
         ("two-sided", Envelope::TwoSided),
@@ -31,9 +31,19 @@ fn main() {
         if verbose {
             for r in &rows {
                 if let Some(p) = &r.plan {
-                    println!("{} {} @ {}: {p}", r.input, r.codec, r.target);
+                    println!("{} {} @ {:?}: {p}", r.input, r.codec, r.target);
                 }
             }
         }
     }
+    // Relative precision on R2-like upper envelopes (R1/R2/D tolerate
+    // relative error, DESIGN.md §5).
+    let r2: Vec<_> = [30usize, 300, 3000]
+        .iter()
+        .map(|&l| (format!("canopy-{l} R2"), canopy_r2(l, n, 11).expect("r2")))
+        .collect();
+    let rel = [0.01, 0.05, 0.1].map(Precision::Relative);
+    let rows = size_table(&r2, &rel, Envelope::UpperOnly);
+    println!("\n### Bytes per function, N = {n}, R2-like upper envelopes, relative slack\n");
+    println!("{}", SizeTable(&rows));
 }

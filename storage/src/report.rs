@@ -2,7 +2,7 @@
 //! against one-sided slack"), callable from the CLI and printed by
 //! `cargo bench --bench storage_size`.
 
-use crate::codec::{CodecSpec, Envelope, Precision, Target, plan};
+use crate::codec::{AnyFunction, CodecSpec, Envelope, Precision, Target, encode, plan};
 use crate::{Circle, Enclosure};
 use std::fmt;
 
@@ -14,7 +14,7 @@ pub struct SizeRow {
     /// Codec name.
     pub codec: String,
     /// The one-sided slack target.
-    pub target: f64,
+    pub target: Precision,
     /// Serialised bytes of the smallest encoding meeting the target, or
     /// `None` if the codec cannot meet it.
     pub bytes: Option<usize>,
@@ -25,25 +25,21 @@ pub struct SizeRow {
 }
 
 /// A named codec and how it is asked for a given slack target.
-pub type TableCodec = (&'static str, fn(f64) -> CodecSpec);
+pub type TableCodec = (&'static str, fn(Precision) -> CodecSpec);
 
 /// The codecs of the table and how each is asked for a slack target.
 #[must_use]
 pub fn table_codecs() -> Vec<TableCodec> {
-    fn slack(s: f64) -> Target {
-        Target::Slack(Precision::Absolute(s))
+    fn slack(s: Precision) -> Target {
+        Target::Slack(s)
     }
     vec![
-        ("dense-packed", |s| CodecSpec::DenseFor {
-            precision: Precision::Absolute(s),
-            max_downsample: 1,
-        }),
-        ("dense-merged", |s| CodecSpec::DenseFor {
-            precision: Precision::Absolute(s),
+        ("dense-auto", |s| CodecSpec::DenseFor {
+            precision: s,
             max_downsample: 8,
         }),
         ("dense-rice", |s| CodecSpec::DenseRice {
-            precision: Precision::Absolute(s),
+            precision: s,
             max_downsample: 8,
         }),
         ("haar", |s| CodecSpec::Haar {
@@ -78,17 +74,51 @@ pub fn table_codecs() -> Vec<TableCodec> {
     ]
 }
 
-/// Bytes of the smallest encoding of each input, for each codec of
-/// [`table_codecs`] and each slack target.
+/// The baseline: the fewest-bits *linear* bit-packed dense encoding (no
+/// merging, no log grid, no entropy coding) meeting `target` on every cell.
+#[must_use]
+pub fn packed_dense_baseline(
+    enc: &Enclosure<Circle>,
+    target: Precision,
+    envelope: Envelope,
+) -> Option<crate::codec::Plan> {
+    let allowed = crate::backend::allowed_slack(target, enc.hi());
+    for bits in (1..=16u8).chain([0]) {
+        let spec = CodecSpec::Dense {
+            bits,
+            downsample: 1,
+        };
+        let p = plan(&spec, enc, envelope).ok()?;
+        let f: AnyFunction = encode(&p, enc).ok()?;
+        let slack = f.slack_per_cell(enc, envelope).ok()?;
+        if slack.iter().zip(&allowed).all(|(s, a)| s <= a) {
+            return Some(p);
+        }
+    }
+    None
+}
+
+/// Bytes of the smallest encoding of each input, for the bit-packed dense
+/// baseline ([`packed_dense_baseline`], column `dense-packed`) and each
+/// codec of [`table_codecs`], at each slack target.
 #[must_use]
 pub fn size_table(
     inputs: &[(String, Enclosure<Circle>)],
-    slacks: &[f64],
+    targets: &[Precision],
     envelope: Envelope,
 ) -> Vec<SizeRow> {
     let mut rows = Vec::new();
     for (name, enc) in inputs {
-        for &s in slacks {
+        for &s in targets {
+            let b = packed_dense_baseline(enc, s, envelope);
+            rows.push(SizeRow {
+                input: name.clone(),
+                codec: "dense-packed".to_string(),
+                target: s,
+                bytes: b.as_ref().map(|p| p.predicted_bytes),
+                slack: b.as_ref().map(|p| p.predicted_slack),
+                plan: b.as_ref().map(ToString::to_string),
+            });
             for (codec, spec) in table_codecs() {
                 let p = plan(&spec(s), enc, envelope).ok();
                 rows.push(SizeRow {
@@ -112,7 +142,9 @@ pub struct SizeTable<'a>(pub &'a [SizeRow]);
 
 impl fmt::Display for SizeTable<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let codecs: Vec<&str> = table_codecs().iter().map(|c| c.0).collect();
+        let codecs: Vec<&str> = std::iter::once("dense-packed")
+            .chain(table_codecs().iter().map(|c| c.0))
+            .collect();
         write!(f, "| input | slack |")?;
         for c in &codecs {
             write!(f, " {c} |")?;
@@ -123,9 +155,13 @@ impl fmt::Display for SizeTable<'_> {
             write!(f, "---|")?;
         }
         writeln!(f)?;
-        let mut keys: Vec<(String, u64)> = Vec::new();
+        let key = |p: Precision| match p {
+            Precision::Absolute(v) => (0u8, v.to_bits()),
+            Precision::Relative(v) => (1u8, v.to_bits()),
+        };
+        let mut keys: Vec<(String, (u8, u64))> = Vec::new();
         for r in self.0 {
-            let k = (r.input.clone(), r.target.to_bits());
+            let k = (r.input.clone(), key(r.target));
             if !keys.contains(&k) {
                 keys.push(k);
             }
@@ -134,13 +170,18 @@ impl fmt::Display for SizeTable<'_> {
             let row: Vec<&SizeRow> = self
                 .0
                 .iter()
-                .filter(|r| r.input == input && r.target.to_bits() == t)
+                .filter(|r| r.input == input && key(r.target) == t)
                 .collect();
             let base = row
                 .iter()
                 .find(|r| r.codec == "dense-packed")
                 .and_then(|r| r.bytes);
-            write!(f, "| {input} | {} |", f64::from_bits(t))?;
+            let v = f64::from_bits(t.1);
+            if t.0 == 0 {
+                write!(f, "| {input} | {v} |")?;
+            } else {
+                write!(f, "| {input} | rel {v} |")?;
+            }
             for c in &codecs {
                 match row.iter().find(|r| r.codec == *c).and_then(|r| r.bytes) {
                     Some(b) => match base {

@@ -153,3 +153,26 @@ pub fn smooth(n: usize, seed: u64) -> Result<Enclosure<Circle>, StorageError> {
             .sum::<f64>()
     })
 }
+
+/// An R2-like upper envelope of a canopy: `R2 = √(|P| τ̄ (1 − τ̄))` for
+/// opaque leaves (DESIGN.md §2.3), `|P| = |cos θ| + |sin θ|` for the unit
+/// box. Non-negative, exactly 0 where the box is fully open or closed.
+///
+/// # Errors
+/// As [`sampled`].
+pub fn canopy_r2(
+    leaf_count: usize,
+    n: usize,
+    seed: u64,
+) -> Result<Enclosure<Circle>, StorageError> {
+    let size = (30.0 / leaf_count.max(1) as f64).sqrt().min(1.0);
+    let segs = leaves(leaf_count, size, seed);
+    let e = sampled(n, |t| {
+        let tau = canopy_tau(&segs, t);
+        ((t.cos().abs() + t.sin().abs()) * tau * (1.0 - tau))
+            .max(0.0)
+            .sqrt()
+    })?;
+    let lo = e.lo().iter().map(|v| v.max(0.0)).collect();
+    Enclosure::try_new(*e.domain(), lo, e.hi().to_vec())
+}

@@ -359,7 +359,8 @@ impl DenseFunction {
     /// Encodes a non-negative upper envelope on a log-scale grid for a
     /// relative slack `r` (`Precision::Relative(r)`, floor
     /// [`RELATIVE_FLOOR`](crate::codec::RELATIVE_FLOOR)): levels
-    /// `0, m0, m0(1+r), m0(1+r)², …` with `m0 = r · F · max hi`, so every
+    /// `0, m0, m0(1+r), m0(1+r)², …` with `m0 = max(r · F · max hi, min
+    /// positive hi)` (rounded down to f32), so every
     /// cell's slack is at most `r · max(hi, F · max hi)`. Returns `Ok(None)`
     /// if `bits` cannot reach `max hi`, the envelope is not upper-only, or
     /// some `hi` is negative.
@@ -399,7 +400,22 @@ impl DenseFunction {
             .collect();
         // 2^-22 of room absorbs the rounding of the levels up to f32.
         let ratio = f64::from(f32_down(1.0 + r - f64::from(f32::EPSILON) / 2.0));
-        let m0 = f64::from(f32_down(r * crate::codec::RELATIVE_FLOOR * vmax));
+        // The grid starts at the floor of the relative target or at the
+        // smallest positive value, whichever is larger: no level is wasted
+        // below the data.
+        let min_pos = enc
+            .hi()
+            .iter()
+            .copied()
+            .filter(|&v| v > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let m0 = f64::from(f32_down(
+            (r * crate::codec::RELATIVE_FLOOR * vmax).max(if min_pos.is_finite() {
+                min_pos
+            } else {
+                0.0
+            }),
+        ));
         if !(ratio > 1.0 && m0 > 0.0) {
             // All-zero input (or r too small for f32): nothing to gain here.
             return Ok(None);

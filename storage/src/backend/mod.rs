@@ -446,7 +446,8 @@ pub(crate) fn requirements(
 }
 
 /// The slack a target allows on each cell.
-pub(crate) fn allowed_slack(precision: crate::codec::Precision, hi: &[f64]) -> Vec<f64> {
+#[must_use]
+pub fn allowed_slack(precision: crate::codec::Precision, hi: &[f64]) -> Vec<f64> {
     use crate::codec::Precision;
     match precision {
         Precision::Absolute(s) => vec![s; hi.len()],
