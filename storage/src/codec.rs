@@ -401,12 +401,17 @@ impl fmt::Display for Plan {
                 write!(
                     f,
                     "{name} ({} cells, {env}): {} coefficients, step {:.3e}, blocks of {}, \
-                     {}-bit offsets",
+                     {}-bit offsets{}",
                     self.cells,
                     p.kept.len(),
                     p.coeff_step,
                     1usize << p.block_shift,
-                    p.offset_bits
+                    p.offset_bits,
+                    if p.rice.is_some() {
+                        " (rice-coded)"
+                    } else {
+                        ""
+                    }
                 )?;
                 let mut k = p.kept.clone();
                 k.sort_unstable();
@@ -414,12 +419,17 @@ impl fmt::Display for Plan {
             }
             PlanChoice::Harmonic(p) => write!(
                 f,
-                "harmonic ({} cells, {env}): K = {}, step {:.3e}, blocks of {}, {}-bit offsets",
+                "harmonic ({} cells, {env}): K = {}, step {:.3e}, blocks of {}, {}-bit offsets{}",
                 self.cells,
                 p.terms,
                 p.coeff_step,
                 1usize << p.block_shift,
-                p.offset_bits
+                p.offset_bits,
+                if p.rice.is_some() {
+                    " (rice-coded)"
+                } else {
+                    ""
+                }
             )?,
         }
         if !self.offsets_up.is_empty() {
@@ -882,6 +892,7 @@ struct Candidate {
     step: f64,
     shift: u8,
     bits: u8,
+    rice: Option<Precision>,
     est_bytes: usize,
     est_slack: f64,
 }
@@ -1061,7 +1072,7 @@ fn search(
     let w = d.cell_width();
     let mut cands: Vec<Candidate> = Vec::new();
     for &q in &steps {
-        for order in &orders {
+        for (oi, order) in orders.iter().enumerate() {
             let mut st = ScanState {
                 g: vec![0.0; n],
                 dev: vec![0.0; n],
@@ -1127,6 +1138,57 @@ fn search(
                     }
                 }
                 let cb = coef_bytes(model, &kept, &ks);
+                // Rice-coded per-cell offsets (prediction + entropy coding of
+                // the residual hi − g), for slack targets.
+                // (First order only, and two grid widths: it is the costly part of planning.)
+                if let (Target::Slack(p), true) =
+                    (target, fixed_shift.is_none_or(|s| s == 0) && oi == 0)
+                {
+                    let (up, down) =
+                        crate::backend::requirements(&st.g, &st.dev, enc.lo(), enc.hi(), two);
+                    let room: Vec<f64> = allowed
+                        .iter()
+                        .zip(&st.dev)
+                        .map(|(a, d)| a - 2.0 * d)
+                        .collect();
+                    let min_room = room.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+                    if min_room > 0.0 {
+                        let mut lo_v = min_max(&up).0;
+                        let mut hi_v = up
+                            .iter()
+                            .zip(&room)
+                            .fold(f64::NEG_INFINITY, |a, (u, r)| a.max(u + r));
+                        if let Some(d) = &down {
+                            lo_v = lo_v.min(min_max(d).0);
+                            hi_v = hi_v.max(
+                                d.iter()
+                                    .zip(&room)
+                                    .fold(f64::NEG_INFINITY, |a, (u, r)| a.max(u + r)),
+                            );
+                        }
+                        if let Some(b0) = offset_bits_for(hi_v - lo_v, min_room * 0.999) {
+                            for b in b0.max(1)..=(b0.max(1) + 1).min(16) {
+                                if let Some(o) = crate::backend::BlockOffsets::fit_rice(
+                                    &up,
+                                    down.as_deref(),
+                                    &room,
+                                    b,
+                                )? {
+                                    let ob = crate::wire::to_bytes(&o)?.len();
+                                    cands.push(Candidate {
+                                        units: kept.clone(),
+                                        step: q,
+                                        shift: 0,
+                                        bits: b,
+                                        rice: Some(p),
+                                        est_bytes: fixed + cb + ob,
+                                        est_slack: 0.0,
+                                    });
+                                }
+                            }
+                        }
+                    }
+                }
                 for &sh in &shifts {
                     let ev = scan_eval(&st.g, &st.dev, enc.lo(), enc.hi(), two, sh, &allowed);
                     let cand = |bits: u8, est_slack: f64| Candidate {
@@ -1134,6 +1196,7 @@ fn search(
                         step: q,
                         shift: sh,
                         bits,
+                        rice: None,
                         est_bytes: fixed + cb + offsets_bytes(ev.blocks, bits, sides),
                         est_slack,
                     };
@@ -1189,7 +1252,12 @@ fn search(
         if tried >= 8 {
             break;
         }
-        let key = (c.units.len(), c.step.to_bits(), c.shift, c.bits);
+        let key = (
+            c.units.len(),
+            c.step.to_bits(),
+            c.shift,
+            c.bits + if c.rice.is_some() { 100 } else { 0 },
+        );
         if seen.contains(&key) {
             continue;
         }
@@ -1201,6 +1269,7 @@ fn search(
                 coeff_step: c.step,
                 block_shift: c.shift,
                 offset_bits: c.bits,
+                rice: c.rice,
                 continuous,
             }),
             _ => {
@@ -1209,6 +1278,7 @@ fn search(
                     coeff_step: c.step,
                     block_shift: c.shift,
                     offset_bits: c.bits,
+                    rice: c.rice,
                 };
                 match model {
                     Model::Haar => PlanChoice::Haar(params),
@@ -1217,7 +1287,9 @@ fn search(
                 }
             }
         };
-        let f = build(&choice, enc, envelope)?;
+        let Ok(f) = build(&choice, enc, envelope) else {
+            continue;
+        };
         let (p, slack) = finish(choice, &f, enc, envelope)?;
         best_slack = best_slack.min(p.predicted_slack);
         let ok = match target {

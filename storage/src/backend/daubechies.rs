@@ -270,7 +270,15 @@ impl DaubechiesFunction {
         };
         let g = reconstruct(&wire, n)?;
         let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
-        wire.offsets = BlockOffsets::fit(p.block_shift, &up, down.as_deref(), p.offset_bits)?;
+        wire.offsets = super::fit_offsets(
+            enc,
+            &vec![0.0; n],
+            p.block_shift,
+            p.offset_bits,
+            p.rice,
+            &up,
+            down.as_deref(),
+        )?;
         let f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;
         Ok(f)

@@ -43,6 +43,10 @@ pub struct WaveletParams {
     pub block_shift: u8,
     /// Bits per stored offset.
     pub offset_bits: u8,
+    /// Rice-coded per-cell offsets inside the bands of this precision
+    /// (`None`: fixed-width per-block offsets).
+    #[serde(default)]
+    pub rice: Option<crate::codec::Precision>,
 }
 
 /// The serialised form of a [`HaarFunction`].
@@ -287,7 +291,15 @@ impl HaarFunction {
         let g: Vec<f64> = (0..n).map(|c| f.base(c)).collect();
         let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
         let mut wire = f.wire.clone();
-        wire.offsets = BlockOffsets::fit(p.block_shift, &up, down.as_deref(), p.offset_bits)?;
+        wire.offsets = super::fit_offsets(
+            enc,
+            &vec![0.0; n],
+            p.block_shift,
+            p.offset_bits,
+            p.rice,
+            &up,
+            down.as_deref(),
+        )?;
         f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;
         Ok(f)
@@ -423,6 +435,7 @@ mod tests {
             coeff_step: 1e-9,
             block_shift: 5,
             offset_bits: 0,
+            rice: None,
         };
         let f = HaarFunction::build(&e, Envelope::TwoSided, &p).unwrap();
         for c in 0..32 {

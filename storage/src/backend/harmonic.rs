@@ -67,6 +67,10 @@ pub struct HarmonicParams {
     pub block_shift: u8,
     /// Bits per stored offset.
     pub offset_bits: u8,
+    /// Rice-coded per-cell offsets inside the bands of this precision
+    /// (`None`: fixed-width per-block offsets).
+    #[serde(default)]
+    pub rice: Option<crate::codec::Precision>,
     /// Evaluate the series at the query angle itself (`true`, offsets by
     /// the Taylor/Bernstein bound of the module docs) or at the centre of
     /// the query's cell (`false`: the answer is constant per cell, the
@@ -274,7 +278,15 @@ impl HarmonicFunction {
         let f = Self::try_from(wire.clone())?;
         let (g, dev) = f.base_and_dev();
         let (up, down) = requirements(&g, &dev, enc.lo(), enc.hi(), two);
-        wire.offsets = BlockOffsets::fit(p.block_shift, &up, down.as_deref(), p.offset_bits)?;
+        wire.offsets = super::fit_offsets(
+            enc,
+            &dev,
+            p.block_shift,
+            p.offset_bits,
+            p.rice,
+            &up,
+            down.as_deref(),
+        )?;
         let f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;
         Ok(f)

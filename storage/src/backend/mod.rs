@@ -20,7 +20,7 @@ pub mod exact;
 pub mod haar;
 pub mod harmonic;
 
-use crate::quantize::{Quantized, f32_down, f32_up, min_max};
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::{CellSpan, Circle, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -196,11 +196,75 @@ impl WindowIndex {
 /// and `lower = g − down[block]`. With `up[b] ≥ max_{c∈b}(hi_c − g_c)` (taken
 /// rounded up, see [`crate::quantize::sub_up`]) the rounded sum `g_c + up[b]`
 /// is `≥ hi_c` because round-to-nearest is monotone and `hi_c` is a float.
+///
+/// With `shift = 0` the offsets may instead be stored Rice-coded
+/// ([`BlockOffsets::fit_rice`]): per-cell residuals chosen lazily inside
+/// each cell's slack band and entropy coded, decoded at load time.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "OffsetsWire", into = "OffsetsWire")]
 pub struct BlockOffsets {
     shift: u8,
     up: Quantized,
     down: Option<Quantized>,
+    rice: Option<(RiceCoded, Option<RiceCoded>)>,
+}
+
+/// The serialised form of [`BlockOffsets`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum OffsetsWire {
+    /// Fixed-width codes per block.
+    Packed {
+        /// log₂ block length.
+        shift: u8,
+        /// Upward offsets.
+        up: Quantized,
+        /// Downward offsets (two-sided).
+        down: Option<Quantized>,
+    },
+    /// Rice-coded per-cell offsets.
+    Rice {
+        /// Upward offsets.
+        up: RiceCoded,
+        /// Downward offsets (two-sided).
+        down: Option<RiceCoded>,
+    },
+}
+
+impl From<BlockOffsets> for OffsetsWire {
+    fn from(b: BlockOffsets) -> Self {
+        match b.rice {
+            Some((up, down)) => Self::Rice { up, down },
+            None => Self::Packed {
+                shift: b.shift,
+                up: b.up,
+                down: b.down,
+            },
+        }
+    }
+}
+
+impl TryFrom<OffsetsWire> for BlockOffsets {
+    type Error = StorageError;
+
+    fn try_from(w: OffsetsWire) -> Result<Self, StorageError> {
+        Ok(match w {
+            OffsetsWire::Packed { shift, up, down } => Self {
+                shift,
+                up,
+                down,
+                rice: None,
+            },
+            OffsetsWire::Rice { up, down } => Self {
+                shift: 0,
+                up: up.decode()?,
+                down: match &down {
+                    Some(d) => Some(d.decode()?),
+                    None => None,
+                },
+                rice: Some((up, down)),
+            },
+        })
+    }
 }
 
 impl BlockOffsets {
@@ -226,7 +290,54 @@ impl BlockOffsets {
             Some(r) => Some(Quantized::upper(&block_max(r, shift), bits)?),
             None => None,
         };
-        Ok(Self { shift, up, down })
+        Ok(Self {
+            shift,
+            up,
+            down,
+            rice: None,
+        })
+    }
+
+    /// Per-cell offsets, Rice-coded: offset `c` is chosen on a `bits`-wide
+    /// grid inside `[req_c, req_c + room_c]` (`room_c` = the slack the cell
+    /// may still take), as close as possible to its prediction. Returns
+    /// `Ok(None)` if some band holds no grid point or has negative room.
+    ///
+    /// # Errors
+    /// As [`Quantized::upper`].
+    pub fn fit_rice(
+        req_up: &[f64],
+        req_down: Option<&[f64]>,
+        room: &[f64],
+        bits: u8,
+    ) -> Result<Option<Self>, StorageError> {
+        if bits == 0 || room.iter().any(|r| r.is_nan() || *r < 0.0) {
+            return Ok(None);
+        }
+        let top = |r: &[f64]| -> Vec<f64> { r.iter().zip(room).map(|(a, b)| a + b).collect() };
+        let mut span = vec![min_max(req_up).0, min_max(&top(req_up)).1];
+        if let Some(d) = req_down {
+            span.push(min_max(d).0);
+            span.push(min_max(&top(d)).1);
+        }
+        let grid = Quantized::upper(&span, bits)?;
+        let Some(up) = RiceCoded::banded(&grid, req_up, &top(req_up)) else {
+            return Ok(None);
+        };
+        let down = match req_down {
+            Some(d) => match RiceCoded::banded(&grid, d, &top(d)) {
+                Some(r) => Some(r),
+                None => return Ok(None),
+            },
+            None => None,
+        };
+        Ok(Some(Self::try_from(OffsetsWire::Rice { up, down })?))
+    }
+
+    /// Whether the offsets are Rice-coded.
+    #[must_use]
+    pub fn is_rice(&self) -> bool {
+        self.rice.is_some()
     }
 
     /// The upward offset of `cell`.
@@ -279,13 +390,23 @@ impl BlockOffsets {
     /// Heap bytes held.
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
-        self.up.heap_bytes() + self.down.as_ref().map_or(0, Quantized::heap_bytes)
+        self.up.heap_bytes()
+            + self.down.as_ref().map_or(0, Quantized::heap_bytes)
+            + self.rice.as_ref().map_or(0, |(u, d)| {
+                u.heap_bytes() + d.as_ref().map_or(0, RiceCoded::heap_bytes)
+            })
     }
 
     pub(crate) fn shrink(&mut self) {
         self.up.shrink();
         if let Some(d) = &mut self.down {
             d.shrink();
+        }
+        if let Some((u, d)) = &mut self.rice {
+            u.shrink();
+            if let Some(d) = d {
+                d.shrink();
+            }
         }
     }
 
@@ -315,6 +436,37 @@ impl BlockOffsets {
             }
         }
         Ok(())
+    }
+}
+
+/// The offsets a compressed backend's parameters ask for: per-block fixed
+/// width, or (with `rice = Some(precision)`) Rice-coded per cell inside
+/// the slack bands of `precision`.
+pub(crate) fn fit_offsets(
+    enc: &crate::Enclosure<Circle>,
+    dev: &[f64],
+    shift: u8,
+    bits: u8,
+    rice: Option<crate::codec::Precision>,
+    up: &[f64],
+    down: Option<&[f64]>,
+) -> Result<BlockOffsets, StorageError> {
+    match rice {
+        None => BlockOffsets::fit(shift, up, down, bits),
+        Some(p) => {
+            // Slack of cell c is at most offset − req_c + 2 dev_c.
+            let room: Vec<f64> = allowed_slack(p, enc.hi())
+                .iter()
+                .zip(dev)
+                .map(|(a, d)| a - 2.0 * d)
+                .collect();
+            BlockOffsets::fit_rice(up, down, &room, bits)?.ok_or_else(|| {
+                StorageError::BadParameter {
+                    name: "offset_bits",
+                    reason: format!("a {bits}-bit residual grid cannot meet {p:?}"),
+                }
+            })
+        }
     }
 }
 
