@@ -15,6 +15,7 @@ pub mod container;
 pub mod domain;
 pub mod enclosure;
 pub mod error;
+pub mod ext;
 pub mod function;
 pub mod quantize;
 pub mod report;
@@ -27,4 +28,5 @@ pub use codec::{
 pub use domain::{ArcWindow, CellSpan, Circle, Domain};
 pub use enclosure::Enclosure;
 pub use error::StorageError;
+pub use ext::DirectionalFunctionExt;
 pub use function::DirectionalFunction;
