@@ -28,9 +28,12 @@
 //!
 //! *Lower bound (Fréchet, ours).* For `a, b ∈ [0, 1]`, `ab ≥ a + b − 1`, so
 //! `∫_Q (1 − τ1)(1 − τ2) ≥ max(0, ∫_Q(1 − τ1) + ∫_Q(1 − τ2) − |Q|)`, with each
-//! `∫_Q (1 − τ_i) ≥ (1 − u_i)|Q| − slice_i`. Dense siblings one behind the
-//! other (the paper's Fig. 2) thus get an interval `[ε̲12, ε̂12]` of width
-//! about `(1 − a1)(…)` instead of `[0, ε̂12]`.
+//! `∫_Q (1 − τ_i) ≥ (1 − u_i)|Q| − slice_i` for a child whose box beam lines
+//! meet only on their chords (there the chord transmittance is the full-line
+//! one the store describes). For a child straddling a supporting line the
+//! chord can block less than the full line, so its lower end is taken as 0.
+//! Dense siblings one behind the other (the paper's Fig. 2) thus get an
+//! interval `[ε̲12, ε̂12]` narrower than `[0, ε̂12]`.
 //!
 //! On a piece `π`, `∫_π min(…) ≤ min(∫_π …)` and `∫_π max(0, …) ≥ max(0, ∫_π …)`,
 //! with `1 − τ̄_i ≤ 1 − l_{i,π}` and `≥ 1 − u_{i,π}` (the safe ends of the
@@ -71,14 +74,18 @@ fn blocked_range(g: &PieceGeometry, v: &PieceValues, both: f64) -> (f64, f64) {
     (lo, hi.max(lo))
 }
 
+/// One child as seen by [`correlation_piece`]: its piece geometry, stored
+/// values, and whether beam lines meet its box only on their chords (then the
+/// chord transmittance equals the full-line one the store describes, and the
+/// lower end applies; for a child straddling a supporting line only the upper
+/// end does, since chord-restricted blocking can be smaller than full-line
+/// blocking).
+pub type Child<'a> = (&'a PieceGeometry, &'a PieceValues, bool);
+
 /// The correlation interval on one piece (module docs). `both` is
 /// `∫_π |W ∩ P1 ∩ P2|`; the two geometries must be on the same piece.
 #[must_use]
-pub fn correlation_piece(
-    both: f64,
-    c1: (&PieceGeometry, &PieceValues),
-    c2: (&PieceGeometry, &PieceValues),
-) -> CorrelationPiece {
+pub fn correlation_piece(both: f64, c1: Child<'_>, c2: Child<'_>) -> CorrelationPiece {
     let both = both.max(0.0);
     if both <= 0.0 {
         return CorrelationPiece {
@@ -88,6 +95,9 @@ pub fn correlation_piece(
     }
     let (l1, h1) = blocked_range(c1.0, c1.1, both);
     let (l2, h2) = blocked_range(c2.0, c2.1, both);
+    // Full-line lower ends are lower ends on the chord only for chord-exact children.
+    let l1 = if c1.2 { l1 } else { 0.0 };
+    let l2 = if c2.2 { l2 } else { 0.0 };
     // DESIGN.md §2.8 upper end (with Q as the window); Fréchet lower end (ours).
     let upper = both.min(h1).min(h2);
     let lower = (l1 + l2 - both).max(0.0).min(upper);
@@ -118,17 +128,21 @@ mod tests {
 
     #[test]
     fn opaque_children_are_exactly_correlated() {
-        let c = correlation_piece(0.02, (&g(), &v(0.0)), (&g(), &v(0.0)));
+        let c = correlation_piece(0.02, (&g(), &v(0.0), true), (&g(), &v(0.0), true));
         assert!((c.upper - 0.02).abs() < 1e-15 && (c.lower - 0.02).abs() < 1e-15);
-        let e = correlation_piece(0.02, (&g(), &v(0.0)), (&g(), &v(1.0)));
+        let e = correlation_piece(0.02, (&g(), &v(0.0), true), (&g(), &v(1.0), true));
         assert_eq!((e.lower, e.upper), (0.0, 0.0));
     }
 
     #[test]
     fn dense_children_get_a_positive_lower_end() {
         // Uniform slices (R2 = D = 0): ∫_Q(1 − τ_i) = 0.7|Q| exactly.
-        let c = correlation_piece(0.02, (&g(), &v(0.3)), (&g(), &v(0.3)));
+        let c = correlation_piece(0.02, (&g(), &v(0.3), true), (&g(), &v(0.3), true));
         assert!((c.lower - 0.4 * 0.02).abs() < 1e-15);
         assert!((c.upper - 0.7 * 0.02).abs() < 1e-15);
+        // A straddling child gives no lower end.
+        let s = correlation_piece(0.02, (&g(), &v(0.3), false), (&g(), &v(0.3), true));
+        assert_eq!(s.lower, 0.0);
+        assert!((s.upper - 0.7 * 0.02).abs() < 1e-15);
     }
 }

@@ -535,7 +535,11 @@ where
         let (mut lo, mut hi) = (0.0, 0.0);
         for (i, &o) in both.iter().enumerate() {
             if let (Some(va), Some(vb)) = (&a.vals[i], &b.vals[i]) {
-                let c = correlation_piece(o, (&a.geom[i], va), (&b.geom[i], vb));
+                let c = correlation_piece(
+                    o,
+                    (&a.geom[i], va, a.placement == BoxPlacement::Inside),
+                    (&b.geom[i], vb, b.placement == BoxPlacement::Inside),
+                );
                 lo += c.lower;
                 hi += c.upper;
             }
