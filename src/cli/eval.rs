@@ -115,6 +115,34 @@ pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) ->
     })
 }
 
+/// The answer for a scene without occluders: `F = F0` (crossed strings), bound 0.
+fn print_unoccluded(
+    args: &EvalArgs,
+    s1: Segment,
+    s2: Segment,
+    bound: BoundForm,
+) -> Result<(), MrvisError> {
+    let start = std::time::Instant::now();
+    let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
+    let eps = parse_eps(&args.eps, f0)?;
+    let r = EvalResult {
+        form_factor: f0,
+        bound: 0.0,
+        unoccluded: f0,
+        certified: true,
+        stats: mrvis::formfactor::recursive::EvalStats {
+            elapsed: start.elapsed(),
+            ..Default::default()
+        },
+    };
+    if args.json {
+        println!("{}", result_json(&r, eps, bound, "none"));
+    } else {
+        println!("form factor   {f0:.12}  (no occluders: F = F0 exactly, bound 0)");
+    }
+    Ok(())
+}
+
 /// Runs `mrvis eval`.
 ///
 /// # Errors
@@ -126,6 +154,10 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
     let stored: StoredHierarchy<AnyFunction> = match (&args.scene, &args.vis) {
         (Some(scene), None) => {
             let scene = mrvis::scene::load_scene(scene)?;
+            if scene.occluders.is_empty() {
+                // No hierarchy to build: the form factor is F0, exactly.
+                return print_unoccluded(args, s1, s2, bound);
+            }
             build_stored(&scene, &args.codec.store_params()?, None)?
         }
         (None, Some(vis)) => StoredHierarchy::load(vis)?,
