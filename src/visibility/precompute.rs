@@ -1,14 +1,16 @@
 //! Per-cell angular enclosures of every cluster's directional functions
 //! (DESIGN.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
 //!
-//! # One pass per cell
-//! For each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)`, widened by
-//! [`CELL_WIDENING`] on both sides (INTERFACES.md), one bottom-up pass over
-//! the hierarchy builds every cluster's ordered outer and inner *affine*
+//! # Affine passes
+//! Each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)` is cut into
+//! [`SUBRANGES`] equal sub-ranges, each widened by [`CELL_WIDENING`] on both
+//! sides (so the cell is covered with the widening INTERFACES.md asks for).
+//! For each sub-range one bottom-up pass over the hierarchy builds every cluster's ordered outer and inner *affine*
 //! lists in its centred frame ([`super::affine`]): leaves from their
 //! occluders, a parent by merging its children's lists moved into its frame
 //! by the (affine) shift of the centres. Cells are independent and run in
-//! parallel (rayon). From the lists, per cluster:
+//! parallel (rayon). From the lists, per cluster and sub-range (the cell's
+//! enclosure is the hull of its sub-ranges'):
 //!
 //! - `|B(θ_m + Δ)| ∈ [Bi(Δ), Bo(Δ)]`, both affine in Δ;
 //! - τ̄: the static box `[1 − Bo′/P_min, 1 − Bi/P_max]` (DESIGN.md §2.3,
@@ -50,8 +52,8 @@
 //! of `δ_j`.
 //!
 //! # Cost and memory
-//! One pass per cell, linear in the total list length over all levels, i.e.
-//! `O(occluders × depth)` per cell; the ladder is `O(N · r1_levels)` per
+//! [`SUBRANGES`] passes per cell, each linear in the total list length over
+//! all levels, i.e. `O(occluders × depth)` per cell; the ladder is `O(N · r1_levels)` per
 //! cluster by doubling. Memory: the result, `clusters × (4 + r1_levels) × 2
 //! × N` f64 (about 1.3 GB for 10⁵ occluders at `leaf_size` 8, N = 256),
 //! the chain data (`clusters × (P + 2) × N` f64 until the ladder is built),
@@ -139,14 +141,6 @@ impl Precomputed {
     }
 }
 
-/// The affine frame of cell `c`: mid-angle and half-width `w/2 + 1e-12`
-/// (the cell widened by [`CELL_WIDENING`] on both sides).
-#[must_use]
-pub fn cell_frame(domain: &Circle, c: usize) -> CellFrame {
-    let (a, b) = domain.cell_range(c);
-    CellFrame::new(0.5 * (a + b), 0.5 * (b - a) + CELL_WIDENING)
-}
-
 // Slots of the per-node, per-cell output row.
 const TAU_LO: usize = 0;
 const TAU_HI: usize = 1;
@@ -159,6 +153,11 @@ const BO_MAX: usize = 7;
 const BI_MIN: usize = 8;
 /// First of the `parts` chain sums `H_q` of the cell.
 const H_BASE: usize = 9;
+
+/// Affine passes per cell: each covers one of this many equal sub-ranges
+/// (each widened by 1e-12 rad on both sides), which quarters the second-order
+/// errors and halves the motion that forces merges.
+pub const SUBRANGES: usize = 2;
 
 /// The number of chain parts per cell (a power of two): the resolution of the R1 chains and of the R2 boxes.
 pub const CHAIN_PARTS: usize = 4;
@@ -280,26 +279,68 @@ fn half_width_affine(
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
+    domain: &Circle,
+    c: usize,
+    parts: usize,
+    out: &mut [f64],
+    ws: &mut Workspace,
+) {
+    let (a, b) = domain.cell_range(c);
+    let step = (b - a) / SUBRANGES as f64;
+    for sub in 0..SUBRANGES {
+        let lo = if sub == 0 { a } else { a + step * sub as f64 };
+        let hi = if sub + 1 == SUBRANGES {
+            b
+        } else {
+            a + step * (sub + 1) as f64
+        };
+        let frame = CellFrame::new(0.5 * (lo + hi), 0.5 * (hi - lo) + CELL_WIDENING);
+        let range = AngleRange::new(lo - CELL_WIDENING, hi + CELL_WIDENING);
+        let per = parts / SUBRANGES;
+        compute_subrange(
+            geom,
+            points,
+            &frame,
+            &range,
+            per,
+            sub * per,
+            parts,
+            sub == 0,
+            out,
+            ws,
+        );
+    }
+}
+
+/// One affine pass over the sub-range `frame` of a cell: writes (`first`) or
+/// combines into the cell's row, and fills chain parts `part0..part0 + per`.
+#[allow(clippy::too_many_arguments)]
+fn compute_subrange(
+    geom: &[NodeGeom],
+    points: &[(DVec2, DVec2)],
     frame: &CellFrame,
     range: &AngleRange,
+    per: usize,
+    part0: usize,
     parts: usize,
+    first: bool,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
     let row = H_BASE + parts;
     let h = frame.h;
     // Chain part boundaries; interior ones widened by 1e-12 on both sides.
-    let bounds: Vec<(f64, f64)> = (0..parts)
+    let bounds: Vec<(f64, f64)> = (0..per)
         .map(|k| {
             let a = if k == 0 {
                 -h
             } else {
-                -h + 2.0 * h * k as f64 / parts as f64 - CELL_WIDENING
+                -h + 2.0 * h * k as f64 / per as f64 - CELL_WIDENING
             };
-            let b = if k + 1 == parts {
+            let b = if k + 1 == per {
                 h
             } else {
-                -h + 2.0 * h * (k + 1) as f64 / parts as f64 + CELL_WIDENING
+                -h + 2.0 * h * (k + 1) as f64 / per as f64 + CELL_WIDENING
             };
             (a, b)
         })
@@ -443,17 +484,29 @@ fn compute_cell(
         }
         let d = up(fmin(d, r2.1 * r2.1) + slack);
         let o = &mut out[id * row..(id + 1) * row];
-        o[TAU_LO] = tau_lo;
-        o[TAU_HI] = tau_hi;
-        o[R2_LO] = r2.0;
-        o[R2_HI] = r2.1;
-        o[D_HI] = d;
-        o[P_LO] = pmin;
-        o[P_HI] = pmax;
-        o[BO_MAX] = bo_max;
-        o[BI_MIN] = bi_min;
+        if first {
+            o[TAU_LO] = tau_lo;
+            o[TAU_HI] = tau_hi;
+            o[R2_LO] = r2.0;
+            o[R2_HI] = r2.1;
+            o[D_HI] = d;
+            o[P_LO] = pmin;
+            o[P_HI] = pmax;
+            o[BO_MAX] = bo_max;
+            o[BI_MIN] = bi_min;
+        } else {
+            o[TAU_LO] = fmin(o[TAU_LO], tau_lo);
+            o[TAU_HI] = fmax(o[TAU_HI], tau_hi);
+            o[R2_LO] = fmin(o[R2_LO], r2.0);
+            o[R2_HI] = fmax(o[R2_HI], r2.1);
+            o[D_HI] = fmax(o[D_HI], d);
+            o[P_LO] = fmin(o[P_LO], pmin);
+            o[P_HI] = fmax(o[P_HI], pmax);
+            o[BO_MAX] = fmax(o[BO_MAX], bo_max);
+            o[BI_MIN] = fmin(o[BI_MIN], bi_min);
+        }
         for (k, &(a, b)) in bounds.iter().enumerate() {
-            o[H_BASE + k] = up(part_spread(outer, inner, a, b) + 2.0 * slack);
+            o[H_BASE + part0 + k] = up(part_spread(outer, inner, a, b) + 2.0 * slack);
         }
     }
 }
@@ -642,11 +695,8 @@ pub fn precompute(
         let rows: Vec<Vec<f64>> = (first..last)
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
-                let frame = cell_frame(&domain, c);
-                let (a, b) = domain.cell_range(c);
-                let range = AngleRange::new(a - CELL_WIDENING, b + CELL_WIDENING);
                 let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &frame, &range, parts, &mut out, ws);
+                compute_cell(&geom, &points, &domain, c, parts, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
