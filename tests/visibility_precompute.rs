@@ -111,14 +111,14 @@ fn enclosures_are_not_vacuous() {
         r2_ratio = r2_ratio.max(e.r2.hi()[c] / r2max);
         r1_ratio = r1_ratio.max(e.r1[0].hi()[c] / r1max);
     }
-    // Guards at about 1.3× the values measured when written (0.067, 1.58, 1.13, 2.2).
+    // Guards at about 1.3× the values measured when written (0.0079, 1.25, 1.08, 1.61).
     assert!(
         excess < 0.1,
         "τ̄ enclosure width beyond the sampled variation at the root: {excess}"
     );
-    assert!(d_ratio < 2.0, "D upper / sampled max {d_ratio}");
-    assert!(r2_ratio < 1.25, "R2 upper / sampled max {r2_ratio}");
-    assert!(r1_ratio < 3.0, "R1_0 upper / sampled sup {r1_ratio}");
+    assert!(d_ratio < 1.6, "D upper / sampled max {d_ratio}");
+    assert!(r2_ratio < 1.15, "R2 upper / sampled max {r2_ratio}");
+    assert!(r1_ratio < 2.1, "R1_0 upper / sampled sup {r1_ratio}");
     contains_all(&h, &pre, &cells, 6);
 }
 
@@ -176,9 +176,9 @@ fn dense_wall_is_opaque() {
         let tmax = (0..=50)
             .map(|k| exact_values(&h, 0, a + (b - a) * f64::from(k) / 50.0).transmittance)
             .fold(0.0f64, f64::max);
-        // Tight: within 0.03 of the sampled maximum (0.017 when written).
+        // Tight: within 0.002 of the sampled maximum (≤ 4e-4 when written).
         assert!(
-            e.transmittance.hi()[c] - tmax < 0.03,
+            e.transmittance.hi()[c] - tmax < 0.002,
             "cell {c}: hi {} vs max {tmax}",
             e.transmittance.hi()[c]
         );
