@@ -42,6 +42,10 @@ pub fn table_codecs() -> Vec<TableCodec> {
             precision: Precision::Absolute(s),
             max_downsample: 8,
         }),
+        ("dense-rice", |s| CodecSpec::DenseRice {
+            precision: Precision::Absolute(s),
+            max_downsample: 8,
+        }),
         ("haar", |s| CodecSpec::Haar {
             target: slack(s),
             block_shift: None,
@@ -61,6 +65,12 @@ pub fn table_codecs() -> Vec<TableCodec> {
         }),
         ("harmonic", |s| CodecSpec::Harmonic {
             continuous: false,
+            target: slack(s),
+            block_shift: None,
+            coeff_step: None,
+        }),
+        ("harmonic-cont", |s| CodecSpec::Harmonic {
+            continuous: true,
             target: slack(s),
             block_shift: None,
             coeff_step: None,

@@ -157,7 +157,15 @@ fn small_and_odd_cell_counts() {
 fn large_n_named_codecs() {
     for kind in [Kind::Canopy(300), Kind::Smooth] {
         let enc = enclosure(kind, 1024, 3);
-        for name in ["dense", "dense-f32", "dense-auto", "haar", "d4", "d6"] {
+        for name in [
+            "dense",
+            "dense-f32",
+            "dense-auto",
+            "dense-rice",
+            "haar",
+            "d4",
+            "d6",
+        ] {
             let spec: CodecSpec = name.parse().unwrap();
             check_spec(&spec, &enc, Envelope::TwoSided, 2).unwrap();
         }
@@ -185,7 +193,15 @@ fn exact_enclosure_is_its_own_baseline() {
 #[test]
 fn truncated_and_flipped_bytes_never_panic() {
     let mut r = support::Rng(99);
-    for name in ["dense", "dense-f32", "haar", "d4", "harmonic:0.1", "exact"] {
+    for name in [
+        "dense",
+        "dense-f32",
+        "dense-rice",
+        "haar",
+        "d4",
+        "harmonic:0.1",
+        "exact",
+    ] {
         let enc = enclosure(Kind::Canopy(60), 64, 4);
         let spec: CodecSpec = name.parse().unwrap();
         let f = mrvis_storage::encode(
@@ -222,7 +238,7 @@ fn truncated_and_flipped_bytes_never_panic() {
 fn slack_targets_give_fewest_bytes_monotonically() {
     // Looser targets never cost more bytes (the planner minimises bytes).
     let enc = enclosure(Kind::Canopy(300), 256, 11);
-    for name in ["dense-auto", "haar", "d4"] {
+    for name in ["dense-auto", "dense-rice", "haar", "d4"] {
         let mut last = usize::MAX;
         for s in [0.001, 0.004, 0.01, 0.05] {
             let spec: CodecSpec = format!("{name}:{s}").parse().unwrap();
@@ -275,6 +291,7 @@ fn codec_names_parse() {
         "dense",
         "dense-f32",
         "dense-auto",
+        "dense-rice",
         "haar",
         "daubechies",
         "d4",
@@ -300,4 +317,41 @@ fn codec_names_parse() {
     .unwrap();
     let text = p.to_string();
     assert!(text.contains("haar") && text.contains("bytes"), "{text}");
+}
+
+#[test]
+fn relative_precision_uses_a_log_grid_for_upper_envelopes() {
+    // An R2-like envelope: ≥ 0, zero on part of the circle, scale ~20.
+    for n in [64usize, 256] {
+        let enc = enclosure(Kind::Scaled, n, 21);
+        let spec = CodecSpec::DenseFor {
+            precision: Precision::Relative(0.05),
+            max_downsample: 1,
+        };
+        let f = check_spec(&spec, &enc, Envelope::UpperOnly, 5).unwrap();
+        let p = mrvis_storage::plan(&spec, &enc, Envelope::UpperOnly).unwrap();
+        assert!(
+            matches!(p.choice, mrvis_storage::codec::PlanChoice::DenseLog { .. }),
+            "{p}"
+        );
+        // The linear grid meeting the same relative target is larger.
+        let lin = mrvis_storage::plan(
+            &CodecSpec::DenseRice {
+                precision: Precision::Relative(0.05),
+                max_downsample: 1,
+            },
+            &enc,
+            Envelope::UpperOnly,
+        );
+        if let Ok(l) = lin {
+            assert!(p.predicted_bytes < l.predicted_bytes + 64, "log {p} vs {l}");
+        }
+        // Exactly-zero cells stay exactly zero.
+        let d = enc.domain();
+        for c in 0..n {
+            if enc.hi()[c] == 0.0 {
+                assert_eq!(f.upper((c as f64 + 0.5) * d.cell_width()), 0.0);
+            }
+        }
+    }
 }

@@ -27,7 +27,7 @@
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
-use crate::quantize::{QuantCoeffs, min_max};
+use crate::quantize::QuantCoeffs;
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -48,10 +48,12 @@ pub struct WaveletParams {
 /// The serialised form of a [`HaarFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HaarWire {
+    #[serde(with = "super::circle_wire")]
     domain: Circle,
     kept: Vec<u32>,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
+    #[serde(with = "crate::quantize::opt_f32_wire")]
     floor: Option<f64>,
 }
 
@@ -59,6 +61,8 @@ pub struct HaarWire {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HaarWire", into = "HaarWire")]
 pub struct HaarFunction {
+    /// Cell width (cached for the query path).
+    width: f64,
     wire: HaarWire,
     levels: u32,
     words: Vec<u64>,
@@ -227,8 +231,12 @@ impl TryFrom<HaarWire> for HaarFunction {
             rank.push(acc);
             acc += w.count_ones();
         }
-        let amps = wire.coeffs.values();
+        let mut amps = wire.coeffs.values();
+        // Sentinel 0.0 at index K: absent coefficients read it (branch-free query).
+        amps.push(0.0);
+        amps.shrink_to_fit();
         let mut f = Self {
+            width: domain.cell_width(),
             wire,
             levels,
             words,
@@ -261,7 +269,7 @@ impl HaarFunction {
         let vals: Vec<f64> = kept.iter().map(|&t| a[t as usize]).collect();
         let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| min_max(enc.lo()).0);
+        let floor = (!two).then(|| super::floor_of(enc.lo()));
         // Offsets come last: first the base g, through the query path.
         let placeholder = BlockOffsets::fit(
             p.block_shift,
@@ -288,7 +296,7 @@ impl HaarFunction {
     /// Number of kept coefficients.
     #[must_use]
     pub fn kept(&self) -> usize {
-        self.amps.len()
+        self.amps.len() - 1
     }
 
     /// The stored offsets.
@@ -297,33 +305,31 @@ impl HaarFunction {
         &self.wire.offsets
     }
 
+    /// The amplitude of coefficient `t`, 0 if it is not kept (reads the
+    /// sentinel; no data-dependent branch).
     #[inline]
-    fn coef(&self, t: usize) -> Option<f64> {
+    fn amp(&self, t: usize) -> f64 {
         let w = self.words.get(t / 64).copied().unwrap_or(0);
         let bit = t % 64;
-        if (w >> bit) & 1 == 0 {
-            return None;
-        }
+        let has = ((w >> bit) & 1) as usize;
         let r = self.rank.get(t / 64).copied().unwrap_or(0) as usize
             + (w & ((1u64 << bit) - 1)).count_ones() as usize;
-        self.amps.get(r).copied()
+        let sentinel = self.amps.len() - 1;
+        let idx = r * has + sentinel * (1 - has);
+        self.amps.get(idx).copied().unwrap_or(0.0)
     }
 
     /// The reconstruction `g` at cell `c` (fixed summation order: mean,
-    /// then levels coarse to fine).
+    /// then levels coarse to fine; the sign of a level's term is the bit
+    /// of `c` below the level, applied by flipping the sign bit).
     #[inline]
     fn base(&self, c: usize) -> f64 {
         let j_max = self.levels;
-        let mut g = self.coef(0).unwrap_or(0.0);
+        let mut g = self.amp(0);
         for j in 0..j_max {
             let t = (1usize << j) | (c >> (j_max - j));
-            if let Some(v) = self.coef(t) {
-                if (c >> (j_max - j - 1)) & 1 == 0 {
-                    g += v;
-                } else {
-                    g -= v;
-                }
-            }
+            let neg = ((c >> (j_max - j - 1)) & 1) as u64;
+            g += f64::from_bits(self.amp(t).to_bits() ^ (neg << 63));
         }
         g
     }
@@ -351,12 +357,12 @@ impl DirectionalFunction for HaarFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(self.wire.domain.cell_of_angle(theta))
+        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(self.wire.domain.cell_of_angle(theta))
+        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {
