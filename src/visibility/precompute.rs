@@ -525,6 +525,20 @@ struct ChainData<'a> {
     p_max: &'a [f64],
 }
 
+/// `i mod n` for `i < 2n`.
+#[inline(always)]
+fn wrap(i: usize, n: usize) -> usize {
+    if i >= n { i - n } else { i }
+}
+
+/// Replaces `x` by its window extremes `pick(x[c − h], x[c + h])` (periodic).
+fn window_step(x: &mut Vec<f64>, tmp: &mut Vec<f64>, h: usize, pick: fn(f64, f64) -> f64) {
+    let n = x.len();
+    tmp.clear();
+    tmp.extend((0..n).map(|c| pick(x[wrap(c + n - h, n)], x[wrap(c + h, n)])));
+    std::mem::swap(x, tmp);
+}
+
 /// The R1 ladder of one cluster (module documentation); writes upper
 /// bounds of R1(·; δ_j) into `out[j][c]`.
 fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
@@ -538,43 +552,39 @@ fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
     let mut t_next = vec![0.0; m];
     let mut p = 0usize;
     // Window extremes over cells c − 2^j..c + 2^j, by doubling from c − 1..c + 1.
+    let mut tmp = Vec::with_capacity(n);
     let window3 = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
         (0..n)
-            .map(|c| pick(pick(x[(c + n - 1) % n], x[c]), x[(c + 1) % n]))
+            .map(|c| pick(pick(x[wrap(c + n - 1, n)], x[c]), x[wrap(c + 1, n)]))
             .collect::<Vec<f64>>()
     };
-    let mut mbo = window3(d.bo_max, f64::max);
-    let mut mbi = window3(d.bi_min, f64::min);
-    let mut mp = window3(d.p_max, f64::max);
+    let mut mbo = window3(d.bo_max, fmax);
+    let mut mbi = window3(d.bi_min, fmin);
+    let mut mp = window3(d.p_max, fmax);
     for (j, dst) in out.iter_mut().enumerate() {
         if j > 0 {
             let h = (1usize << (j - 1)) % n;
-            let next = |x: &[f64], pick: fn(f64, f64) -> f64| -> Vec<f64> {
-                (0..n)
-                    .map(|c| pick(x[(c + n - h) % n], x[(c + h) % n]))
-                    .collect::<Vec<f64>>()
-            };
-            mbo = next(&mbo, f64::max);
-            mbi = next(&mbi, f64::min);
-            mp = next(&mp, f64::max);
+            window_step(&mut mbo, &mut tmp, h, fmax);
+            window_step(&mut mbi, &mut tmp, h, fmin);
+            window_step(&mut mp, &mut tmp, h, fmax);
         }
         // δ_j spans L = parts·2^j chain parts; bring t up to T_{log2 L}:
         // T_{p+1}(q) = T_p(q) + T_p(q + 2^p).
         while p < j + log_parts {
             let step = (1usize << p) % m;
             for q in 0..m {
-                t_next[q] = up(t[q] + t[(q + step) % m]);
+                t_next[q] = up(t[q] + t[wrap(q + step, m)]);
             }
             std::mem::swap(&mut t, &mut t_next);
             p += 1;
         }
         // W_j(q) = T_{log2 L}(q) + H_{q + L}: the L + 1 parts from q.
         let len = (parts << j) % m;
-        let w = |q: usize| up(t[q] + chain[(q + len) % m]);
+        let w = |q: usize| up(t[q] + chain[wrap(q + len, m)]);
         for c in 0..n {
             let mut bound = 0.0f64;
             for q in c * parts..(c + 1) * parts {
-                bound = bound.max(w(q)).max(w((q + m - len) % m));
+                bound = fmax(fmax(bound, w(q)), w(wrap(q + m - len, m)));
             }
             // Caps: with S = |B| + |B′| ∈ [s_lo, s_hi] and both sets in a
             // centred hull of width pw, |B Δ B′| ≤ min(S, 2·pw − S).
@@ -588,8 +598,8 @@ fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
             } else {
                 pw
             };
-            let r1sq = bound.min(cap);
-            dst[c] = up(up(r1sq.max(0.0)).sqrt());
+            let r1sq = fmin(bound, cap);
+            dst[c] = up(up(fmax(r1sq, 0.0)).sqrt());
         }
     }
 }
