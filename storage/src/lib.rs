@@ -1,10 +1,4 @@
-//! # mrvis-storage
-//!
-//! Conservative storage of directional functions. This crate knows nothing of
-//! geometry: its input is an [`Enclosure`], a function known only up to an
-//! interval `[lo, hi]` on each cell of an angular [`Domain`], and its output
-//! is a stored function that answers upper and lower envelopes and window
-//! extremes that are guaranteed to contain the enclosure (DESIGN.md §2.7, §4).
+#![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
