@@ -25,7 +25,7 @@ use super::haar::{WaveletParams, delta, log2_cells, sorted_kept, undelta};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
 use crate::quantize::{QuantCoeffs, f32_down, f32_up};
-use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
 const S3: f64 = 1.732_050_807_568_877_2;
@@ -339,45 +339,12 @@ pub(crate) fn scaled_coefficients(s: &[f64], taps: u8) -> Result<Vec<f64>, Stora
         .collect())
 }
 
-impl DirectionalFunction for DaubechiesFunction {
-    type Domain = Circle;
+super::cell_backend_function!(DaubechiesFunction);
 
-    fn domain(&self) -> &Circle {
-        &self.wire.domain
-    }
-
-    #[inline]
-    fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    #[inline]
-    fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    fn max_over(&self, w: ArcWindow) -> f64 {
-        let d = &self.wire.domain;
-        self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
-    }
-
-    fn min_over(&self, w: ArcWindow) -> f64 {
-        if let Some(f) = self.wire.floor {
-            return f;
-        }
-        let d = &self.wire.domain;
-        self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
-    }
-
-    fn serialized_bytes(&self) -> usize {
-        crate::wire::to_bytes(self).map_or(0, |b| b.len())
-    }
-
-    fn resident_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.wire.kept.capacity() * 4
+impl DaubechiesFunction {
+    /// Heap bytes held (the resident size less `size_of::<Self>()`).
+    fn heap_bytes(&self) -> usize {
+        self.wire.kept.capacity() * 4
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
             + (self.up.capacity() + self.lo.capacity()) * 4

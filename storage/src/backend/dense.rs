@@ -24,7 +24,7 @@
 use super::{WindowIndex, check_circle, corrupt};
 use crate::codec::Envelope;
 use crate::quantize::{PackedCodes, Quantized, RiceCoded, f32_down, f32_up, min_max};
-use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
 /// The per-cell values of a [`DenseFunction`].
@@ -534,43 +534,11 @@ fn log_level(m0: f64, ratio: f64, q: u32) -> f64 {
     m0 * acc
 }
 
-impl DirectionalFunction for DenseFunction {
-    type Domain = Circle;
+super::cell_backend_function!(DenseFunction);
 
-    fn domain(&self) -> &Circle {
-        &self.wire.domain
-    }
-
-    #[inline]
-    fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    #[inline]
-    fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    fn max_over(&self, w: ArcWindow) -> f64 {
-        let d = &self.wire.domain;
-        self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
-    }
-
-    fn min_over(&self, w: ArcWindow) -> f64 {
-        if let Some(f) = self.wire.floor {
-            return f;
-        }
-        let d = &self.wire.domain;
-        self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
-    }
-
-    fn serialized_bytes(&self) -> usize {
-        crate::wire::to_bytes(self).map_or(0, |b| b.len())
-    }
-
-    fn resident_bytes(&self) -> usize {
+impl DenseFunction {
+    /// Heap bytes held (the resident size less `size_of::<Self>()`).
+    fn heap_bytes(&self) -> usize {
         let values = match &self.wire.values {
             DenseValues::F32 { hi, lo } => (hi.capacity() + lo.capacity()) * 4,
             DenseValues::Packed { hi, lo } => {
@@ -585,13 +553,14 @@ impl DirectionalFunction for DenseFunction {
             }
             DenseValues::Log { hi, .. } => hi.heap_bytes() + self.log_table.capacity() * 4,
         };
-        std::mem::size_of::<Self>() + values + self.index.heap_bytes()
+        values + self.index.heap_bytes()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::DirectionalFunction;
 
     fn enc() -> Enclosure<Circle> {
         let d = Circle::half_turn(64).unwrap();

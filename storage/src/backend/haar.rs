@@ -28,7 +28,7 @@
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
 use crate::codec::Envelope;
 use crate::quantize::QuantCoeffs;
-use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a sparse wavelet encoding (Haar or Daubechies), as chosen
@@ -360,45 +360,12 @@ impl HaarFunction {
     }
 }
 
-impl DirectionalFunction for HaarFunction {
-    type Domain = Circle;
+super::cell_backend_function!(HaarFunction);
 
-    fn domain(&self) -> &Circle {
-        &self.wire.domain
-    }
-
-    #[inline]
-    fn upper(&self, theta: f64) -> f64 {
-        self.upper_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    #[inline]
-    fn lower(&self, theta: f64) -> f64 {
-        self.lower_cell(super::cell_index(&self.wire.domain, self.width, theta))
-    }
-
-    fn max_over(&self, w: ArcWindow) -> f64 {
-        let d = &self.wire.domain;
-        self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
-    }
-
-    fn min_over(&self, w: ArcWindow) -> f64 {
-        if let Some(f) = self.wire.floor {
-            return f;
-        }
-        let d = &self.wire.domain;
-        self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
-    }
-
-    fn serialized_bytes(&self) -> usize {
-        crate::wire::to_bytes(self).map_or(0, |b| b.len())
-    }
-
-    fn resident_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.wire.kept.capacity() * 4
+impl HaarFunction {
+    /// Heap bytes held (the resident size less `size_of::<Self>()`).
+    fn heap_bytes(&self) -> usize {
+        self.wire.kept.capacity() * 4
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
             + self.words.capacity() * 8
@@ -411,6 +378,7 @@ impl DirectionalFunction for HaarFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::DirectionalFunction;
 
     #[test]
     fn forward_then_add_basis_reconstructs() {

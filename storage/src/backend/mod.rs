@@ -14,6 +14,66 @@
 //! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
 //! planning scan used by the compressed backends.
 
+/// Implements [`DirectionalFunction`](crate::DirectionalFunction) for a
+/// backend that answers per cell (`upper_cell`, `lower_cell`), keeps a
+/// [`WindowIndex`] in `index`, an optional upper-only `wire.floor`, its
+/// domain in `wire.domain`, the cell width in `width`, and reports its heap
+/// use with an inherent `heap_bytes()`: the one query path shared by the
+/// dense, Haar and Daubechies backends (laws in `function.rs`).
+macro_rules! cell_backend_function {
+    ($t:ty) => {
+        impl $crate::DirectionalFunction for $t {
+            type Domain = $crate::Circle;
+
+            fn domain(&self) -> &$crate::Circle {
+                &self.wire.domain
+            }
+
+            #[inline]
+            fn upper(&self, theta: f64) -> f64 {
+                self.upper_cell($crate::backend::cell_index(
+                    &self.wire.domain,
+                    self.width,
+                    theta,
+                ))
+            }
+
+            #[inline]
+            fn lower(&self, theta: f64) -> f64 {
+                self.lower_cell($crate::backend::cell_index(
+                    &self.wire.domain,
+                    self.width,
+                    theta,
+                ))
+            }
+
+            fn max_over(&self, w: $crate::ArcWindow) -> f64 {
+                let d = &self.wire.domain;
+                self.index
+                    .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
+            }
+
+            fn min_over(&self, w: $crate::ArcWindow) -> f64 {
+                if let Some(f) = self.wire.floor {
+                    return f;
+                }
+                let d = &self.wire.domain;
+                self.index
+                    .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
+            }
+
+            fn serialized_bytes(&self) -> usize {
+                $crate::wire::to_bytes(self).map_or(0, |b| b.len())
+            }
+
+            fn resident_bytes(&self) -> usize {
+                std::mem::size_of::<Self>() + self.heap_bytes()
+            }
+        }
+    };
+}
+pub(crate) use cell_backend_function;
+
 pub mod daubechies;
 pub mod dense;
 pub mod exact;
