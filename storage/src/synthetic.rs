@@ -31,6 +31,11 @@ impl SplitMix {
     pub fn range(&mut self, a: f64, b: f64) -> f64 {
         a + (b - a) * self.unit()
     }
+
+    /// Uniform in `0..n` (`n > 0`; modulo bias is irrelevant for tests).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
 }
 
 fn union_len(mut iv: Vec<(f64, f64)>, a: f64, b: f64) -> f64 {

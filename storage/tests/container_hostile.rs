@@ -61,25 +61,11 @@ fn first_error(bytes: Vec<u8>) -> Option<StorageError> {
     None
 }
 
-/// splitmix64: a fixed-seed generator, so every run tries the same flips.
-struct Rng(u64);
+/// The crate's seeded splitmix64, so every run tries the same flips.
+use mrvis_storage::synthetic::SplitMix as Rng;
 
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-
-    fn nonzero_byte(&mut self) -> u8 {
-        (self.below(255) + 1) as u8
-    }
+fn nonzero_byte(rng: &mut Rng) -> u8 {
+    (rng.below(255) + 1) as u8
 }
 
 #[test]
@@ -125,7 +111,7 @@ fn every_single_byte_flip_is_an_error() {
     let mut rng = Rng(0x5EED_0001);
     for at in 0..bytes.len() {
         let mut bad = bytes.clone();
-        bad[at] ^= rng.nonzero_byte();
+        bad[at] ^= nonzero_byte(&mut rng);
         assert!(
             first_error(bad).is_some(),
             "flip at byte {at} went unnoticed"
@@ -143,14 +129,14 @@ fn thousands_of_random_multi_byte_flips_are_errors() {
             // 2 to 8 scattered bytes.
             for _ in 0..2 + rng.below(7) {
                 let at = rng.below(bad.len());
-                bad[at] ^= rng.nonzero_byte();
+                bad[at] ^= nonzero_byte(&mut rng);
             }
         } else {
             // A burst of 2 to 16 consecutive bytes.
             let len = 2 + rng.below(15);
             let start = rng.below(bad.len() - len);
             for b in &mut bad[start..start + len] {
-                *b ^= rng.nonzero_byte();
+                *b ^= nonzero_byte(&mut rng);
             }
         }
         if bad == bytes {
@@ -435,7 +421,7 @@ fn resealed_damage_to_compressed_frames_never_yields_other_records() {
         let mut bad = bytes.clone();
         for _ in 0..1 + rng.below(3) {
             let at = f.offset as usize + rng.below(f.compressed_len as usize);
-            bad[at] ^= rng.nonzero_byte();
+            bad[at] ^= nonzero_byte(&mut rng);
         }
         reseal_frame(&mut bad, i);
         let damaged = open(bad, Limits::default()).unwrap();
@@ -467,7 +453,7 @@ fn resealed_damage_to_record_bytes_is_an_error_or_other_records() {
         let mut bad = payload.clone();
         for _ in 0..1 + rng.below(3) {
             let at = rng.below(bad.len());
-            bad[at] = rng.next() as u8;
+            bad[at] = rng.next_u64() as u8;
         }
         // u8 records are raw bytes: the frame's payload is exactly `bad`.
         let mut w = ContainerWriter::new(Header::new("test.hostile", "raw"));

@@ -4,35 +4,15 @@
 #![allow(dead_code)]
 
 use mrvis_storage::codec::{Envelope, Precision, Target};
+use mrvis_storage::synthetic::canopy_tau;
 use mrvis_storage::{
     AnyFunction, ArcWindow, CodecSpec, DirectionalFunction, Enclosure, StorageError,
 };
 use mrvis_storage::{Circle, wire};
 use serde::{Serialize, de::DeserializeOwned};
 
-/// SplitMix64: a tiny seeded generator (no dependency needed).
-#[derive(Clone, Debug)]
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.f64()
-    }
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
+/// The crate's seeded generator, shared with its synthetic inputs.
+pub use mrvis_storage::synthetic::SplitMix as Rng;
 
 /// The kinds of synthetic input.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,53 +51,6 @@ pub const ALL_KINDS: [Kind; 10] = [
     Kind::RandomWidth,
     Kind::Scaled,
 ];
-
-/// Blocked length of the union of intervals, clipped to [a, b].
-fn union_len(mut iv: Vec<(f64, f64)>, a: f64, b: f64) -> f64 {
-    iv.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let mut total = 0.0;
-    let mut cur: Option<(f64, f64)> = None;
-    for (l, h) in iv {
-        let (l, h) = (l.max(a), h.min(b));
-        if h <= l {
-            continue;
-        }
-        match cur {
-            Some((cl, ch)) if l <= ch => cur = Some((cl, ch.max(h))),
-            Some((cl, ch)) => {
-                total += ch - cl;
-                cur = Some((l, h));
-            }
-            None => cur = Some((l, h)),
-        }
-    }
-    if let Some((cl, ch)) = cur {
-        total += ch - cl;
-    }
-    total
-}
-
-/// Directional transmittance of opaque segments inside the unit box.
-fn canopy_tau(segs: &[[f64; 4]], theta: f64) -> f64 {
-    let (c, s) = (theta.cos(), theta.sin());
-    let proj = |x: f64, y: f64| x * c + y * s;
-    let corners = [
-        proj(0.0, 0.0),
-        proj(1.0, 0.0),
-        proj(0.0, 1.0),
-        proj(1.0, 1.0),
-    ];
-    let a = corners.iter().cloned().fold(f64::INFINITY, f64::min);
-    let b = corners.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let iv = segs
-        .iter()
-        .map(|g| {
-            let (p, q) = (proj(g[0], g[1]), proj(g[2], g[3]));
-            (p.min(q), p.max(q))
-        })
-        .collect();
-    1.0 - union_len(iv, a, b) / (b - a)
-}
 
 /// A seeded synthetic enclosure of `kind` on `n` cells of the half turn.
 pub fn enclosure(kind: Kind, n: usize, seed: u64) -> Enclosure<Circle> {
@@ -204,11 +137,11 @@ pub fn enclosure(kind: Kind, n: usize, seed: u64) -> Enclosure<Circle> {
                 .unzip()
         }
         Kind::Steps => {
-            let mut v = r.f64();
+            let mut v = r.unit();
             (0..n)
                 .map(|_| {
-                    if r.f64() < 0.08 {
-                        v = r.f64();
+                    if r.unit() < 0.08 {
+                        v = r.unit();
                     }
                     (v, v)
                 })
@@ -410,16 +343,16 @@ pub mod strategies {
         )
             .prop_map(|(n, seed, mode, scale, shift)| {
                 let mut r = super::Rng(seed);
-                let mut v = r.f64();
+                let mut v = r.unit();
                 let (lo, hi) = (0..n)
                     .map(|_| {
                         match mode {
                             0 => v += r.range(-0.1, 0.1),
-                            1 if r.f64() < 0.1 => v = r.f64(),
-                            2 => v = r.f64(),
+                            1 if r.unit() < 0.1 => v = r.unit(),
+                            2 => v = r.unit(),
                             _ => {}
                         }
-                        let w = if r.f64() < 0.3 {
+                        let w = if r.unit() < 0.3 {
                             0.0
                         } else {
                             r.range(0.0, 0.05)
