@@ -34,8 +34,10 @@
 //!
 //! Pairs that [`Beam::new`] rejects because one segment is cut by the
 //! supporting line of the other are split exactly ([`split_pair`]); the
-//! sub-pairs are evaluated with the same ε and combined with the weights
-//! `L1'/L1` (which sum to 1, so the combined bound is still ≤ ε).
+//! sub-pairs are combined with the weights `w = L1'/L1` (`2 L1 F = Σ 2 L1' F'`),
+//! so the combined bound is `Σ w·e'`. Splitting S1 gives weights summing to
+//! 1, splitting S2 gives weight 1 to every piece: each sub-pair therefore
+//! gets the budget `ε / Σ w`, which keeps `Σ w·e' ≤ ε` in both cases.
 
 use std::time::{Duration, Instant};
 
@@ -258,7 +260,11 @@ where
         certified: true,
         stats: EvalStats::default(),
     };
-    for (p1, p2) in split_pair(s1, s2)? {
+    let pairs = split_pair(s1, s2)?;
+    // Σ w over the sub-pairs (module docs): 1 when S1 is split, k when S2 is.
+    let total_weight: f64 = pairs.iter().map(|(p1, _)| p1.length() / l1).sum();
+    let budget = params.eps / total_weight.max(1.0);
+    for (p1, p2) in pairs {
         let beam = Beam::new(p1, p2)?;
         let w = beam.length1() / l1;
         let f0 = beam.unoccluded();
@@ -279,7 +285,7 @@ where
         };
         ctx.round_unit = ctx.rounding_unit();
         // Keep 1% of ε for the rounding allowance, added after the recursion.
-        let (f, e) = ctx.rff(stored.root(), params.eps * (1.0 - BUDGET_RESERVE), None)?;
+        let (f, e) = ctx.rff(stored.root(), budget * (1.0 - BUDGET_RESERVE), None)?;
         let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
         // Sub-pair results combine with weights L1'/L1 (beam.rs split_pair).
         out.form_factor += w * f;
