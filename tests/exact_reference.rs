@@ -91,6 +91,22 @@ fn occluders_lying_on_s1_or_s2_block_nothing() {
 }
 
 #[test]
+fn an_occluder_a_picometre_inside_the_hull_still_blocks() {
+    // The "lies on the boundary" tolerance is a rounding allowance (16 ulps
+    // of the coordinates), not a modelling choice: 1e-12 inside is geometry.
+    // F is continuous in the distance, so 1e-12 and 1e-9 agree to ~1e-9.
+    let (s1, s2) = (seg(0.0, 0.0, 1.0, 0.0), seg(1.0, 1.0, 0.0, 1.0));
+    let f0 = ff(s1, s2, &[]);
+    let near = ff(s1, s2, &[seg(0.2, 1e-12, 0.8, 1e-12)]);
+    let inside = ff(s1, s2, &[seg(0.2, 1e-9, 0.8, 1e-9)]);
+    assert!(near < 0.5 * f0, "near {near}, F0 {f0}");
+    assert!(
+        (near - inside).abs() < 1e-8,
+        "near {near}, 1e-9 inside {inside}"
+    );
+}
+
+#[test]
 fn unsupported_pairs_are_errors_not_numbers() {
     let cross = exact_form_factor(seg(0.0, 0.0, 1.0, 1.0), seg(0.0, 1.0, 1.0, 0.0), &[]);
     assert!(matches!(cross, Err(MrvisError::Unsupported(_))));

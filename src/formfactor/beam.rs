@@ -39,8 +39,9 @@
 //!   meets the *open* chord, so a clipped piece that lies along the hull's
 //!   boundary (for instance an occluder lying on S1) blocks only a null set
 //!   of lines and is dropped by [`Beam::clip`]. Pieces within
-//!   [`REL_TOLERANCE`]·scale of a boundary edge's supporting line are treated
-//!   as lying on it (scale = largest side of the bounding box of S1 ∪ S2).
+//!   [`REL_TOLERANCE`]·max(scale, largest coordinate) of a boundary edge's
+//!   supporting line are treated as lying on it (scale = largest side of the
+//!   bounding box of S1 ∪ S2); that is a rounding allowance of 16 ulps.
 //!   An occluder that crosses S1 blocks, with its part inside the hull,
 //!   exactly the lines it meets there.
 //!
@@ -62,8 +63,13 @@ use crate::formfactor::integrate;
 use crate::{Aabb, DVec2, Interval, MrvisError, Segment};
 
 /// Relative tolerance of the geometric predicates (side tests, "lies on the
-/// boundary"): distances below `REL_TOLERANCE · scale` count as zero.
-pub const REL_TOLERANCE: f64 = 1e-12;
+/// boundary"): distances below `REL_TOLERANCE · max(scale, |largest
+/// coordinate|)` count as zero. It is a rounding allowance, not a modelling
+/// choice: a signed distance computed from coordinates of magnitude M carries
+/// an error of a few ulps of M (two subtractions, a cross product and a
+/// division), so 16 ulps cover it, while an occluder lying 10⁻¹² inside the
+/// hull of unit-sized segments is geometry and blocks the lines it meets.
+pub const REL_TOLERANCE: f64 = 16.0 * f64::EPSILON;
 
 /// Where an axis-aligned box lies relative to the hull conv(S1 ∪ S2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,6 +115,14 @@ fn scale_of(s1: &Segment, s2: &Segment) -> f64 {
     e.x.max(e.y)
 }
 
+/// The absolute tolerance of the predicates for a pair ([`REL_TOLERANCE`]).
+fn tolerance_of(s1: &Segment, s2: &Segment) -> f64 {
+    let magnitude = [s1.a, s1.b, s2.a, s2.b]
+        .iter()
+        .fold(0.0_f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+    REL_TOLERANCE * scale_of(s1, s2).max(magnitude)
+}
+
 /// How the supporting line of one segment meets the other.
 #[derive(Debug)]
 struct SideTests {
@@ -121,7 +135,7 @@ struct SideTests {
 
 impl SideTests {
     fn new(s1: &Segment, s2: &Segment) -> Self {
-        let tol = REL_TOLERANCE * scale_of(s1, s2);
+        let tol = tolerance_of(s1, s2);
         Self {
             d2: [side(s1.a, s1.b, s2.a), side(s1.a, s1.b, s2.b)],
             d1: [side(s2.a, s2.b, s1.a), side(s2.a, s2.b, s1.b)],
@@ -280,7 +294,8 @@ impl Beam {
             }
             (false, false) => {}
         }
-        let hull = convex_hull(&[s1.a, s1.b, s2.a, s2.b], t.tol * scale * 1e-3);
+        // Collinearity of hull vertices: an area tolerance of 10⁻¹⁵ · scale².
+        let hull = convex_hull(&[s1.a, s1.b, s2.a, s2.b], 1e-15 * scale * scale);
         let theta = Some(theta_arc(&s1, &s2));
         // Hottel's crossed strings (DESIGN.md §2.2): F0 = (crossed − uncrossed)/(2 L1);
         // in a convex quadrilateral the diagonals are the longer pair.
@@ -326,7 +341,7 @@ impl Beam {
     /// The absolute distance below which the predicates count as zero.
     #[must_use]
     pub fn tolerance(&self) -> f64 {
-        REL_TOLERANCE * self.scale
+        tolerance_of(&self.s1, &self.s2)
     }
 
     /// Θ, the arc of directions with `|W(θ)| > 0`, as `[start, end]` with
