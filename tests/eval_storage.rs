@@ -89,3 +89,21 @@ fn damaged_files_are_errors() {
         assert!(StoredHierarchy::<AnyFunction>::from_bytes(bytes[..len].to_vec()).is_err());
     }
 }
+
+#[test]
+fn a_ladder_that_is_not_two_to_the_j_cell_widths_is_refused() {
+    // The evaluator picks R1 levels by the ladder's widths: a narrower
+    // recorded width would make it use an R1 of too small a window.
+    let (scene, _, _) = case(Kind::Canopy, 3, 60);
+    let stored = build_stored(&scene, &params("dense"), None).unwrap();
+    let nodes: Vec<_> = (0..stored.len() as u32)
+        .map(|id| stored.node(id).unwrap().clone())
+        .collect();
+    let mut meta = stored.meta().clone();
+    assert!(StoredHierarchy::from_nodes(meta.clone(), nodes.clone()).is_ok());
+    meta.r1_deltas[2] *= 0.5;
+    let e = StoredHierarchy::from_nodes(meta, nodes)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("R1 width 2"), "{e}");
+}

@@ -223,6 +223,12 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             meta.frame_nodes = DEFAULT_FRAME_NODES;
         }
         let domain = Circle::half_turn(meta.cells)?;
+        if let Some(reason) = ladder_mismatch(&meta, &domain) {
+            return Err(MrvisError::BadParameter {
+                name: "meta.r1_deltas",
+                reason,
+            });
+        }
         let mut frames = Vec::new();
         let mut it = nodes.into_iter().peekable();
         let mut first = 0;
@@ -460,6 +466,9 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             )));
         }
         let domain = Circle::half_turn(meta.cells)?;
+        if let Some(reason) = ladder_mismatch(&meta, &domain) {
+            return Err(corrupt(reason));
+        }
         Ok(Self {
             meta,
             domain,
@@ -467,4 +476,21 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             reader: Some(reader),
         })
     }
+}
+
+/// Why the stored R1 ladder is not δ_j = 2^j · π/N (the widths precompute
+/// uses, INTERFACES/precompute.rs), if it is not. The evaluator picks an R1
+/// level by these widths, so a wrong ladder in a file would make it use an
+/// R1 of too small a window: refuse it instead.
+fn ladder_mismatch(meta: &StoredMeta, domain: &Circle) -> Option<String> {
+    let width = domain.cell_width();
+    meta.r1_deltas.iter().enumerate().find_map(|(j, &d)| {
+        let want = (1u64 << j.min(63)) as f64 * width;
+        (d != want).then(|| {
+            format!(
+                "R1 width {j} is {d}, expected 2^{j}·π/{} = {want}",
+                meta.cells
+            )
+        })
+    })
 }
