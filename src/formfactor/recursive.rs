@@ -70,8 +70,10 @@ pub const ROUNDING_PER_TERM: f64 = 16.0 * f64::EPSILON;
 
 /// Share of ε kept back from the recursion for the rounding allowance
 /// ([`ROUNDING_PER_TERM`]), which is only known at the end. If the allowance
-/// ever exceeds it (ε within a few hundred ulps of the form factor's scale),
-/// the reported bound is honest and exceeds ε.
+/// ever exceeds it — in practice for ε below about 10⁻¹¹ on unit-sized
+/// scenes, where the allowance (a few 10⁻¹³ to 10⁻¹¹, growing with the number
+/// of pieces and weights integrated) is more than 1 % of ε — the reported
+/// bound stays honest and exceeds ε.
 pub const BUDGET_RESERVE: f64 = 0.01;
 
 /// Which bound decides whether a cluster may be replaced by its `τ̄`.
@@ -114,7 +116,8 @@ pub struct EvalParams {
     pub eps: f64,
     /// The bound form of the BVE test.
     pub bound: BoundForm,
-    /// Recombine only when `ε̂12/2 ≤ recombine_share · ε` (in `(0, 1)`;
+    /// Recombine only when the half-width of the correlation interval,
+    /// `(ε̂12 − ε̲12)/2`, is at most `recombine_share · ε` (in `(0, 1)`;
     /// default 0.9: the alternative, HFormFactor, usually ends in an exact
     /// sweep, which recombined children can still fall back to separately,
     /// and cheaper).
