@@ -761,12 +761,13 @@ pub fn plan(
     }
 }
 
-fn plan_dense_for(
+/// The shared parameter checks of the dense planners, then the per-cell
+/// slack they may spend.
+fn dense_allowed_slack(
     enc: &Enclosure<Circle>,
-    envelope: Envelope,
     precision: Precision,
     max_downsample: u32,
-) -> Result<Plan, StorageError> {
+) -> Result<Vec<f64>, StorageError> {
     check_precision(precision)?;
     if !max_downsample.is_power_of_two() {
         return Err(StorageError::BadParameter {
@@ -774,7 +775,16 @@ fn plan_dense_for(
             reason: format!("must be a power of two, found {max_downsample}"),
         });
     }
-    let allowed = allowed_slack(precision, enc.hi());
+    Ok(allowed_slack(precision, enc.hi()))
+}
+
+fn plan_dense_for(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    precision: Precision,
+    max_downsample: u32,
+) -> Result<Plan, StorageError> {
+    let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
     let mut best: Option<Plan> = None;
     let mut ds = 1u32;
     while ds <= max_downsample && ds as usize <= enc.len().max(1) {
@@ -834,14 +844,7 @@ fn plan_dense_rice(
     precision: Precision,
     max_downsample: u32,
 ) -> Result<Plan, StorageError> {
-    check_precision(precision)?;
-    if !max_downsample.is_power_of_two() {
-        return Err(StorageError::BadParameter {
-            name: "max_downsample",
-            reason: format!("must be a power of two, found {max_downsample}"),
-        });
-    }
-    let allowed = allowed_slack(precision, enc.hi());
+    let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
     let mut best: Option<Plan> = None;
     let mut ds = 1u32;
     while ds <= max_downsample && ds as usize <= enc.len().max(1) {

@@ -203,16 +203,11 @@ pub struct Quantized {
 }
 
 impl Quantized {
-    /// The step (signed: positive for an ascending grid from `base`) of a
+    /// The (positive) step of an ascending
     /// `bits`-wide grid that reaches from `base` past the far end of the
     /// values, as an `f32`-representable number (the wire form stores
     /// `f32`). Returns `(0, 0)` for `bits = 0` or constant values.
-    fn grid(
-        values: &[f64],
-        bits: u8,
-        base: f64,
-        ascending: bool,
-    ) -> Result<(f64, u32), StorageError> {
+    fn grid(values: &[f64], bits: u8, base: f64) -> Result<(f64, u32), StorageError> {
         let (vmin, vmax) = min_max(values);
         if bits == 0 || vmax <= vmin {
             return Ok((0.0, 0));
@@ -224,8 +219,8 @@ impl Quantized {
             });
         }
         let levels = (1u32 << bits) - 1;
-        let far = if ascending { vmax } else { vmin };
-        let mut step = f64::from(f32_up((far - base).abs() / f64::from(levels)));
+        let far = vmax;
+        let mut step = f64::from(f32_up((far - base) / f64::from(levels)));
         let mut guard = 0;
         loop {
             if !step.is_finite() || guard > 64 {
@@ -233,18 +228,13 @@ impl Quantized {
                     "value range [{vmin}, {vmax}] too wide to quantise"
                 )));
             }
-            let top = if ascending {
-                base + f64::from(levels) * step
-            } else {
-                base - f64::from(levels) * step
-            };
-            if (ascending && top >= far) || (!ascending && top <= far) {
+            if base + f64::from(levels) * step >= far {
                 break;
             }
             step = f64::from(next_up_f32(step as f32));
             guard += 1;
         }
-        Ok((if ascending { step } else { -step }, levels))
+        Ok((step, levels))
     }
 
     fn wire_base(x: f64) -> Result<f64, StorageError> {
@@ -275,7 +265,7 @@ impl Quantized {
         }
         let (vmin, vmax) = min_max(values);
         let base = Self::wire_base(f64::from(f32_down(vmin)))?;
-        let (step, levels) = Self::grid(values, bits, base, true)?;
+        let (step, levels) = Self::grid(values, bits, base)?;
         if levels == 0 {
             let top = f64::from(f32_up(vmax));
             return Ok(Self {
@@ -305,38 +295,16 @@ impl Quantized {
     /// # Errors
     /// As [`Quantized::upper`].
     pub fn lower(values: &[f64], bits: u8) -> Result<Self, StorageError> {
-        check_finite(values)?;
-        if values.is_empty() {
-            return Ok(Self {
-                base: 0.0,
-                step: 0.0,
-                codes: PackedCodes::pack(0, &[])?,
-            });
-        }
-        let (vmin, vmax) = min_max(values);
-        let base = Self::wire_base(f64::from(f32_up(vmax)))?;
-        // decode = base + q·step with a negative step: the grid descends.
-        let (step, levels) = Self::grid(values, bits, base, false)?;
-        if levels == 0 {
-            let bottom = f64::from(f32_down(vmin));
-            return Ok(Self {
-                base: Self::wire_base(bottom)?,
-                step: 0.0,
-                codes: PackedCodes::pack(0, &vec![0; values.len()])?,
-            });
-        }
-        let mut codes = Vec::with_capacity(values.len());
-        for &v in values {
-            let mut q = ((v - base) / step).ceil().clamp(0.0, f64::from(levels)) as u32;
-            while q < levels && base + f64::from(q) * step > v {
-                q += 1;
-            }
-            codes.push(q);
-        }
+        // decode(i) = base + q·step ≥ −values[i] for the negated input, so the
+        // negated grid (base and step negated, the same codes) decodes to
+        // ≤ values[i]. Negation is exact in floating point, f32 rounding is
+        // symmetric, so this is the mirror grid, descending from the maximum.
+        let negated: Vec<f64> = values.iter().map(|v| -v).collect();
+        let q = Self::upper(&negated, bits)?;
         Ok(Self {
-            base,
-            step,
-            codes: PackedCodes::pack(bits, &codes)?,
+            base: -q.base,
+            step: -q.step,
+            codes: q.codes,
         })
     }
 
