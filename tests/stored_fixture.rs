@@ -1,0 +1,207 @@
+//! Committed `.mrvis` files of format version 1, one per codec
+//! (`tests/fixtures/stored_v1_<codec>.mrvis`), must keep loading and keep
+//! answering exactly as they did when they were written: this locks the
+//! serialised form of every backend's functions, of the stored nodes and of
+//! the container together (issue 3: "small committed fixture files of format
+//! version 1 that must keep decoding"). Change the readers, never the
+//! fixtures.
+//!
+//! Each fixture comes with `stored_v1_<codec>.json`: the digest of every
+//! answer of every stored function (upper and lower at every cell centre and
+//! edge, `max_over` / `min_over` of every two-cell window) plus the root's τ̄
+//! at eight angles in clear, for diagnostics. The test also re-checks the
+//! loaded functions against exact enclosures recomputed from the scene (the
+//! fixture is conservative, not merely unchanged) and the evaluator's
+//! contract on the loaded file against the exact reference.
+//!
+//! To write the fixtures again (only for a deliberate, reviewed format
+//! change, never to make a failing reader pass):
+//! `MRVIS_REGENERATE_FIXTURES=1 cargo test --release --test stored_fixture -- --test-threads 1`.
+
+#[path = "support/eval.rs"]
+mod eval_support;
+
+use std::path::PathBuf;
+
+use eval_support::{Kind, case};
+use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::report::check::check_function;
+use mrvis::stored::{StoreParams, StoredHierarchy, build_stored, exact_prepared, prepare};
+use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
+use serde::{Deserialize, Serialize};
+
+const CODECS: [&str; 7] = [
+    "dense",
+    "dense-f32",
+    "dense-rice",
+    "haar",
+    "d4",
+    "d6",
+    "harmonic",
+];
+
+/// What a fixture answered when it was written.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct Expected {
+    nodes: usize,
+    /// FNV-1a over the bit patterns of every answer, in a fixed order.
+    digest: u64,
+    /// The bit patterns of the root's `(upper, lower)` of τ̄ at `k/8 · π`,
+    /// `k = 0..8` (JSON floats do not round-trip exactly; these do).
+    root_tau_bits: Vec<(u64, u64)>,
+    /// The same values in clear, for the reader of a failure (not compared).
+    root_tau: Vec<(f64, f64)>,
+}
+
+fn fixture(codec: &str, ext: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("tests/fixtures/stored_v1_{codec}.{ext}"))
+}
+
+fn params(codec: &str) -> StoreParams {
+    let mut p = StoreParams::new(codec.parse().expect("codec name"));
+    p.cells = 32;
+    p.leaf_size = 6;
+    p.frame_nodes = 4;
+    p
+}
+
+fn scene() -> (mrvis::Scene, mrvis::Segment, mrvis::Segment) {
+    case(Kind::Canopy, 5, 40)
+}
+
+struct Fnv(u64);
+impl Fnv {
+    fn eat(&mut self, x: f64) {
+        for b in x.to_bits().to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
+fn functions<F>(stored: &StoredHierarchy<F>, id: u32) -> Vec<&F>
+where
+    F: DirectionalFunction<Domain = Circle> + serde::de::DeserializeOwned,
+{
+    let f = &stored.node(id).expect("node").functions;
+    let mut v = vec![&f.transmittance, &f.r2, &f.discrepancy];
+    v.extend(f.r1.iter());
+    v
+}
+
+fn answers(stored: &StoredHierarchy<AnyFunction>) -> Expected {
+    let d = *stored.domain();
+    let w = d.cell_width();
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    for id in 0..stored.len() as u32 {
+        for f in functions(stored, id) {
+            for c in 0..d.cells() {
+                for theta in [c as f64 * w, (c as f64 + 0.5) * w] {
+                    h.eat(f.upper(theta));
+                    h.eat(f.lower(theta));
+                }
+                let win = ArcWindow::new(c as f64 * w, (c as f64 + 2.0) * w);
+                h.eat(f.max_over(win));
+                h.eat(f.min_over(win));
+            }
+        }
+    }
+    let tau = &stored
+        .node(stored.root())
+        .expect("root")
+        .functions
+        .transmittance;
+    let root_tau: Vec<(f64, f64)> = (0..8)
+        .map(|k| {
+            let t = k as f64 / 8.0 * d.period();
+            (tau.upper(t), tau.lower(t))
+        })
+        .collect();
+    Expected {
+        nodes: stored.len(),
+        digest: h.0,
+        root_tau_bits: root_tau
+            .iter()
+            .map(|(u, l)| (u.to_bits(), l.to_bits()))
+            .collect(),
+        root_tau,
+    }
+}
+
+fn write_fixtures() {
+    let (scene, _, _) = scene();
+    for codec in CODECS {
+        let stored = build_stored(&scene, &params(codec), None).expect("build");
+        stored.save(&fixture(codec, "mrvis")).expect("save");
+        let loaded: StoredHierarchy<AnyFunction> =
+            StoredHierarchy::load(&fixture(codec, "mrvis")).expect("load");
+        let json = serde_json::to_string_pretty(&answers(&loaded)).expect("json");
+        mrvis_storage::atomic::write_atomic(&fixture(codec, "json"), json.as_bytes())
+            .expect("write");
+    }
+}
+
+#[test]
+fn version_1_fixtures_keep_decoding_and_answering_the_same() {
+    if std::env::var_os("MRVIS_REGENERATE_FIXTURES").is_some() {
+        write_fixtures();
+    }
+    let (scene, s1, s2) = scene();
+    let prepared = prepare(&scene, &params("exact"), None).expect("prepare");
+    let exact = exact_prepared(&prepared, &params("exact")).expect("exact store");
+    let reference = exact_form_factor(s1, s2, &scene.occluders).expect("reference");
+    for codec in CODECS {
+        let path = fixture(codec, "mrvis");
+        let loaded: StoredHierarchy<AnyFunction> =
+            StoredHierarchy::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let text = std::fs::read_to_string(fixture(codec, "json")).expect("expected answers");
+        let expected: Expected = serde_json::from_str(&text).expect("expected answers JSON");
+        let got = answers(&loaded);
+        assert_eq!(
+            (got.nodes, got.digest, &got.root_tau_bits),
+            (expected.nodes, expected.digest, &expected.root_tau_bits),
+            "{codec}: answers changed (root τ̄ now {:?}, written {:?})",
+            got.root_tau,
+            expected.root_tau
+        );
+        // Still conservative against enclosures recomputed from the scene.
+        assert_eq!(loaded.len(), exact.len(), "{codec}");
+        for id in 0..loaded.len() as u32 {
+            let truth = functions(&exact, id);
+            for (k, f) in functions(&loaded, id).into_iter().enumerate() {
+                let bad = check_function(f, truth[k], 16, 16, u64::from(id));
+                assert!(bad.is_empty(), "{codec} node {id} function {k}: {bad:?}");
+            }
+        }
+        // The evaluator's contract on the loaded file.
+        for pct in [0.3, 0.05, 0.005] {
+            let eps = pct * reference.unoccluded;
+            let r =
+                evaluate(&loaded, s1, s2, &EvalParams::new(eps, BoundForm::Tight)).expect("eval");
+            assert!(r.bound <= eps, "{codec} ε = {eps}: bound {}", r.bound);
+            let err = (r.form_factor - reference.form_factor).abs();
+            assert!(
+                err <= r.bound,
+                "{codec} ε = {eps}: error {err} > bound {}",
+                r.bound
+            );
+        }
+    }
+}
+
+/// The fixture's domain is what the file says (a guard against a fixture
+/// written with other parameters than [`params`]).
+#[test]
+fn fixtures_are_small_and_have_the_documented_parameters() {
+    for codec in CODECS {
+        let path = fixture(codec, "mrvis");
+        let len = std::fs::metadata(&path).expect("fixture").len();
+        assert!(len < 64 * 1024, "{}: {len} bytes", path.display());
+        let loaded: StoredHierarchy<AnyFunction> = StoredHierarchy::load(&path).expect("load");
+        assert_eq!(*loaded.domain(), Circle::half_turn(32).expect("domain"));
+        assert_eq!(loaded.meta().leaf_size, 6);
+        assert_eq!(loaded.meta().frame_nodes, 4);
+    }
+}
