@@ -1,10 +1,12 @@
 //! Queries per second of the error-bounded evaluator (RFormFactor) at
-//! ε = 10%, 1%, 0.1% of F0 on canopies of 10³ and 10⁴ occluders, a ground
+//! ε = 30%, 10%, 1%, 0.1% of F0 on canopies of 10³ and 10⁴ occluders, a ground
 //! segment under the canopy and a sky segment above it, beside the exact
 //! reference on the same queries (the baseline).
 //!
 //! `cargo bench --bench evaluator`; groups `evaluator/<size>` with ids
-//! `exact-reference` and `<backend>-<form>-eps<pct>`.
+//! `exact-reference` and `<backend>-<form>-eps<pct>`; `dense-refined` is
+//! dense with the top four levels' enclosures refined
+//! ([`mrvis::visibility::refine`]).
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -12,6 +14,7 @@ use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, encode_prepared, prepare};
+use mrvis::visibility::refine::RefineParams;
 use mrvis::{DVec2, Scene, Segment};
 use std::hint::black_box;
 use std::time::Duration;
@@ -78,12 +81,21 @@ fn bench(c: &mut Criterion) {
         } else {
             &["dense"]
         };
-        for &codec in codecs {
+        // The refined store (README "Known limits"): the top four levels'
+        // enclosures recomputed on 16 fine cells per cell.
+        let mut refined_params = params.clone();
+        refined_params.refine = Some(RefineParams::default());
+        let refined = prepare(&scene, &refined_params, None).expect("prepare refined");
+        for &codec in codecs.iter().chain(&["dense-refined"]) {
             let mut p = params.clone();
-            p.codec = codec.parse().expect("codec");
-            let stored = encode_prepared(&prepared, &p, None).expect("encode");
+            let (name, source) = match codec.strip_suffix("-refined") {
+                Some(base) => (base, &refined),
+                None => (codec, &prepared),
+            };
+            p.codec = name.parse().expect("codec");
+            let stored = encode_prepared(source, &p, None).expect("encode");
             for form in [BoundForm::Tight, BoundForm::Paper] {
-                for pct in [10.0, 1.0, 0.1] {
+                for pct in [30.0, 10.0, 1.0, 0.1] {
                     let id = format!("{codec}-{form}-eps{pct}%");
                     group.bench_function(BenchmarkId::new(id, n), |b| {
                         let mut i = 0;

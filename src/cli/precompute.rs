@@ -7,6 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mrvis::MrvisError;
 use mrvis::stored::{StoreParams, build_stored};
+use mrvis::visibility::refine::RefineParams;
 use mrvis_storage::codec::{CodecSpec, Precision, Target};
 
 /// Arguments of `mrvis precompute`.
@@ -45,6 +46,15 @@ pub struct CodecArgs {
     /// R1 ladder levels (δ_j = 2^j π/N).
     #[arg(long, default_value_t = 6)]
     pub r1_levels: usize,
+    /// Tighter angular enclosures for the clusters at depth ≤ this (the root
+    /// is depth 0), recomputed on `--refine-factor` fine cells per cell.
+    /// Large clusters of tiny leaves need it for their bounds to be useful;
+    /// costs about `refine-factor` base passes. Default: off.
+    #[arg(long)]
+    pub refine_top: Option<usize>,
+    /// Fine cells per cell for `--refine-top` (a power of two ≥ 2).
+    #[arg(long, default_value_t = 16, requires = "refine_top")]
+    pub refine_factor: usize,
 }
 
 impl CodecArgs {
@@ -68,6 +78,10 @@ impl CodecArgs {
         params.cells = self.cells;
         params.leaf_size = self.leaf_size;
         params.r1_levels = self.r1_levels;
+        params.refine = self.refine_top.map(|depth| RefineParams {
+            depth,
+            factor: self.refine_factor,
+        });
         if let Some(r) = self.upper_relative {
             if !(r.is_finite() && r > 0.0) {
                 return Err(MrvisError::BadParameter {

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredHierarchy, StoredMeta, StoredNode};
 use crate::hierarchy::{BuildParams, Hierarchy};
 use crate::visibility::precompute::{ClusterEnclosures, PrecomputeParams, Precomputed, precompute};
+use crate::visibility::refine::{RefineParams, refine_top};
 use crate::{MrvisError, Scene};
 
 /// Relative slack of the upper-only functions (R1, R2, D) for compressed
@@ -54,6 +55,10 @@ pub struct StoreParams {
     pub upper_codec: Option<CodecSpec>,
     /// Nodes per container frame (default [`DEFAULT_FRAME_NODES`]).
     pub frame_nodes: usize,
+    /// Tighter enclosures for the top of the hierarchy
+    /// ([`crate::visibility::refine`]); `None` (the default) skips it.
+    #[serde(default)]
+    pub refine: Option<RefineParams>,
 }
 
 impl StoreParams {
@@ -67,6 +72,7 @@ impl StoreParams {
             codec,
             upper_codec: None,
             frame_nodes: DEFAULT_FRAME_NODES,
+            refine: None,
         }
     }
 
@@ -261,7 +267,7 @@ pub fn prepare(
         },
     )?;
     let pre_progress = progress.map(|p| move |d: usize, t: usize| p("precompute", d, t));
-    let precomputed = precompute(
+    let mut precomputed = precompute(
         &hierarchy,
         PrecomputeParams {
             cells: params.cells,
@@ -271,6 +277,17 @@ pub fn prepare(
             .as_ref()
             .map(|f| f as &(dyn Fn(usize, usize) + Sync)),
     )?;
+    if let Some(r) = params.refine {
+        let refine_progress = progress.map(|p| move |d: usize, t: usize| p("refine", d, t));
+        refine_top(
+            &hierarchy,
+            &mut precomputed,
+            r,
+            refine_progress
+                .as_ref()
+                .map(|f| f as &(dyn Fn(usize, usize) + Sync)),
+        )?;
+    }
     Ok(Prepared {
         hierarchy,
         precomputed,

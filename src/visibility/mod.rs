@@ -26,4 +26,5 @@ pub mod affine;
 pub mod enclosure;
 pub mod functions;
 pub mod precompute;
+pub mod refine;
 pub mod slice;

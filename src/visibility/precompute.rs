@@ -604,6 +604,103 @@ fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
     }
 }
 
+/// The per-node geometry of the affine passes and the centred end points of
+/// every occluder in its leaf's frame, computed as `p − c` exactly as the
+/// exact functions do ([`super::slice::centred_projection`]).
+fn node_geometry(h: &Hierarchy) -> (Vec<NodeGeom>, Vec<(DVec2, DVec2)>) {
+    let nodes = h.nodes();
+    let geom: Vec<NodeGeom> = nodes
+        .iter()
+        .map(|nd| {
+            let c = nd.bbox.center();
+            let (to_left, to_right) = match nd.children {
+                Some([l, r]) => (
+                    nodes[l as usize].bbox.center() - c,
+                    nodes[r as usize].bbox.center() - c,
+                ),
+                None => (DVec2::ZERO, DVec2::ZERO),
+            };
+            NodeGeom {
+                extent: nd.bbox.extent(),
+                radius: 0.5 * nd.bbox.extent().length(),
+                count: nd.len() as f64,
+                children: nd.children,
+                to_left,
+                to_right,
+                start: nd.range.start as usize,
+                end: nd.range.end as usize,
+            }
+        })
+        .collect();
+    let mut points = vec![(DVec2::ZERO, DVec2::ZERO); h.occluders().len()];
+    for nd in nodes.iter().filter(|nd| nd.is_leaf()) {
+        let c = nd.bbox.center();
+        let r = nd.range.start as usize..nd.range.end as usize;
+        for (p, s) in points[r.clone()].iter_mut().zip(&h.occluders()[r]) {
+            *p = (s.a - c, s.b - c);
+        }
+    }
+    (geom, points)
+}
+
+/// The base enclosures `(τ̄, R2, D, |P|)` of the nodes `keep` over the cells
+/// of `domain`, from the same affine passes as [`precompute`] (no R1 ladder):
+/// `out[k]` holds, for `keep[k]`, the per-cell rows
+/// `[τ̄ lo, τ̄ hi, R2 lo, R2 hi, D hi, |P| lo, |P| hi]`. Every node's lists
+/// are still built (parents merge their children's), so the cost is that of
+/// a full pass per cell; only the kept rows are stored. `progress(done,
+/// total)` is called after each cell.
+pub(crate) fn base_rows(
+    h: &Hierarchy,
+    domain: &Circle,
+    keep: &[u32],
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Vec<[Vec<f64>; 7]> {
+    let n = domain.cells();
+    let (geom, points) = node_geometry(h);
+    // One chain part per sub-range: the chain sums are not used here.
+    let parts = SUBRANGES;
+    let row = H_BASE + parts;
+    let mut out: Vec<[Vec<f64>; 7]> = keep
+        .iter()
+        .map(|_| std::array::from_fn(|_| vec![0.0; n]))
+        .collect();
+    let done = AtomicUsize::new(0);
+    let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
+    let mut first = 0usize;
+    while first < n {
+        let last = (first + batch).min(n);
+        let rows: Vec<Vec<f64>> = (first..last)
+            .into_par_iter()
+            .map_init(Workspace::default, |ws, c| {
+                let mut all = vec![0.0; geom.len() * row];
+                compute_cell(&geom, &points, domain, c, parts, &mut all, ws);
+                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(p) = progress {
+                    p(k, n);
+                }
+                keep.iter()
+                    .flat_map(|&id| {
+                        let o = &all[id as usize * row..(id as usize + 1) * row];
+                        [
+                            o[TAU_LO], o[TAU_HI], o[R2_LO], o[R2_HI], o[D_HI], o[P_LO], o[P_HI],
+                        ]
+                    })
+                    .collect()
+            })
+            .collect();
+        for (ci, r) in rows.iter().enumerate() {
+            for (k, dst) in out.iter_mut().enumerate() {
+                for (slot, v) in dst.iter_mut().enumerate() {
+                    v[first + ci] = r[k * 7 + slot];
+                }
+            }
+        }
+        first = last;
+    }
+    out
+}
+
 /// Precomputes the enclosures of every cluster of `h` over the cells of
 /// `Circle::half_turn(params.cells)` (DESIGN.md §2.3), in parallel over
 /// cells. `progress`, if given, is called as `progress(done, total)` after
@@ -636,40 +733,7 @@ pub fn precompute(
     let width = domain.cell_width();
     // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
     let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
-    let nodes = h.nodes();
-    let geom: Vec<NodeGeom> = nodes
-        .iter()
-        .map(|nd| {
-            let c = nd.bbox.center();
-            let (to_left, to_right) = match nd.children {
-                Some([l, r]) => (
-                    nodes[l as usize].bbox.center() - c,
-                    nodes[r as usize].bbox.center() - c,
-                ),
-                None => (DVec2::ZERO, DVec2::ZERO),
-            };
-            NodeGeom {
-                extent: nd.bbox.extent(),
-                radius: 0.5 * nd.bbox.extent().length(),
-                count: nd.len() as f64,
-                children: nd.children,
-                to_left,
-                to_right,
-                start: nd.range.start as usize,
-                end: nd.range.end as usize,
-            }
-        })
-        .collect();
-    // Centred end points of every occluder in its leaf's frame, computed as
-    // `p − c` exactly as the exact functions do ([`super::slice::centred_projection`]).
-    let mut points = vec![(DVec2::ZERO, DVec2::ZERO); h.occluders().len()];
-    for nd in nodes.iter().filter(|nd| nd.is_leaf()) {
-        let c = nd.bbox.center();
-        let r = nd.range.start as usize..nd.range.end as usize;
-        for (p, s) in points[r.clone()].iter_mut().zip(&h.occluders()[r]) {
-            *p = (s.a - c, s.b - c);
-        }
-    }
+    let (geom, points) = node_geometry(h);
     let nn = geom.len();
     // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and hi over cells.
     let slots = 4 + levels;

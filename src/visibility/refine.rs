@@ -1,0 +1,176 @@
+//! Tighter angular enclosures for the top of the hierarchy (issue 4,
+//! README "Known limits").
+//!
+//! # Why
+//! Over one cell of `Circle::half_turn(N)` the leaf shadows of a large
+//! cluster slide past each other many times (leaves at different depths move
+//! at different speeds in the centred frame), and the affine passes of
+//! [`super::precompute`] must cover every such crossing: at N = 256 the root
+//! of a 10⁴-leaf canopy gets a `τ̄` enclosure 0.23–0.51 around a true 0.39
+//! and a `D` bound ≈ 2.0 against a true 0.06–0.16. Small clusters do not
+//! suffer (their shadows barely move relative to each other within a cell).
+//!
+//! # What
+//! [`refine_top`] recomputes the base enclosures (`τ̄`, `R2`, `D`, `|P|`) of
+//! the clusters at depth ≤ `depth` on `factor × N` fine cells, with the same
+//! rigorous affine passes, and replaces each coarse cell's enclosure by its
+//! intersection with the hull of the enclosures of the `factor` fine cells
+//! inside it. The stored domain, the R1 ladder and every other cluster are
+//! unchanged, so nothing downstream (codecs, file format, evaluator) changes.
+//!
+//! # Why it is sound
+//! Fine cell `k` is `[kπ/(fN), (k+1)π/(fN)]`, so fine cells `fc .. fc + f − 1`
+//! cover coarse cell `c` exactly, and every fine cell is widened by the same
+//! 1e-12 rad ([`super::precompute::CELL_WIDENING`]) as the coarse one: the
+//! union of the widened fine cells contains the widened coarse cell. Each
+//! fine enclosure contains the function's values on its widened fine cell
+//! (the precompute's proof), so their hull contains every value on the
+//! widened coarse cell; so does the coarse enclosure; hence so does their
+//! intersection. An empty intersection would contradict both proofs: it is
+//! reported as an error, never stored.
+//!
+//! # Cost
+//! A fine pass still builds every node's lists (parents merge children's),
+//! so the time is about `factor ×` that of the coarse base pass
+//! (R1 excluded); memory is `7 × factor × N` f64 per refined cluster plus
+//! one batch of rows.
+
+use mrvis_storage::{Circle, Enclosure};
+
+use super::precompute::{Precomputed, base_rows};
+use crate::MrvisError;
+use crate::hierarchy::Hierarchy;
+
+/// Parameters of [`refine_top`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct RefineParams {
+    /// Refine the clusters at depth ≤ `depth` (the root has depth 0).
+    pub depth: usize,
+    /// Fine cells per coarse cell (a power of two ≥ 2; `factor × N ≤ 2^20`).
+    pub factor: usize,
+}
+
+impl Default for RefineParams {
+    /// The top four levels (15 clusters) on 16 fine cells per cell.
+    fn default() -> Self {
+        Self {
+            depth: 3,
+            factor: 16,
+        }
+    }
+}
+
+/// The ids of the nodes at depth ≤ `depth`, in preorder.
+fn top_nodes(h: &Hierarchy, depth: usize) -> Vec<u32> {
+    let mut out = Vec::new();
+    let mut stack = vec![(h.root(), 0usize)];
+    while let Some((id, d)) = stack.pop() {
+        out.push(id);
+        if d < depth {
+            if let Some([a, b]) = h.node(id).children {
+                stack.push((b, d + 1));
+                stack.push((a, d + 1));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// `(min, max)` of `lo`/`hi` over each run of `factor` fine cells.
+fn hull_per_coarse(lo: &[f64], hi: &[f64], factor: usize) -> (Vec<f64>, Vec<f64>) {
+    lo.chunks(factor)
+        .zip(hi.chunks(factor))
+        .map(|(l, u)| {
+            (
+                l.iter().copied().fold(f64::INFINITY, f64::min),
+                u.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        })
+        .unzip()
+}
+
+/// `coarse ∩ [lo, hi]` per cell (module docs: both contain the truth).
+fn intersect(
+    coarse: &Enclosure<Circle>,
+    lo: &[f64],
+    hi: &[f64],
+    what: &str,
+    node: u32,
+) -> Result<Enclosure<Circle>, MrvisError> {
+    let (cl, ch) = (coarse.lo(), coarse.hi());
+    let mut nl = Vec::with_capacity(cl.len());
+    let mut nh = Vec::with_capacity(ch.len());
+    for c in 0..cl.len() {
+        let (l, u) = (cl[c].max(lo[c]), ch[c].min(hi[c]));
+        // NaN from either side also lands here.
+        if l.partial_cmp(&u).is_none_or(|o| o.is_gt()) {
+            return Err(MrvisError::BadGeometry(format!(
+                "refined {what} of node {node} is empty on cell {c} ([{}, {}] ∩ [{}, {}]): \
+                 an enclosure is wrong",
+                cl[c], ch[c], lo[c], hi[c]
+            )));
+        }
+        nl.push(l);
+        nh.push(u);
+    }
+    Ok(Enclosure::try_new(*coarse.domain(), nl, nh)?)
+}
+
+/// Tightens the base enclosures of the top clusters of `pre` (module docs).
+/// Returns the ids of the refined clusters. `progress(done, total)` counts
+/// fine cells.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] if `factor` is not a power of two ≥ 2, the
+/// fine cell count exceeds 2^20, or `pre` does not belong to `h`;
+/// [`MrvisError::BadGeometry`] if a refined enclosure came out empty (a bug).
+pub fn refine_top(
+    h: &Hierarchy,
+    pre: &mut Precomputed,
+    params: RefineParams,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Result<Vec<u32>, MrvisError> {
+    let f = params.factor;
+    if f < 2 || !f.is_power_of_two() {
+        return Err(MrvisError::BadParameter {
+            name: "refine factor",
+            reason: format!("must be a power of two ≥ 2, found {f}"),
+        });
+    }
+    let fine_cells = pre
+        .cells
+        .checked_mul(f)
+        .filter(|&n| n <= 1 << 20)
+        .ok_or_else(|| MrvisError::BadParameter {
+            name: "refine factor",
+            reason: format!("{} cells × {f} exceeds 2^20 fine cells", pre.cells),
+        })?;
+    if pre.clusters.len() != h.len() {
+        return Err(MrvisError::BadParameter {
+            name: "precomputed",
+            reason: format!(
+                "{} clusters for a hierarchy of {} nodes",
+                pre.clusters.len(),
+                h.len()
+            ),
+        });
+    }
+    let fine = Circle::half_turn(fine_cells)?;
+    let keep = top_nodes(h, params.depth);
+    let rows = base_rows(h, &fine, &keep, progress);
+    for (&id, r) in keep.iter().zip(&rows) {
+        let [tl, th, rl, rh, dh, pl, ph] = r;
+        let c = &mut pre.clusters[id as usize];
+        let (l, u) = hull_per_coarse(tl, th, f);
+        c.transmittance = intersect(&c.transmittance, &l, &u, "τ̄", id)?;
+        let (l, u) = hull_per_coarse(rl, rh, f);
+        c.r2 = intersect(&c.r2, &l, &u, "R2", id)?;
+        let zeros = vec![0.0; dh.len()];
+        let (l, u) = hull_per_coarse(&zeros, dh, f);
+        c.discrepancy = intersect(&c.discrepancy, &l, &u, "D", id)?;
+        let (l, u) = hull_per_coarse(pl, ph, f);
+        c.projection_len = intersect(&c.projection_len, &l, &u, "|P|", id)?;
+    }
+    Ok(keep)
+}
