@@ -153,6 +153,7 @@ fn validate_catches_a_file_whose_functions_are_not_conservative() {
         backend: "exact".into(),
         codec_json: "\"Exact\"".into(),
         codec_fallbacks: 0,
+        refine: None,
     };
     // Every stored upper envelope lowered by 1e-3 below the true enclosure.
     let stored: StoredHierarchy<AnyFunction> = encode_enclosures(

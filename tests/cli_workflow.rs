@@ -207,3 +207,54 @@ fn inspect_shows_any_container_even_of_another_kind() {
         "no hierarchy section for another kind"
     );
 }
+
+#[test]
+fn a_refined_file_says_so_and_validates_against_the_same_refinement() {
+    let d = scratch("refine");
+    let scene = tiny_scene(&d);
+    let vis = d.join("r.mrvis");
+    let o = mrvis(&[
+        "precompute",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--cells",
+        "32",
+        "--leaf-size",
+        "2",
+        "--refine-top",
+        "2",
+        "--refine-factor",
+        "4",
+        "--out",
+        vis.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = mrvis(&["inspect", vis.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    assert_eq!(v["hierarchy"]["refine"]["depth"], 2);
+    assert_eq!(v["hierarchy"]["refine"]["factor"], 4);
+    let o = mrvis(&[
+        "validate",
+        "--vis",
+        vis.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+        "--queries",
+        "4",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    // The factor alone is a usage error (it needs --refine-top).
+    let o = mrvis(&[
+        "precompute",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--refine-factor",
+        "4",
+        "--out",
+        d.join("x.mrvis").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--refine-top"), "{}", stderr(&o));
+    assert!(!d.join("x.mrvis").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}

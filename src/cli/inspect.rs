@@ -189,6 +189,16 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             "codec fallbacks {} functions stored with a looser target or densely (the codec could not meet its target)",
             meta.codec_fallbacks
         ));
+        lines.push(format!(
+            "refined top     {}",
+            match meta.refine {
+                Some(r) => format!(
+                    "depth ≤ {}: enclosures recomputed on {} fine cells per cell",
+                    r.depth, r.factor
+                ),
+                None => "no".into(),
+            }
+        ));
         lines.push(String::new());
         lines.push(t.render());
         out["hierarchy"] = json!({
@@ -201,6 +211,7 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             "cells": meta.cells,
             "r1_levels": meta.r1_deltas.len(),
             "codec_fallbacks": meta.codec_fallbacks,
+            "refine": meta.refine,
         });
         out["function_bytes"] = json!({
             "transmittance": kb.transmittance,

@@ -122,6 +122,8 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     params.cells = meta.cells;
     params.leaf_size = meta.leaf_size;
     params.r1_levels = meta.r1_deltas.len();
+    // A refined file is checked against the same (rigorous) refinement.
+    params.refine = meta.refine;
     let prepared = prepare(&scene, &params, None)?;
     if prepared.hierarchy.len() != stored.len() {
         return Err(mismatch(format!(

@@ -305,6 +305,7 @@ fn meta_for(p: &Prepared, params: &StoreParams, backend: &str, codec_json: Strin
         backend: backend.to_string(),
         codec_json,
         codec_fallbacks: 0,
+        refine: params.refine,
     }
 }
 

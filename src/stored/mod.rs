@@ -114,6 +114,10 @@ pub struct StoredMeta {
     /// loosened target or densely instead ([`encode_robust`]).
     #[serde(default)]
     pub codec_fallbacks: usize,
+    /// The refinement of the top clusters' enclosures the functions were
+    /// encoded from ([`crate::visibility::refine`]), `None` if none.
+    #[serde(default)]
+    pub refine: Option<crate::visibility::refine::RefineParams>,
 }
 
 /// A cluster hierarchy with stored directional functions (module docs).
