@@ -9,8 +9,9 @@
 //!
 //! It prints, for the root cluster:
 //! 1. the tight bound (DESIGN.md §2.6) from the stored dense functions at
-//!    each cell count N, and the evaluator's time and bound at ε = 10 % and
-//!    1 % of F0 beside the exact reference;
+//!    each cell count N, without and with the refined top
+//!    ([`mrvis::visibility::refine`]), and the evaluator's time and bound at
+//!    ε = 30, 15, 10 and 1 % of F0 beside the exact reference;
 //! 2. *not a proof, a measurement*: the same bound with the exact per-angle
 //!    discrepancy `D(θ)` (θ sampled at 2000 points), i.e. what perfectly
 //!    tight angular enclosures would give, and the actual error of the
@@ -30,6 +31,7 @@ use mrvis::hierarchy::{BuildParams, Hierarchy};
 use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::functions::projection_half_width;
+use mrvis::visibility::refine::RefineParams;
 use mrvis::visibility::slice::{intersection_measure, node_blocked_set};
 use mrvis::{Aabb, DVec2, Segment};
 
@@ -84,20 +86,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let pct = |x: f64| 100.0 * x / f0;
 
-    // 1. Stored bounds and the evaluator at each N.
-    for &n in &cells {
+    // 1. Stored bounds and the evaluator at each N, without and with the
+    //    refined top (visibility::refine, default parameters).
+    for (n, refine) in cells
+        .iter()
+        .flat_map(|&n| [(n, None), (n, Some(RefineParams::default()))])
+    {
         let mut params = StoreParams::new("dense".parse()?);
         params.cells = n;
+        params.refine = refine;
+        let t = Instant::now();
         let stored = build_stored(&scene, &params, None)?;
+        let built = t.elapsed();
         let root = cluster_bound(&stored, s1, s2, stored.root(), BoundForm::Tight)?
             .ok_or("the root is not between the supporting lines")?;
         println!(
-            "N = {n}: root estimate {:.6}, stored tight bound {:.4} ({:.1} % F0)",
+            "N = {n}{}: built in {built:.1?}; root estimate {:.6}, stored tight bound {:.4} ({:.1} % F0)",
+            if refine.is_some() {
+                ", refined top"
+            } else {
+                ""
+            },
             root.estimate,
             root.error,
             pct(root.error)
         );
-        for eps in [0.1, 0.01] {
+        for eps in [0.3, 0.15, 0.1, 0.01] {
             let r = evaluate(
                 &stored,
                 s1,
