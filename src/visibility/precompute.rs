@@ -275,13 +275,17 @@ fn half_width_affine(
     Some((x - elo - allowance, t, x + ehi + allowance, t))
 }
 
-/// Computes one cell: `out` has `nodes × (H_BASE + parts)` entries.
+/// Computes one cell: `out` has `nodes × (H_BASE + parts)` entries. With
+/// `keep`, only the rows of nodes `keep[id]` are computed (every node's lists
+/// are still built: parents need them).
+#[allow(clippy::too_many_arguments)]
 fn compute_cell(
     geom: &[NodeGeom],
     points: &[(DVec2, DVec2)],
     domain: &Circle,
     c: usize,
     parts: usize,
+    keep: Option<&[bool]>,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
@@ -306,6 +310,7 @@ fn compute_cell(
             sub * per,
             parts,
             sub == 0,
+            keep,
             out,
             ws,
         );
@@ -324,6 +329,7 @@ fn compute_subrange(
     part0: usize,
     parts: usize,
     first: bool,
+    keep: Option<&[bool]>,
     out: &mut [f64],
     ws: &mut Workspace,
 ) {
@@ -410,6 +416,9 @@ fn compute_subrange(
                     &mut ws.scratch,
                 );
             }
+        }
+        if keep.is_some_and(|k| !k[id]) {
+            continue;
         }
         let outer = ws.outer.top();
         let inner = ws.inner.top();
@@ -661,6 +670,10 @@ pub(crate) fn base_rows(
     // One chain part per sub-range: the chain sums are not used here.
     let parts = SUBRANGES;
     let row = H_BASE + parts;
+    let mut mask = vec![false; geom.len()];
+    for &id in keep {
+        mask[id as usize] = true;
+    }
     let mut out: Vec<[Vec<f64>; 7]> = keep
         .iter()
         .map(|_| std::array::from_fn(|_| vec![0.0; n]))
@@ -674,7 +687,7 @@ pub(crate) fn base_rows(
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
                 let mut all = vec![0.0; geom.len() * row];
-                compute_cell(&geom, &points, domain, c, parts, &mut all, ws);
+                compute_cell(&geom, &points, domain, c, parts, Some(&mask), &mut all, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);
@@ -770,7 +783,7 @@ pub fn precompute(
             .into_par_iter()
             .map_init(Workspace::default, |ws, c| {
                 let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &domain, c, parts, &mut out, ws);
+                compute_cell(&geom, &points, &domain, c, parts, None, &mut out, ws);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
                     p(k, n);

@@ -31,9 +31,10 @@
 //!
 //! # Cost
 //! A fine pass still builds every node's lists (parents merge children's),
-//! so the time is about `factor ×` that of the coarse base pass
-//! (R1 excluded); memory is `7 × factor × N` f64 per refined cluster plus
-//! one batch of rows.
+//! but computes enclosures only for the refined clusters: on the 10⁴-leaf
+//! canopy of README's known limits, depth 3 and factor 16 took 22 s of CPU
+//! against 4 s for the whole unrefined precompute. Memory is
+//! `7 × factor × N` f64 per refined cluster plus one batch of rows.
 
 use mrvis_storage::{Circle, Enclosure};
 
