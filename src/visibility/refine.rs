@@ -20,7 +20,9 @@
 //!
 //! # Why it is sound
 //! Fine cell `k` is `[kπ/(fN), (k+1)π/(fN)]`, so fine cells `fc .. fc + f − 1`
-//! cover coarse cell `c` exactly, and every fine cell is widened by the same
+//! cover coarse cell `c` exactly — also in floating point: the widths `π/N`
+//! and `π/(fN)` differ by a power of two, so the edges `c·(π/N)` and
+//! `fc·(π/(fN))` round to the same number — and every fine cell is widened by the same
 //! 1e-12 rad ([`super::precompute::CELL_WIDENING`]) as the coarse one: the
 //! union of the widened fine cells contains the widened coarse cell. Each
 //! fine enclosure contains the function's values on its widened fine cell
