@@ -191,3 +191,84 @@ fn the_evaluator_contract_holds_on_a_refined_store() {
         }
     }
 }
+
+/// Regression (review of the refinement): two leaves at coordinates ≈ 10⁷,
+/// where an ulp (≈ 2e-9) exceeds the old size-relative allowance: the box
+/// centre sits an ulp off the true midpoint and the enclosures (plain at
+/// N = 256, refined at N = 8 × 32) missed the exact values by ≈ 1e-9.
+#[test]
+fn enclosures_hold_at_coordinates_of_ten_million() {
+    let scene = Scene {
+        occluders: vec![
+            Segment::new(
+                DVec2::new(10000000.308505196, 9999999.823546132),
+                DVec2::new(10000000.247066472, 10000000.010212777),
+            ),
+            Segment::new(
+                DVec2::new(10000000.261452418, 9999999.960500043),
+                DVec2::new(10000000.345707145, 10000000.048805173),
+            ),
+        ],
+    };
+    let h = Hierarchy::build(&scene, BuildParams { leaf_size: 1 }).unwrap();
+    let check = |pre: &mrvis::visibility::precompute::Precomputed| {
+        let d = pre.domain;
+        for c in 0..d.cells() {
+            let (a, b) = d.cell_range(c);
+            for theta in [a, a.next_up(), 0.5 * (a + b), b.next_down(), b] {
+                for id in 0..h.len() as u32 {
+                    let v = exact_values(&h, id, theta);
+                    let e = &pre.clusters[id as usize];
+                    assert!(
+                        e.transmittance.lo()[c] <= v.transmittance
+                            && v.transmittance <= e.transmittance.hi()[c],
+                        "N {} node {id} cell {c} θ {theta}: τ̄ {} ∉ [{}, {}]",
+                        d.cells(),
+                        v.transmittance,
+                        e.transmittance.lo()[c],
+                        e.transmittance.hi()[c]
+                    );
+                    assert!(
+                        e.r2.lo()[c] <= v.r2 && v.r2 <= e.r2.hi()[c],
+                        "R2 node {id} cell {c}"
+                    );
+                    assert!(
+                        v.discrepancy <= e.discrepancy.hi()[c],
+                        "D node {id} cell {c}"
+                    );
+                }
+            }
+        }
+    };
+    check(
+        &precompute(
+            &h,
+            PrecomputeParams {
+                cells: 256,
+                r1_levels: 0,
+            },
+            None,
+        )
+        .unwrap(),
+    );
+    let mut pre = precompute(
+        &h,
+        PrecomputeParams {
+            cells: 8,
+            r1_levels: 0,
+        },
+        None,
+    )
+    .unwrap();
+    refine_top(
+        &h,
+        &mut pre,
+        RefineParams {
+            depth: 0,
+            factor: 32,
+        },
+        None,
+    )
+    .unwrap();
+    check(&pre);
+}

@@ -173,6 +173,22 @@ struct NodeGeom {
     to_right: DVec2,
     start: usize,
     end: usize,
+    /// The absolute position allowance of the node's lists ([`position_margin`]).
+    margin: f64,
+}
+
+/// The absolute allowance on the positions of a node's lists: the relative
+/// [`ROUNDING`] of its size, plus the rounding of coordinates: every centred
+/// point `p − c` and every frame shift `c_child − c` is rounded to within an
+/// ulp of the coordinates, the box centre itself may sit an ulp off the true
+/// midpoint (so the exact functions' `[−r, r]` can miss an occluder by that
+/// much), and a node's lists carry one shift per level below it. With
+/// `a = |c.x| + |c.y| + radius` bounding the coordinates involved, this is
+/// `2 (height + 2) ε a` — negligible for coordinates of order the scene size,
+/// decisive at offsets ~10⁷ where an ulp (≈ 2e-9) exceeds `ROUNDING · radius`.
+fn position_margin(centre: DVec2, radius: f64, height: usize) -> f64 {
+    let a = centre.x.abs() + centre.y.abs() + radius;
+    ROUNDING * radius + 2.0 * (height as f64 + 2.0) * f64::EPSILON * a
 }
 
 /// A stack of ordered affine lists in one buffer (children before parents).
@@ -355,7 +371,7 @@ fn compute_subrange(
     ws.inner.clear();
     for id in (0..geom.len()).rev() {
         let g = &geom[id];
-        let m = ROUNDING * g.radius;
+        let m = g.margin;
         match g.children {
             None => {
                 ws.leaf.clear();
@@ -618,9 +634,17 @@ fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
 /// exact functions do ([`super::slice::centred_projection`]).
 fn node_geometry(h: &Hierarchy) -> (Vec<NodeGeom>, Vec<(DVec2, DVec2)>) {
     let nodes = h.nodes();
+    // Subtree heights (preorder: children have larger ids than their parent).
+    let mut height = vec![0usize; nodes.len()];
+    for id in (0..nodes.len()).rev() {
+        if let Some([l, r]) = nodes[id].children {
+            height[id] = 1 + height[l as usize].max(height[r as usize]);
+        }
+    }
     let geom: Vec<NodeGeom> = nodes
         .iter()
-        .map(|nd| {
+        .zip(&height)
+        .map(|(nd, &ht)| {
             let c = nd.bbox.center();
             let (to_left, to_right) = match nd.children {
                 Some([l, r]) => (
@@ -638,6 +662,7 @@ fn node_geometry(h: &Hierarchy) -> (Vec<NodeGeom>, Vec<(DVec2, DVec2)>) {
                 to_right,
                 start: nd.range.start as usize,
                 end: nd.range.end as usize,
+                margin: position_margin(c, 0.5 * nd.bbox.extent().length(), ht),
             }
         })
         .collect();
