@@ -80,7 +80,21 @@ proptest! {
                 prop_assert!(f0.transmittance.hi()[c] <= c0.transmittance.hi()[c]);
                 prop_assert!(f0.discrepancy.hi()[c] <= c0.discrepancy.hi()[c]);
                 let (a, b) = d.cell_range(c);
-                let mut angles = vec![a, b, a + 1e-13, b - 1e-13, 0.5 * (a + b)];
+                // The cell's edges, their float neighbours on both sides and
+                // points inside the 1e-12 widening (INTERFACES.md) belong to it.
+                let mut angles = vec![
+                    a,
+                    b,
+                    a.next_up(),
+                    a.next_down(),
+                    b.next_up(),
+                    b.next_down(),
+                    a + 1e-13,
+                    a - 1e-13,
+                    b - 1e-13,
+                    b + 1e-13,
+                    0.5 * (a + b),
+                ];
                 angles.extend((0..3).map(|_| rng.uniform(a, b)));
                 for theta in angles {
                     let v = exact_values(&h, id, theta);
@@ -113,7 +127,7 @@ fn refinement_tightens_a_large_cluster_of_small_leaves() {
     // slide past each other many times per cell. Measured when written:
     // mean τ̄ width 0.467 → 0.029, mean D bound 0.746 → 0.185.
     let scene = canopy(3000, 4.0, 0.6, 0.004, 5);
-    let (_, coarse, fine, ids) = refined(
+    let (h, coarse, fine, ids) = refined(
         &scene,
         64,
         RefineParams {
@@ -121,7 +135,8 @@ fn refinement_tightens_a_large_cluster_of_small_leaves() {
             factor: 16,
         },
     );
-    assert_eq!(ids, vec![0, 1, ids[2]], "the root and its two children");
+    let [a, b] = h.node(h.root()).children.expect("an internal root");
+    assert_eq!(ids, vec![h.root(), a, b], "the root and its two children");
     let width = |e: &mrvis_storage::Enclosure<mrvis_storage::Circle>| -> f64 {
         e.lo().iter().zip(e.hi()).map(|(l, u)| u - l).sum::<f64>() / e.lo().len() as f64
     };
@@ -158,6 +173,24 @@ fn bad_refine_parameters_are_errors() {
     let other = Hierarchy::build(&canopy(200, 2.0, 0.5, 0.05, 2), BuildParams::default()).unwrap();
     let r = refine_top(&other, &mut pre, RefineParams::default(), None);
     assert!(matches!(r, Err(MrvisError::BadParameter { .. })), "{r:?}");
+    // Checked before any precompute work in `prepare`.
+    let mut p = StoreParams::new("dense".parse().unwrap());
+    p.refine = Some(RefineParams {
+        depth: 1,
+        factor: 3,
+    });
+    let r = mrvis::stored::prepare(&scene, &p, None);
+    assert!(
+        matches!(
+            r,
+            Err(MrvisError::BadParameter {
+                name: "refine factor",
+                ..
+            })
+        ),
+        "{:?}",
+        r.err()
+    );
 }
 
 #[test]
@@ -271,4 +304,26 @@ fn enclosures_hold_at_coordinates_of_ten_million() {
     )
     .unwrap();
     check(&pre);
+}
+
+/// The file's meta says what its enclosures were built with, whatever the
+/// parameters given to the encoder (review: a refined `Prepared` encoded
+/// with unrefined parameters must not claim `refine: None`).
+#[test]
+fn the_meta_records_the_refinement_of_the_prepared_enclosures() {
+    let scene = canopy(100, 2.0, 0.5, 0.02, 3);
+    let mut p = StoreParams::new("dense".parse().unwrap());
+    p.cells = 16;
+    let r = RefineParams {
+        depth: 1,
+        factor: 4,
+    };
+    let mut refined_params = p.clone();
+    refined_params.refine = Some(r);
+    let prepared = mrvis::stored::prepare(&scene, &refined_params, None).unwrap();
+    let stored = mrvis::stored::encode_prepared(&prepared, &p, None).unwrap();
+    assert_eq!(stored.meta().refine, Some(r));
+    let plain = mrvis::stored::prepare(&scene, &p, None).unwrap();
+    let stored = mrvis::stored::encode_prepared(&plain, &refined_params, None).unwrap();
+    assert_eq!(stored.meta().refine, None);
 }

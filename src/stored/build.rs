@@ -247,6 +247,8 @@ pub struct Prepared {
     pub hierarchy: Hierarchy,
     /// The exact per-cell enclosures of every cluster.
     pub precomputed: Precomputed,
+    /// The refinement applied to `precomputed` (recorded in the file's meta).
+    pub refine: Option<RefineParams>,
 }
 
 /// Builds the hierarchy of `scene` and precomputes its exact enclosures
@@ -260,6 +262,9 @@ pub fn prepare(
     params: &StoreParams,
     progress: Option<Progress<'_>>,
 ) -> Result<Prepared, MrvisError> {
+    if let Some(r) = params.refine {
+        r.validate(params.cells)?;
+    }
     let hierarchy = Hierarchy::build(
         scene,
         BuildParams {
@@ -291,6 +296,7 @@ pub fn prepare(
     Ok(Prepared {
         hierarchy,
         precomputed,
+        refine: params.refine,
     })
 }
 
@@ -305,7 +311,8 @@ fn meta_for(p: &Prepared, params: &StoreParams, backend: &str, codec_json: Strin
         backend: backend.to_string(),
         codec_json,
         codec_fallbacks: 0,
-        refine: params.refine,
+        // What the enclosures were built with, not what `params` asks now.
+        refine: p.refine,
     }
 }
 

@@ -692,7 +692,9 @@ pub(crate) fn base_rows(
 ) -> Vec<[Vec<f64>; 7]> {
     let n = domain.cells();
     let (geom, points) = node_geometry(h);
-    // One chain part per sub-range: the chain sums are not used here.
+    // One chain part per sub-range: the chain sums are not used here, and R2
+    // (hence D's cap) is boxed over 2 parts per cell instead of
+    // CHAIN_PARTS — valid, marginally looser (0.03 % on R2 in review).
     let parts = SUBRANGES;
     let row = H_BASE + parts;
     let mut mask = vec![false; geom.len()];

@@ -53,6 +53,33 @@ pub struct RefineParams {
     pub factor: usize,
 }
 
+/// The most f64 values the fine rows of one refinement may hold (4 GiB).
+pub const MAX_FINE_VALUES: usize = 1 << 29;
+
+impl RefineParams {
+    /// Checks the parameters against a coarse cell count `cells`: `factor`
+    /// a power of two ≥ 2 and `factor × cells ≤ 2^20`.
+    ///
+    /// # Errors
+    /// [`MrvisError::BadParameter`] naming the parameter.
+    pub fn validate(&self, cells: usize) -> Result<usize, MrvisError> {
+        let f = self.factor;
+        if f < 2 || !f.is_power_of_two() {
+            return Err(MrvisError::BadParameter {
+                name: "refine factor",
+                reason: format!("must be a power of two ≥ 2, found {f}"),
+            });
+        }
+        cells
+            .checked_mul(f)
+            .filter(|&n| n <= 1 << 20)
+            .ok_or_else(|| MrvisError::BadParameter {
+                name: "refine factor",
+                reason: format!("{cells} cells × {f} exceeds 2^20 fine cells"),
+            })
+    }
+}
+
 impl Default for RefineParams {
     /// The top four levels (15 clusters) on 16 fine cells per cell.
     fn default() -> Self {
@@ -80,34 +107,48 @@ fn top_nodes(h: &Hierarchy, depth: usize) -> Vec<u32> {
     out
 }
 
-/// `(min, max)` of `lo`/`hi` over each run of `factor` fine cells.
-fn hull_per_coarse(lo: &[f64], hi: &[f64], factor: usize) -> (Vec<f64>, Vec<f64>) {
-    lo.chunks(factor)
-        .zip(hi.chunks(factor))
-        .map(|(l, u)| {
-            (
-                l.iter().copied().fold(f64::INFINITY, f64::min),
-                u.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            )
-        })
-        .unzip()
+/// `(min, max)` of `lo`/`hi` over each run of `factor` fine cells, or
+/// `None` if a value is not finite (`f64::min` would skip a NaN and leave a
+/// hull that is too tight).
+fn hull_per_coarse(lo: &[f64], hi: &[f64], factor: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    if !lo.iter().chain(hi).all(|v| v.is_finite()) {
+        return None;
+    }
+    Some(
+        lo.chunks(factor)
+            .zip(hi.chunks(factor))
+            .map(|(l, u)| {
+                (
+                    l.iter().copied().fold(f64::INFINITY, f64::min),
+                    u.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                )
+            })
+            .unzip(),
+    )
 }
 
-/// `coarse ∩ [lo, hi]` per cell (module docs: both contain the truth).
+/// `coarse ∩ hull(fine lo, fine hi)` per coarse cell (module docs: both
+/// contain the truth).
 fn intersect(
     coarse: &Enclosure<Circle>,
-    lo: &[f64],
-    hi: &[f64],
+    fine_lo: &[f64],
+    fine_hi: &[f64],
+    factor: usize,
     what: &str,
     node: u32,
 ) -> Result<Enclosure<Circle>, MrvisError> {
+    let (lo, hi) = hull_per_coarse(fine_lo, fine_hi, factor).ok_or_else(|| {
+        MrvisError::BadGeometry(format!(
+            "refined {what} of node {node} has a non-finite fine enclosure"
+        ))
+    })?;
     let (cl, ch) = (coarse.lo(), coarse.hi());
     let mut nl = Vec::with_capacity(cl.len());
     let mut nh = Vec::with_capacity(ch.len());
     for c in 0..cl.len() {
         let (l, u) = (cl[c].max(lo[c]), ch[c].min(hi[c]));
-        // NaN from either side also lands here.
-        if l.partial_cmp(&u).is_none_or(|o| o.is_gt()) {
+        // Both sides are finite (Enclosure and hull_per_coarse check it).
+        if l > u {
             return Err(MrvisError::BadGeometry(format!(
                 "refined {what} of node {node} is empty on cell {c} ([{}, {}] ∩ [{}, {}]): \
                  an enclosure is wrong",
@@ -126,7 +167,9 @@ fn intersect(
 ///
 /// # Errors
 /// [`MrvisError::BadParameter`] if `factor` is not a power of two ≥ 2, the
-/// fine cell count exceeds 2^20, or `pre` does not belong to `h`;
+/// fine cell count exceeds 2^20, the fine rows would exceed
+/// [`MAX_FINE_VALUES`], or `pre` does not fit `h` (node count, domain: a
+/// same-sized hierarchy of another scene is not detected);
 /// [`MrvisError::BadGeometry`] if a refined enclosure came out empty (a bug).
 pub fn refine_top(
     h: &Hierarchy,
@@ -135,21 +178,8 @@ pub fn refine_top(
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
 ) -> Result<Vec<u32>, MrvisError> {
     let f = params.factor;
-    if f < 2 || !f.is_power_of_two() {
-        return Err(MrvisError::BadParameter {
-            name: "refine factor",
-            reason: format!("must be a power of two ≥ 2, found {f}"),
-        });
-    }
-    let fine_cells = pre
-        .cells
-        .checked_mul(f)
-        .filter(|&n| n <= 1 << 20)
-        .ok_or_else(|| MrvisError::BadParameter {
-            name: "refine factor",
-            reason: format!("{} cells × {f} exceeds 2^20 fine cells", pre.cells),
-        })?;
-    if pre.clusters.len() != h.len() {
+    let fine_cells = params.validate(pre.cells)?;
+    if pre.clusters.len() != h.len() || pre.domain != Circle::half_turn(pre.cells)? {
         return Err(MrvisError::BadParameter {
             name: "precomputed",
             reason: format!(
@@ -161,19 +191,39 @@ pub fn refine_top(
     }
     let fine = Circle::half_turn(fine_cells)?;
     let keep = top_nodes(h, params.depth);
+    if keep.len().saturating_mul(7 * fine_cells) > MAX_FINE_VALUES {
+        return Err(MrvisError::BadParameter {
+            name: "refine depth",
+            reason: format!(
+                "{} clusters × {fine_cells} fine cells need more than {} GiB of rows; \
+                 lower --refine-top or --refine-factor",
+                keep.len(),
+                MAX_FINE_VALUES * 8 >> 30
+            ),
+        });
+    }
     let rows = base_rows(h, &fine, &keep, progress);
+    // Everything is computed before anything is replaced: an error leaves
+    // `pre` as it was.
+    let mut refined = Vec::with_capacity(keep.len());
     for (&id, r) in keep.iter().zip(&rows) {
         let [tl, th, rl, rh, dh, pl, ph] = r;
-        let c = &mut pre.clusters[id as usize];
-        let (l, u) = hull_per_coarse(tl, th, f);
-        c.transmittance = intersect(&c.transmittance, &l, &u, "τ̄", id)?;
-        let (l, u) = hull_per_coarse(rl, rh, f);
-        c.r2 = intersect(&c.r2, &l, &u, "R2", id)?;
+        let c = &pre.clusters[id as usize];
         let zeros = vec![0.0; dh.len()];
-        let (l, u) = hull_per_coarse(&zeros, dh, f);
-        c.discrepancy = intersect(&c.discrepancy, &l, &u, "D", id)?;
-        let (l, u) = hull_per_coarse(pl, ph, f);
-        c.projection_len = intersect(&c.projection_len, &l, &u, "|P|", id)?;
+        refined.push((
+            id,
+            intersect(&c.transmittance, tl, th, f, "τ̄", id)?,
+            intersect(&c.r2, rl, rh, f, "R2", id)?,
+            intersect(&c.discrepancy, &zeros, dh, f, "D", id)?,
+            intersect(&c.projection_len, pl, ph, f, "|P|", id)?,
+        ));
+    }
+    for (id, tau, r2, d, p) in refined {
+        let c = &mut pre.clusters[id as usize];
+        c.transmittance = tau;
+        c.r2 = r2;
+        c.discrepancy = d;
+        c.projection_len = p;
     }
     Ok(keep)
 }
