@@ -198,7 +198,7 @@ pub fn refine_top(
                 "{} clusters × {fine_cells} fine cells need more than {} GiB of rows; \
                  lower --refine-top or --refine-factor",
                 keep.len(),
-                MAX_FINE_VALUES * 8 >> 30
+                (MAX_FINE_VALUES * 8) >> 30
             ),
         });
     }
