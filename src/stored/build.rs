@@ -95,6 +95,7 @@ pub fn backend_name(spec: &CodecSpec) -> &'static str {
         CodecSpec::Daubechies { .. } => "daubechies",
         CodecSpec::Harmonic { .. } => "harmonic",
         CodecSpec::DenseRice { .. } => "dense-rice",
+        CodecSpec::DenseArith { .. } => "dense-arith",
     }
 }
 
@@ -118,9 +119,9 @@ fn loosened(spec: &CodecSpec, factor: f64) -> Option<CodecSpec> {
         CodecSpec::Haar { target, .. }
         | CodecSpec::Daubechies { target, .. }
         | CodecSpec::Harmonic { target, .. } => *target,
-        CodecSpec::DenseFor { precision, .. } | CodecSpec::DenseRice { precision, .. } => {
-            Target::Slack(*precision)
-        }
+        CodecSpec::DenseFor { precision, .. }
+        | CodecSpec::DenseRice { precision, .. }
+        | CodecSpec::DenseArith { precision } => Target::Slack(*precision),
         _ => return None,
     };
     match target {

@@ -21,6 +21,7 @@
 //! `f̂(t_c) + dev_c + up − hi_c` (see [`crate::backend::harmonic`]), which is
 //! ≥ the slack at every angle of the cell.
 
+use crate::arith::ArithFunction;
 use crate::backend::daubechies::{self, DaubechiesFunction};
 use crate::backend::dense::DenseFunction;
 use crate::backend::haar::{self, HaarFunction, WaveletParams};
@@ -133,6 +134,15 @@ pub enum CodecSpec {
         /// Coefficient quantisation step (`None`: searched).
         coeff_step: Option<f64>,
     },
+    /// Dense codes chosen inside each cell's slack band, range coded with
+    /// an adaptive context model, the lower envelope predicted from the
+    /// upper one ([`crate::arith`]): the fewest serialised bytes meeting
+    /// `precision`. Resident form and access cost are those of bit-packed
+    /// dense.
+    DenseArith {
+        /// The slack target.
+        precision: Precision,
+    },
 }
 
 /// The default slack target of the named codecs (absolute, for τ̄ ∈ [0, 1]).
@@ -144,6 +154,7 @@ impl CodecSpec {
     /// - `dense`: 8-bit packed, no merging; `dense-f32`: f32;
     /// - `dense-auto`: fewest bits for slack [`DEFAULT_SLACK`], merging up to 4;
     /// - `dense-rice`: Rice-coded residuals for slack [`DEFAULT_SLACK`], merging up to 4;
+    /// - `dense-arith`: range-coded residuals for slack [`DEFAULT_SLACK`];
     /// - `haar`, `daubechies` (= `d4`), `d6`, `harmonic`: slack
     ///   [`DEFAULT_SLACK`], block length and step searched.
     ///
@@ -169,6 +180,9 @@ impl CodecSpec {
                 precision: Precision::Absolute(DEFAULT_SLACK),
                 max_downsample: 4,
             },
+            "dense-arith" => Self::DenseArith {
+                precision: Precision::Absolute(DEFAULT_SLACK),
+            },
             "haar" => Self::Haar {
                 target: slack,
                 block_shift: None,
@@ -191,7 +205,7 @@ impl CodecSpec {
                     name: "codec",
                     reason: format!(
                         "unknown codec `{name}`; expected one of exact, dense, dense-f32, \
-                         dense-auto, dense-rice, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
+                         dense-auto, dense-rice, dense-arith, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
                     ),
                 });
             }
@@ -209,6 +223,10 @@ impl CodecSpec {
                     precision: p,
                     max_downsample,
                 },
+                _ => self.clone(),
+            },
+            Self::DenseArith { .. } => match target {
+                Target::Slack(p) => Self::DenseArith { precision: p },
                 _ => self.clone(),
             },
             Self::Dense { .. } | Self::DenseFor { .. } => match target {
@@ -336,6 +354,13 @@ pub enum PlanChoice {
     },
     /// Truncated Fourier series.
     Harmonic(HarmonicParams),
+    /// Dense codes inside the slack band of `precision`, range coded.
+    DenseArith {
+        /// Grid bits.
+        bits: u8,
+        /// The band each code was chosen in.
+        precision: Precision,
+    },
 }
 
 /// Every decision of an encoding, made before any byte is produced.
@@ -391,6 +416,11 @@ impl fmt::Display for Plan {
             } => write!(
                 f,
                 "dense rice-coded {bits}-bit grid ×{downsample}, band {precision:?} ({} cells, {env})",
+                self.cells
+            )?,
+            PlanChoice::DenseArith { bits, precision } => write!(
+                f,
+                "dense range-coded {bits}-bit grid, band {precision:?} ({} cells, {env})",
                 self.cells
             )?,
             PlanChoice::Haar(p) | PlanChoice::Daubechies { params: p, .. } => {
@@ -471,6 +501,8 @@ pub enum AnyFunction {
     Daubechies(DaubechiesFunction),
     /// Harmonic.
     Harmonic(HarmonicFunction),
+    /// Range-coded dense.
+    Arith(ArithFunction),
 }
 
 macro_rules! dispatch {
@@ -481,6 +513,7 @@ macro_rules! dispatch {
             AnyFunction::Haar($f) => $e,
             AnyFunction::Daubechies($f) => $e,
             AnyFunction::Harmonic($f) => $e,
+            AnyFunction::Arith($f) => $e,
         }
     };
 }
@@ -495,6 +528,7 @@ impl AnyFunction {
             Self::Haar(_) => "haar",
             Self::Daubechies(_) => "daubechies",
             Self::Harmonic(_) => "harmonic",
+            Self::Arith(_) => "dense-arith",
         }
     }
 
@@ -635,6 +669,17 @@ fn build(
                     })?,
             )
         }
+        PlanChoice::DenseArith { bits, precision } => {
+            let allowed = allowed_slack(*precision, enc.hi());
+            AnyFunction::Arith(
+                ArithFunction::build(enc, envelope, *bits, &allowed)?.ok_or_else(|| {
+                    StorageError::BadParameter {
+                        name: "bits",
+                        reason: format!("a {bits}-bit grid is too coarse for {precision:?}"),
+                    }
+                })?,
+            )
+        }
         PlanChoice::Haar(p) => AnyFunction::Haar(HaarFunction::build(enc, envelope, p)?),
         PlanChoice::Daubechies { taps, params } => {
             AnyFunction::Daubechies(DaubechiesFunction::build(enc, envelope, *taps, params)?)
@@ -720,6 +765,7 @@ pub fn plan(
             precision,
             max_downsample,
         } => plan_dense_rice(enc, envelope, *precision, *max_downsample),
+        CodecSpec::DenseArith { precision } => plan_dense_arith(enc, envelope, *precision),
         CodecSpec::Haar {
             target,
             block_shift,
@@ -877,6 +923,41 @@ fn plan_dense_rice(
     best.ok_or_else(|| StorageError::BadParameter {
         name: "precision",
         reason: format!("rice-coded dense cannot reach {precision:?} on this enclosure"),
+    })
+}
+
+/// The fewest-bytes grid for [`CodecSpec::DenseArith`]: every grid width
+/// from the first whose steps fit the bands to three bits finer, each built
+/// (and re-checked) in full.
+fn plan_dense_arith(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    precision: Precision,
+) -> Result<Plan, StorageError> {
+    let allowed = dense_allowed_slack(enc, precision, 1)?;
+    let mut best: Option<Plan> = None;
+    let mut first_ok: Option<u8> = None;
+    for bits in 1..=16u8 {
+        if first_ok.is_some_and(|b| bits > b + 3) {
+            break;
+        }
+        let Some(f) = ArithFunction::build(enc, envelope, bits, &allowed)? else {
+            continue;
+        };
+        first_ok.get_or_insert(bits);
+        let choice = PlanChoice::DenseArith { bits, precision };
+        let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
+        if meets(&slack, &allowed)
+            && best
+                .as_ref()
+                .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+        {
+            best = Some(p);
+        }
+    }
+    best.ok_or_else(|| StorageError::BadParameter {
+        name: "precision",
+        reason: format!("range-coded dense cannot reach {precision:?} on this enclosure"),
     })
 }
 

@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod arith;
 pub mod atomic;
 pub mod backend;
 pub mod codec;

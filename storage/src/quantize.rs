@@ -308,6 +308,35 @@ impl Quantized {
         })
     }
 
+    /// The quantiser `base + code · step` holding `codes` (each must fit in
+    /// `bits` bits); `base` and `step` must already be `f32` values (as
+    /// those of a grid built by [`Quantized::upper`]).
+    ///
+    /// # Errors
+    /// [`StorageError::BadParameter`] if a code does not fit;
+    /// [`StorageError::Corrupt`] if the grid is not finite.
+    pub fn from_codes(base: f64, step: f64, bits: u8, codes: &[u32]) -> Result<Self, StorageError> {
+        let q = Self {
+            base,
+            step,
+            codes: PackedCodes::pack(bits, codes)?,
+        };
+        q.validate()?;
+        Ok(q)
+    }
+
+    /// The grid's value of code 0.
+    #[must_use]
+    pub fn base(&self) -> f64 {
+        self.base
+    }
+
+    /// Code `i` (0 when out of range).
+    #[must_use]
+    pub fn code(&self, i: usize) -> u32 {
+        self.codes.get(i)
+    }
+
     /// Decoded value `i` (`base` when `i` is out of range).
     #[inline]
     #[must_use]
@@ -659,6 +688,55 @@ pub struct RiceCoded {
     payload: Vec<u8>,
 }
 
+/// For each cell, the interval `[qa, qb]` of codes of `grid` whose decoded
+/// value lies in `[band_lo_c, band_hi_c]` (decoded with the exact query
+/// expression `base + q · step`, which is monotone in `q`, so the feasible
+/// codes form one interval); `None` if some band holds no grid point.
+pub(crate) fn feasible_codes(
+    grid: &Quantized,
+    band_lo: &[f64],
+    band_hi: &[f64],
+) -> Option<Vec<(i64, i64)>> {
+    let levels = if grid.bits() == 0 {
+        0
+    } else {
+        (1i64 << grid.bits()) - 1
+    };
+    let dec = |q: i64| grid.base + q as f64 * grid.step;
+    let mut out = Vec::with_capacity(band_lo.len());
+    for (&a, &b) in band_lo.iter().zip(band_hi) {
+        let (qa, qb) = if grid.step > 0.0 {
+            (
+                ((a - grid.base) / grid.step).ceil(),
+                ((b - grid.base) / grid.step).floor(),
+            )
+        } else if grid.step < 0.0 {
+            (
+                ((b - grid.base) / grid.step).ceil(),
+                ((a - grid.base) / grid.step).floor(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        // The estimate is within one code of the exact ends: widen by one,
+        // then shrink with the exact decoder.
+        let mut qa = ((qa as i64) - 1).clamp(0, levels);
+        let mut qb = ((qb as i64) + 1).clamp(0, levels);
+        let ok = |q: i64| dec(q) >= a && dec(q) <= b;
+        while qa <= qb && !ok(qa) {
+            qa += 1;
+        }
+        while qb >= qa && !ok(qb) {
+            qb -= 1;
+        }
+        if qa > qb {
+            return None;
+        }
+        out.push((qa, qb));
+    }
+    Some(out)
+}
+
 /// Prediction of code `c` from the codes before it; order 3 predicts from
 /// a reference sequence (the other envelope) keeping the previous gap:
 /// `ref_c − (ref_{c−1} − q_{c−1})`.
@@ -709,12 +787,6 @@ impl RiceCoded {
         band_hi: &[f64],
         reference: Option<&[i64]>,
     ) -> Option<Self> {
-        let levels = if grid.bits() == 0 {
-            0
-        } else {
-            (1i64 << grid.bits()) - 1
-        };
-        let dec = |q: i64| grid.base + q as f64 * grid.step;
         let n = band_lo.len();
         let mut best: Option<Self> = None;
         let orders: &[u8] = if reference.is_some() {
@@ -722,39 +794,10 @@ impl RiceCoded {
         } else {
             &[1, 2]
         };
+        let feasible = feasible_codes(grid, band_lo, band_hi)?;
         for &order in orders {
             let mut codes: Vec<i64> = Vec::with_capacity(n);
-            for c in 0..n {
-                // Feasible codes: decode(q) in [band_lo, band_hi].
-                let (a, b) = (band_lo[c], band_hi[c]);
-                let (qa, qb) = if grid.step > 0.0 {
-                    (
-                        ((a - grid.base) / grid.step).ceil(),
-                        ((b - grid.base) / grid.step).floor(),
-                    )
-                } else if grid.step < 0.0 {
-                    (
-                        ((b - grid.base) / grid.step).ceil(),
-                        ((a - grid.base) / grid.step).floor(),
-                    )
-                } else {
-                    (0.0, 0.0)
-                };
-                // The estimate is within one code of the exact ends: widen
-                // by one, then shrink with the exact decoder (monotone in q,
-                // so the feasible codes form one interval).
-                let mut qa = ((qa as i64) - 1).clamp(0, levels);
-                let mut qb = ((qb as i64) + 1).clamp(0, levels);
-                let ok = |q: i64| dec(q) >= a && dec(q) <= b;
-                while qa <= qb && !ok(qa) {
-                    qa += 1;
-                }
-                while qb >= qa && !ok(qb) {
-                    qb -= 1;
-                }
-                if qa > qb {
-                    return None;
-                }
+            for (c, &(qa, qb)) in feasible.iter().enumerate() {
                 let p = predict(order, &codes, c, reference).clamp(qa, qb);
                 codes.push(p);
             }

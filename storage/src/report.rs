@@ -42,6 +42,7 @@ pub fn table_codecs() -> Vec<TableCodec> {
             precision: s,
             max_downsample: 8,
         }),
+        ("dense-arith", |s| CodecSpec::DenseArith { precision: s }),
         ("haar", |s| CodecSpec::Haar {
             target: slack(s),
             block_shift: None,

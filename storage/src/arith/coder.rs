@@ -1,0 +1,454 @@
+//! An adaptive binary range coder (the LZMA carry-less design: 32-bit
+//! range, 11-bit probabilities, carry propagated through a cached byte)
+//! and the context model of prediction residuals used by
+//! [`crate::arith`].
+//!
+//! Written here in a few dozen lines rather than taken from a crate: the
+//! inputs are ~200-byte streams, where a general-purpose compressor's
+//! headers and learning cost dominate (zstd makes them larger).
+//!
+//! # Byte format
+//! The encoder's output is the LZMA range-coder byte stream without its
+//! first byte (always 0, because the coded value lies in `[0, 1)`) and
+//! without up to [`MAX_PAD`]` − 1` trailing zero bytes. The decoder reads
+//! missing bytes past the end as 0, at most [`MAX_PAD`] of them (more
+//! means a truncated stream): it reads exactly one byte more than the
+//! untrimmed stream holds (4 code bytes at the start, one per
+//! renormalisation, against the encoder's one per renormalisation plus 5
+//! flushed, less the dropped first and the last pending one), so a valid
+//! stream needs at most `MAX_PAD` pad bytes and is read to its end.
+//!
+//! # Hostile input
+//! The decoder never panics and never loops unboundedly: every read is
+//! bounds-checked, a magnitude has at most [`MAX_LEN_BITS`] length bits,
+//! and the invariant `code < range` of every valid stream is checked after
+//! each bit (a violation is [`StorageError::Corrupt`]).
+
+use crate::StorageError;
+
+/// Probability precision (LZMA: `kNumBitModelTotalBits`).
+const PROB_BITS: u32 = 11;
+/// Probability of a 0 bit is `p / 2^PROB_BITS`.
+const PROB_ONE: u32 = 1 << PROB_BITS;
+/// Adaptation speed: `p += (1 − p) / 2^ADAPT_SHIFT` (LZMA uses 5; the
+/// streams here hold only a few hundred symbols, so faster learning wins —
+/// measured in `tests::adapt_shift_choice`).
+pub(crate) const ADAPT_SHIFT: u32 = 4;
+/// Renormalise when the range falls below this (LZMA `kTopValue`).
+const TOP: u32 = 1 << 24;
+/// Zero bytes the decoder may read past the end of the stream (the
+/// encoder trims at most `MAX_PAD − 1` trailing zeros; one more byte is
+/// always read past the untrimmed end).
+pub const MAX_PAD: usize = 5;
+/// Length bits of a residual magnitude: magnitudes are below `2^MAX_LEN_BITS`.
+pub const MAX_LEN_BITS: usize = 18;
+
+/// An adaptive probability that the next bit is 0.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prob(u16);
+
+impl Default for Prob {
+    fn default() -> Self {
+        Self((PROB_ONE / 2) as u16)
+    }
+}
+
+/// Range encoder (LZMA `RangeEnc`).
+pub(crate) struct Encoder {
+    low: u64,
+    range: u32,
+    cache: u8,
+    cache_size: u64,
+    first: bool,
+    out: Vec<u8>,
+}
+
+impl Encoder {
+    pub(crate) fn new() -> Self {
+        Self {
+            low: 0,
+            range: u32::MAX,
+            cache: 0,
+            cache_size: 1,
+            first: true,
+            out: Vec::new(),
+        }
+    }
+
+    fn emit(&mut self, b: u8) {
+        // The very first byte of an LZMA range stream is always 0: drop it.
+        if self.first {
+            self.first = false;
+        } else {
+            self.out.push(b);
+        }
+    }
+
+    fn shift_low(&mut self) {
+        if (self.low as u32) < 0xFF00_0000 || (self.low >> 32) != 0 {
+            let carry = (self.low >> 32) as u8;
+            let mut temp = self.cache;
+            loop {
+                self.emit(temp.wrapping_add(carry));
+                temp = 0xFF;
+                self.cache_size -= 1;
+                if self.cache_size == 0 {
+                    break;
+                }
+            }
+            self.cache = ((self.low >> 24) & 0xFF) as u8;
+        }
+        self.cache_size += 1;
+        self.low = (self.low & 0x00FF_FFFF) << 8;
+    }
+
+    fn normalise(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.shift_low();
+        }
+    }
+
+    /// Codes `bit` with the adaptive probability `p`.
+    pub(crate) fn bit(&mut self, p: &mut Prob, bit: bool) {
+        let bound = (self.range >> PROB_BITS) * u32::from(p.0);
+        if bit {
+            self.low += u64::from(bound);
+            self.range -= bound;
+            p.0 -= p.0 >> ADAPT_SHIFT;
+        } else {
+            self.range = bound;
+            p.0 += ((PROB_ONE - u32::from(p.0)) >> ADAPT_SHIFT) as u16;
+        }
+        self.normalise();
+    }
+
+    /// Codes `bit` with probability ½ (no adaptation).
+    pub(crate) fn direct(&mut self, bit: bool) {
+        self.range >>= 1;
+        if bit {
+            self.low += u64::from(self.range);
+        }
+        self.normalise();
+    }
+
+    /// Codes the low `n` bits of `v`, most significant first, with probability ½.
+    pub(crate) fn direct_bits(&mut self, v: u64, n: u32) {
+        for k in (0..n).rev() {
+            self.direct((v >> k) & 1 == 1);
+        }
+    }
+
+    /// Flushes and returns the bytes (the first byte and up to
+    /// `MAX_PAD − 1` trailing zeros dropped).
+    pub(crate) fn finish(mut self) -> Vec<u8> {
+        for _ in 0..5 {
+            self.shift_low();
+        }
+        let mut trimmed = 0;
+        while trimmed + 1 < MAX_PAD && self.out.last() == Some(&0) {
+            self.out.pop();
+            trimmed += 1;
+        }
+        self.out
+    }
+}
+
+/// Range decoder (LZMA `RangeDec`), bounds-checked.
+pub(crate) struct Decoder<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    range: u32,
+    code: u32,
+}
+
+fn corrupt(reason: &str) -> StorageError {
+    StorageError::Corrupt {
+        offset: 0,
+        reason: format!("range-coded stream: {reason}"),
+    }
+}
+
+impl<'a> Decoder<'a> {
+    /// Starts decoding `bytes`.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] for an invalid start.
+    pub(crate) fn new(bytes: &'a [u8]) -> Result<Self, StorageError> {
+        let mut d = Self {
+            bytes,
+            pos: 0,
+            range: u32::MAX,
+            code: 0,
+        };
+        for _ in 0..4 {
+            d.code = (d.code << 8) | u32::from(d.next()?);
+        }
+        d.check()?;
+        Ok(d)
+    }
+
+    fn next(&mut self) -> Result<u8, StorageError> {
+        let b = self.bytes.get(self.pos).copied();
+        self.pos += 1;
+        match b {
+            Some(b) => Ok(b),
+            None if self.pos <= self.bytes.len() + MAX_PAD => Ok(0),
+            None => Err(corrupt("truncated")),
+        }
+    }
+
+    fn check(&self) -> Result<(), StorageError> {
+        if self.code < self.range {
+            Ok(())
+        } else {
+            Err(corrupt("code outside the range"))
+        }
+    }
+
+    fn normalise(&mut self) -> Result<(), StorageError> {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.code = (self.code << 8) | u32::from(self.next()?);
+        }
+        self.check()
+    }
+
+    /// Decodes one bit with the adaptive probability `p`.
+    pub(crate) fn bit(&mut self, p: &mut Prob) -> Result<bool, StorageError> {
+        let bound = (self.range >> PROB_BITS) * u32::from(p.0);
+        let bit = if self.code < bound {
+            self.range = bound;
+            p.0 += ((PROB_ONE - u32::from(p.0)) >> ADAPT_SHIFT) as u16;
+            false
+        } else {
+            self.code -= bound;
+            self.range -= bound;
+            p.0 -= p.0 >> ADAPT_SHIFT;
+            true
+        };
+        self.normalise()?;
+        Ok(bit)
+    }
+
+    /// Decodes one bit of probability ½.
+    pub(crate) fn direct(&mut self) -> Result<bool, StorageError> {
+        self.range >>= 1;
+        let bit = self.code >= self.range;
+        if bit {
+            self.code -= self.range;
+        }
+        self.normalise()?;
+        Ok(bit)
+    }
+
+    /// Decodes `n` bits of probability ½, most significant first.
+    pub(crate) fn direct_bits(&mut self, n: u32) -> Result<u64, StorageError> {
+        let mut v = 0u64;
+        for _ in 0..n {
+            v = (v << 1) | u64::from(self.direct()?);
+        }
+        Ok(v)
+    }
+
+    /// Whether every byte of the stream was read (a valid stream is read
+    /// to its end; unread bytes mean a corrupt or padded stream).
+    pub(crate) fn consumed_all(&self) -> bool {
+        self.pos >= self.bytes.len()
+    }
+}
+
+/// Contexts of the zero flag: the magnitude of the previous residual of
+/// the same stream, bucketed as 0, 1, ≥ 2.
+const ZERO_CONTEXTS: usize = 3;
+
+/// The adaptive model of one stream of signed prediction residuals.
+///
+/// A residual `r` is binarised as: a zero flag (context: the previous
+/// residual's magnitude bucket); if non-zero, a sign bit (context: the
+/// previous residual's sign) and the magnitude `m ≥ 1` as its bit length
+/// `ℓ = ⌊log₂ m⌋ + 1` in unary (one adaptive probability per position —
+/// an adaptive Elias-γ/Golomb code), then the bit below the leading one
+/// (adaptive, per `ℓ`) and the remaining `ℓ − 2` bits at probability ½.
+#[derive(Clone, Debug)]
+pub(crate) struct ResidualModel {
+    zero: [Prob; ZERO_CONTEXTS],
+    sign: [Prob; 3],
+    unary: [Prob; MAX_LEN_BITS],
+    second: [Prob; MAX_LEN_BITS + 1],
+    prev: i64,
+}
+
+impl Default for ResidualModel {
+    fn default() -> Self {
+        Self {
+            zero: [Prob::default(); ZERO_CONTEXTS],
+            sign: [Prob::default(); 3],
+            unary: [Prob::default(); MAX_LEN_BITS],
+            second: [Prob::default(); MAX_LEN_BITS + 1],
+            prev: 0,
+        }
+    }
+}
+
+impl ResidualModel {
+    fn zero_ctx(&self) -> usize {
+        (self.prev.unsigned_abs() as usize).min(ZERO_CONTEXTS - 1)
+    }
+
+    fn sign_ctx(&self) -> usize {
+        match self.prev.signum() {
+            -1 => 0,
+            0 => 1,
+            _ => 2,
+        }
+    }
+
+    /// Codes `r` (`|r| < 2^MAX_LEN_BITS`).
+    ///
+    /// # Errors
+    /// [`StorageError::BadInput`] if `|r|` is too large to code.
+    pub(crate) fn encode(&mut self, e: &mut Encoder, r: i64) -> Result<(), StorageError> {
+        let m = r.unsigned_abs();
+        if m >= 1 << MAX_LEN_BITS {
+            return Err(StorageError::BadInput(format!(
+                "residual {r} too large for the range coder"
+            )));
+        }
+        let zc = self.zero_ctx();
+        e.bit(&mut self.zero[zc], m != 0);
+        if m != 0 {
+            let sc = self.sign_ctx();
+            e.bit(&mut self.sign[sc], r < 0);
+            let len = (64 - m.leading_zeros()) as usize; // 1..=MAX_LEN_BITS
+            for i in 0..len - 1 {
+                e.bit(&mut self.unary[i], true);
+            }
+            if len < MAX_LEN_BITS {
+                e.bit(&mut self.unary[len - 1], false);
+            }
+            if len >= 2 {
+                e.bit(&mut self.second[len], (m >> (len - 2)) & 1 == 1);
+                e.direct_bits(m, (len - 2) as u32);
+            }
+        }
+        self.prev = r;
+        Ok(())
+    }
+
+    /// Decodes one residual.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] from the decoder.
+    pub(crate) fn decode(&mut self, d: &mut Decoder<'_>) -> Result<i64, StorageError> {
+        let zc = self.zero_ctx();
+        let r = if d.bit(&mut self.zero[zc])? {
+            let sc = self.sign_ctx();
+            let negative = d.bit(&mut self.sign[sc])?;
+            let mut len = 1usize;
+            while len < MAX_LEN_BITS && d.bit(&mut self.unary[len - 1])? {
+                len += 1;
+            }
+            let mut m = 1u64;
+            if len >= 2 {
+                m = (m << 1) | u64::from(d.bit(&mut self.second[len])?);
+                let rest = (len - 2) as u32;
+                m = (m << rest) | d.direct_bits(rest)?;
+            }
+            let m = m as i64;
+            if negative { -m } else { m }
+        } else {
+            0
+        };
+        self.prev = r;
+        Ok(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::SplitMix;
+
+    fn round_trip(rs: &[i64]) -> Vec<u8> {
+        let mut e = Encoder::new();
+        let mut m = ResidualModel::default();
+        for &r in rs {
+            m.encode(&mut e, r).unwrap();
+        }
+        let bytes = e.finish();
+        let mut d = Decoder::new(&bytes).unwrap();
+        let mut m = ResidualModel::default();
+        for (i, &r) in rs.iter().enumerate() {
+            assert_eq!(m.decode(&mut d).unwrap(), r, "symbol {i} of {rs:?}");
+        }
+        assert!(d.consumed_all());
+        bytes
+    }
+
+    #[test]
+    fn residuals_round_trip() {
+        let mut g = SplitMix(3);
+        round_trip(&[]);
+        round_trip(&[0]);
+        round_trip(&[0; 300]);
+        let max = (1i64 << MAX_LEN_BITS) - 1;
+        round_trip(&[max, -max, 1, -1, 0, max, 2, -3]);
+        for scale in [1u64, 3, 20, 1000, 200_000] {
+            let rs: Vec<i64> = (0..500)
+                .map(|_| (g.next_u64() % (2 * scale + 1)) as i64 - scale as i64)
+                .collect();
+            round_trip(&rs);
+        }
+        // Skewed: mostly zeros.
+        let rs: Vec<i64> = (0..400)
+            .map(|_| if g.below(10) == 0 { 1 } else { 0 })
+            .collect();
+        let b = round_trip(&rs);
+        // ≈ 400 · H(0.1) ≈ 188 bits: well below one bit per symbol.
+        assert!(b.len() < 40, "{} bytes", b.len());
+        let mut m = ResidualModel::default();
+        assert!(m.encode(&mut Encoder::new(), 1 << MAX_LEN_BITS).is_err());
+    }
+
+    #[test]
+    fn hostile_streams_error_or_decode_without_panic() {
+        let mut g = SplitMix(5);
+        let rs: Vec<i64> = (0..200).map(|_| g.below(21) as i64 - 10).collect();
+        let mut e = Encoder::new();
+        let mut m = ResidualModel::default();
+        for &r in &rs {
+            m.encode(&mut e, r).unwrap();
+        }
+        let bytes = e.finish();
+        let decode_all = |b: &[u8]| -> Result<Vec<i64>, StorageError> {
+            let mut d = Decoder::new(b)?;
+            let mut m = ResidualModel::default();
+            let v = (0..rs.len())
+                .map(|_| m.decode(&mut d))
+                .collect::<Result<Vec<_>, _>>()?;
+            if d.consumed_all() {
+                Ok(v)
+            } else {
+                Err(corrupt("unread bytes"))
+            }
+        };
+        assert_eq!(decode_all(&bytes).unwrap(), rs);
+        // A truncated stream never decodes to the original symbols.
+        for cut in 0..bytes.len() {
+            if let Ok(v) = decode_all(&bytes[..cut]) {
+                assert_ne!(v, rs, "prefix {cut} decoded to the original");
+            }
+        }
+        for _ in 0..2000 {
+            let mut b = bytes.clone();
+            let i = g.below(b.len());
+            b[i] ^= 1 << g.below(8);
+            let _ = decode_all(&b);
+        }
+        // Garbage: all 0xFF, random bytes.
+        let _ = decode_all(&[0xFF; 64]);
+        let junk: Vec<u8> = (0..64).map(|_| g.next_u64() as u8).collect();
+        let _ = decode_all(&junk);
+    }
+}
