@@ -286,7 +286,11 @@ impl ArithFunction {
         let two = envelope == Envelope::TwoSided;
         let (lo, hi) = (enc.lo(), enc.hi());
         let up_top: Vec<f64> = hi.iter().zip(allowed).map(|(h, s)| h + s).collect();
-        let span = [min_max(lo).0, min_max(hi).1];
+        let lo_bot: Vec<f64> = lo.iter().zip(allowed).map(|(l, s)| l - s).collect();
+        // One ascending grid for both envelopes, from the bottom of the
+        // lowest lower band (so that an enclosure with `lo = hi` still has
+        // a grid point in every lower band) to the largest `hi`.
+        let span = [min_max(&lo_bot).0, min_max(hi).1];
         let grid = Quantized::upper(if two { &span } else { hi }, bits)?;
         let Some(ub) = feasible_codes(&grid, hi, &up_top) else {
             return Ok(None);
@@ -305,7 +309,6 @@ impl ArithFunction {
         let mut lmode = 0u8;
         let mut lcodes = None;
         if two {
-            let lo_bot: Vec<f64> = lo.iter().zip(allowed).map(|(l, s)| l - s).collect();
             let Some(lb) = feasible_codes(&grid, &lo_bot, lo) else {
                 return Ok(None);
             };

@@ -39,6 +39,15 @@ fn specs() -> Vec<CodecSpec> {
             precision: Precision::Relative(0.05),
             max_downsample: 1,
         },
+        CodecSpec::DenseArith {
+            precision: Precision::Absolute(0.004),
+        },
+        CodecSpec::DenseArith {
+            precision: Precision::Absolute(0.05),
+        },
+        CodecSpec::DenseArith {
+            precision: Precision::Relative(0.05),
+        },
     ];
     for t in [
         slack(0.004),
@@ -103,6 +112,9 @@ fn acceptable(spec: &CodecSpec, n: usize, e: &StorageError) -> bool {
             CodecSpec::DenseFor {
                 precision: Precision::Relative(_),
                 ..
+            }
+            | CodecSpec::DenseArith {
+                precision: Precision::Relative(_),
             } => true,
             _ => false,
         }
@@ -162,6 +174,7 @@ fn large_n_named_codecs() {
             "dense-f32",
             "dense-auto",
             "dense-rice",
+            "dense-arith",
             "haar",
             "d4",
             "d6",
@@ -197,6 +210,7 @@ fn truncated_and_flipped_bytes_never_panic() {
         "dense",
         "dense-f32",
         "dense-rice",
+        "dense-arith",
         "haar",
         "d4",
         "harmonic:0.1",
@@ -238,7 +252,7 @@ fn truncated_and_flipped_bytes_never_panic() {
 fn slack_targets_give_fewest_bytes_monotonically() {
     // Looser targets never cost more bytes (the planner minimises bytes).
     let enc = enclosure(Kind::Canopy(300), 256, 11);
-    for name in ["dense-auto", "dense-rice", "haar", "d4"] {
+    for name in ["dense-auto", "dense-rice", "dense-arith", "haar", "d4"] {
         let mut last = usize::MAX;
         for s in [0.001, 0.004, 0.01, 0.05] {
             let spec: CodecSpec = format!("{name}:{s}").parse().unwrap();
@@ -292,6 +306,7 @@ fn codec_names_parse() {
         "dense-f32",
         "dense-auto",
         "dense-rice",
+        "dense-arith",
         "haar",
         "daubechies",
         "d4",
