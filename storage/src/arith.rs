@@ -43,7 +43,7 @@ pub mod coder;
 
 use crate::backend::{WindowIndex, check_circle, corrupt, floor_of, verify_cells};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, feasible_codes, min_max};
+use crate::quantize::{Quantized, f32_down, feasible_codes, min_max};
 use crate::{Circle, Enclosure, StorageError};
 use coder::{Decoder, Encoder, ResidualModel};
 use serde::{Deserialize, Serialize};
@@ -254,29 +254,36 @@ impl TryFrom<ArithWire> for ArithFunction {
     }
 }
 
+/// The quantisation grid of an [`ArithFunction`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ArithGrid {
+    /// `2^bits − 1` equal steps over the values' range (1..=16 bits), as
+    /// bit-packed dense.
+    Bits(u8),
+    /// This step (rounded down to `f32`) from the smallest value, with the
+    /// fewest bits (≤ 16) whose top reaches the largest: a step just below
+    /// the slack, whatever the range (`Ok(None)` if 16 bits do not reach).
+    Step(f64),
+}
+
 impl ArithFunction {
-    /// Encodes `enc` on a `bits`-wide grid (1..=16) with the per-cell slack
-    /// `allowed` (module docs).
+    /// Encodes `enc` on `grid` with the per-cell slack `allowed` (module
+    /// docs).
     ///
-    /// Returns `Ok(None)` if the grid is too coarse for some cell's band.
+    /// Returns `Ok(None)` if the grid is too coarse for some cell's band
+    /// (or, for [`ArithGrid::Step`], needs more than 16 bits).
     ///
     /// # Errors
-    /// [`StorageError::BadParameter`] for `bits` outside 1..=16 or an
-    /// `allowed` of the wrong length; [`StorageError::BadInput`] for values
-    /// the quantiser refuses, or (an internal failure) if the decoded
-    /// function breaks a law.
+    /// [`StorageError::BadParameter`] for bits outside 1..=16, a step that
+    /// is not finite and positive, or an `allowed` of the wrong length;
+    /// [`StorageError::BadInput`] for values the quantiser refuses, or (an
+    /// internal failure) if the decoded function breaks a law.
     pub fn build(
         enc: &Enclosure<Circle>,
         envelope: Envelope,
-        bits: u8,
+        grid: ArithGrid,
         allowed: &[f64],
     ) -> Result<Option<Self>, StorageError> {
-        if !(1..=16).contains(&bits) {
-            return Err(StorageError::BadParameter {
-                name: "bits",
-                reason: format!("dense-arith needs 1..=16 bits, found {bits}"),
-            });
-        }
         if allowed.len() != enc.len() {
             return Err(StorageError::BadParameter {
                 name: "allowed",
@@ -291,7 +298,47 @@ impl ArithFunction {
         // lowest lower band (so that an enclosure with `lo = hi` still has
         // a grid point in every lower band) to the largest `hi`.
         let span = [min_max(&lo_bot).0, min_max(hi).1];
-        let grid = Quantized::upper(if two { &span } else { hi }, bits)?;
+        let values: &[f64] = if two { &span } else { hi };
+        let (bits, grid) = match grid {
+            ArithGrid::Bits(bits) => {
+                if !(1..=16).contains(&bits) {
+                    return Err(StorageError::BadParameter {
+                        name: "bits",
+                        reason: format!("dense-arith needs 1..=16 bits, found {bits}"),
+                    });
+                }
+                (bits, Quantized::upper(values, bits)?)
+            }
+            ArithGrid::Step(step) => {
+                let step = if step.is_finite() && step > 0.0 {
+                    f64::from(f32_down(step))
+                } else {
+                    0.0
+                };
+                if !(step.is_finite() && step > 0.0) {
+                    return Err(StorageError::BadParameter {
+                        name: "step",
+                        reason: format!(
+                            "grid step must be finite and positive (f32), found {step}"
+                        ),
+                    });
+                }
+                let (vmin, vmax) = min_max(values);
+                let base = f64::from(f32_down(vmin));
+                if !base.is_finite() || !vmax.is_finite() {
+                    return Err(StorageError::BadInput(format!(
+                        "values [{vmin}, {vmax}] outside the f32 range of grids"
+                    )));
+                }
+                // The fewest bits whose top code reaches vmax (exact decoder).
+                let Some(bits) =
+                    (1..=16u8).find(|&b| base + f64::from((1u32 << b) - 1) * step >= vmax)
+                else {
+                    return Ok(None);
+                };
+                (bits, Quantized::from_codes(base, step, bits, &[])?)
+            }
+        };
         let Some(ub) = feasible_codes(&grid, hi, &up_top) else {
             return Ok(None);
         };
@@ -434,7 +481,9 @@ mod tests {
         let e = canopy(300, 256, 11).unwrap();
         let allowed = vec![0.004; 256];
         for env in [Envelope::TwoSided, Envelope::UpperOnly] {
-            let f = ArithFunction::build(&e, env, 9, &allowed).unwrap().unwrap();
+            let f = ArithFunction::build(&e, env, ArithGrid::Bits(9), &allowed)
+                .unwrap()
+                .unwrap();
             let bytes = crate::wire::to_bytes(&f).unwrap();
             assert_eq!(f.serialized_bytes(), bytes.len());
             let (g, used): (ArithFunction, usize) = crate::wire::from_bytes(&bytes).unwrap();
@@ -455,12 +504,37 @@ mod tests {
         let e = canopy(300, 64, 2).unwrap();
         let allowed = vec![1e-4; 64];
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, 2, &allowed)
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(2), &allowed)
                 .unwrap()
                 .is_none()
         );
-        assert!(ArithFunction::build(&e, Envelope::TwoSided, 0, &allowed).is_err());
-        assert!(ArithFunction::build(&e, Envelope::TwoSided, 17, &allowed).is_err());
-        assert!(ArithFunction::build(&e, Envelope::TwoSided, 8, &allowed[1..]).is_err());
+        assert!(
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(0), &allowed).is_err()
+        );
+        assert!(
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(17), &allowed).is_err()
+        );
+        assert!(
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(8), &allowed[1..])
+                .is_err()
+        );
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-50] {
+            assert!(
+                ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(bad), &allowed)
+                    .is_err(),
+                "step {bad}"
+            );
+        }
+        // A step needing more than 16 bits over the range: no grid.
+        assert!(
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(1e-7), &allowed)
+                .unwrap()
+                .is_none()
+        );
+        // A step just below the slack fits every band.
+        let f = ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(0.99e-4), &allowed)
+            .unwrap()
+            .unwrap();
+        assert!(f.bits() >= 11, "{} bits", f.bits());
     }
 }

@@ -21,7 +21,7 @@
 //! `f̂(t_c) + dev_c + up − hi_c` (see [`crate::backend::harmonic`]), which is
 //! ≥ the slack at every angle of the cell.
 
-use crate::arith::ArithFunction;
+use crate::arith::{ArithFunction, ArithGrid};
 use crate::backend::daubechies::{self, DaubechiesFunction};
 use crate::backend::dense::DenseFunction;
 use crate::backend::haar::{self, HaarFunction, WaveletParams};
@@ -356,8 +356,8 @@ pub enum PlanChoice {
     Harmonic(HarmonicParams),
     /// Dense codes inside the slack band of `precision`, range coded.
     DenseArith {
-        /// Grid bits.
-        bits: u8,
+        /// The quantisation grid.
+        grid: ArithGrid,
         /// The band each code was chosen in.
         precision: Precision,
     },
@@ -418,9 +418,13 @@ impl fmt::Display for Plan {
                 "dense rice-coded {bits}-bit grid ×{downsample}, band {precision:?} ({} cells, {env})",
                 self.cells
             )?,
-            PlanChoice::DenseArith { bits, precision } => write!(
+            PlanChoice::DenseArith { grid, precision } => write!(
                 f,
-                "dense range-coded {bits}-bit grid, band {precision:?} ({} cells, {env})",
+                "dense range-coded, grid {}, band {precision:?} ({} cells, {env})",
+                match grid {
+                    ArithGrid::Bits(b) => format!("{b}-bit over the range"),
+                    ArithGrid::Step(s) => format!("step {s:.4e}"),
+                },
                 self.cells
             )?,
             PlanChoice::Haar(p) | PlanChoice::Daubechies { params: p, .. } => {
@@ -669,13 +673,13 @@ fn build(
                     })?,
             )
         }
-        PlanChoice::DenseArith { bits, precision } => {
+        PlanChoice::DenseArith { grid, precision } => {
             let allowed = allowed_slack(*precision, enc.hi());
             AnyFunction::Arith(
-                ArithFunction::build(enc, envelope, *bits, &allowed)?.ok_or_else(|| {
+                ArithFunction::build(enc, envelope, *grid, &allowed)?.ok_or_else(|| {
                     StorageError::BadParameter {
-                        name: "bits",
-                        reason: format!("a {bits}-bit grid is too coarse for {precision:?}"),
+                        name: "grid",
+                        reason: format!("grid {grid:?} is too coarse for {precision:?}"),
                     }
                 })?,
             )
@@ -926,8 +930,14 @@ fn plan_dense_rice(
     })
 }
 
+/// Steps tried by [`CodecSpec::DenseArith`], as fractions of the smallest
+/// allowed slack: a step just below the slack leaves one or two codes per
+/// band (the fewest residual bits), finer ones more freedom.
+const ARITH_STEP_FRACTIONS: [f64; 9] = [0.999, 0.99, 0.97, 0.94, 0.9, 0.8, 0.7, 0.6, 0.5];
+
 /// The fewest-bytes grid for [`CodecSpec::DenseArith`]: every grid width
-/// from the first whose steps fit the bands to three bits finer, each built
+/// from the first whose steps fit the bands to three bits finer, and steps
+/// of [`ARITH_STEP_FRACTIONS`] of the smallest allowed slack, each built
 /// (and re-checked) in full.
 fn plan_dense_arith(
     enc: &Enclosure<Circle>,
@@ -937,15 +947,25 @@ fn plan_dense_arith(
     let allowed = dense_allowed_slack(enc, precision, 1)?;
     let mut best: Option<Plan> = None;
     let mut first_ok: Option<u8> = None;
-    for bits in 1..=16u8 {
-        if first_ok.is_some_and(|b| bits > b + 3) {
-            break;
+    let smallest = allowed.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    let grids = (1..=16u8).map(ArithGrid::Bits).chain(
+        ARITH_STEP_FRACTIONS
+            .iter()
+            .map(|f| ArithGrid::Step(f * smallest)),
+    );
+    for grid in grids {
+        if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
+            if bits > b + 3 {
+                continue;
+            }
         }
-        let Some(f) = ArithFunction::build(enc, envelope, bits, &allowed)? else {
+        let Some(f) = ArithFunction::build(enc, envelope, grid, &allowed)? else {
             continue;
         };
-        first_ok.get_or_insert(bits);
-        let choice = PlanChoice::DenseArith { bits, precision };
+        if let ArithGrid::Bits(bits) = grid {
+            first_ok.get_or_insert(bits);
+        }
+        let choice = PlanChoice::DenseArith { grid, precision };
         let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
         if meets(&slack, &allowed)
             && best
