@@ -6,7 +6,7 @@
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
 use mrvis_storage::codec::{Envelope, Precision};
-use mrvis_storage::report::{SizeTable, size_table};
+use mrvis_storage::report::{SizeTable, arith_stream_table, size_table};
 use mrvis_storage::synthetic::{canopy, canopy_r2, smooth};
 
 fn main() {
@@ -28,6 +28,10 @@ fn main() {
         let rows = size_table(&inputs, &slacks, env);
         println!("\n### Bytes per function, N = {n}, {label} (ratio = bit-packed dense / codec)\n");
         println!("{}", SizeTable(&rows));
+        println!(
+            "\n#### dense-arith streams, {label}: bits per coded value (range coder vs Rice vs entropy of the same residuals)\n"
+        );
+        println!("{}", arith_stream_table(&inputs, &slacks, env));
         if verbose {
             for r in &rows {
                 if let Some(p) = &r.plan {

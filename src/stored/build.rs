@@ -121,7 +121,7 @@ fn loosened(spec: &CodecSpec, factor: f64) -> Option<CodecSpec> {
         | CodecSpec::Harmonic { target, .. } => *target,
         CodecSpec::DenseFor { precision, .. }
         | CodecSpec::DenseRice { precision, .. }
-        | CodecSpec::DenseArith { precision } => Target::Slack(*precision),
+        | CodecSpec::DenseArith { precision, .. } => Target::Slack(*precision),
         _ => return None,
     };
     match target {

@@ -48,6 +48,14 @@ use crate::{Circle, Enclosure, StorageError};
 use coder::{Decoder, Encoder, ResidualModel};
 use serde::{Deserialize, Serialize};
 
+/// The largest merge factor (`2^3`: the shift has two bits of the mode byte).
+pub const MAX_DOWNSAMPLE: u32 = 8;
+
+/// (upper predictor, lower predictor, merge shift) of the mode byte.
+fn unpack_modes(m: u8) -> (u8, u8, u8) {
+    (m & 0x07, (m >> 3) & 0x07, m >> 6)
+}
+
 /// Number of upper-envelope predictors (`a = k/4`, `k = 0..=4`).
 pub const UPPER_PREDICTORS: u8 = 5;
 /// Number of lower-envelope predictors: edge minus `0..=3`, gap, order 1.
@@ -63,8 +71,9 @@ pub struct ArithWire {
     #[serde(with = "crate::quantize::f32_wire")]
     step: f64,
     bits: u8,
-    /// Upper predictor in the low nibble, lower predictor in the high one.
-    predictors: u8,
+    /// Bits 0–2: the upper predictor; bits 3–5: the lower predictor; bits
+    /// 6–7: the merge shift (`2^shift` consecutive cells share one code).
+    modes: u8,
     payload: Vec<u8>,
     /// `Some(min lo)` for an upper-only function (its `lower`).
     #[serde(with = "crate::quantize::opt_f32_wire")]
@@ -169,10 +178,10 @@ fn decode_stream(w: &ArithWire, n: usize) -> Result<Codes, StorageError> {
     if !(1..=16).contains(&w.bits) {
         return Err(bad(format!("grid bits {} outside 1..=16", w.bits)));
     }
-    let (umode, lmode) = (w.predictors & 0x0F, w.predictors >> 4);
+    let (umode, lmode, _) = unpack_modes(w.modes);
     let two = w.floor.is_none();
     if umode >= UPPER_PREDICTORS || lmode >= LOWER_PREDICTORS || (!two && lmode != 0) {
-        return Err(bad(format!("predictor byte {:#04x}", w.predictors)));
+        return Err(bad(format!("mode byte {:#04x}", w.modes)));
     }
     // Every symbol costs more than 1/1024 of a byte (the most skewed
     // adaptive probability is 2033/2048, ≈ 0.0106 bits), so a stream of
@@ -229,7 +238,8 @@ impl TryFrom<ArithWire> for ArithFunction {
             }
         }
         let n = domain.cells();
-        let (u, l) = decode_stream(&wire, n)?;
+        let shift = unpack_modes(wire.modes).2;
+        let (u, l) = decode_stream(&wire, n.div_ceil(1 << shift))?;
         let as_u32 = |v: &[i64]| v.iter().map(|&x| x as u32).collect::<Vec<_>>();
         let hi = Quantized::from_codes(wire.base, wire.step, wire.bits, &as_u32(&u))?;
         let lo = match &l {
@@ -282,8 +292,15 @@ impl ArithFunction {
         enc: &Enclosure<Circle>,
         envelope: Envelope,
         grid: ArithGrid,
+        downsample: u32,
         allowed: &[f64],
     ) -> Result<Option<Self>, StorageError> {
+        if !downsample.is_power_of_two() || downsample > MAX_DOWNSAMPLE {
+            return Err(StorageError::BadParameter {
+                name: "downsample",
+                reason: format!("must be 1, 2, 4 or 8, found {downsample}"),
+            });
+        }
         if allowed.len() != enc.len() {
             return Err(StorageError::BadParameter {
                 name: "allowed",
@@ -291,9 +308,33 @@ impl ArithFunction {
             });
         }
         let two = envelope == Envelope::TwoSided;
-        let (lo, hi) = (enc.lo(), enc.hi());
-        let up_top: Vec<f64> = hi.iter().zip(allowed).map(|(h, s)| h + s).collect();
-        let lo_bot: Vec<f64> = lo.iter().zip(allowed).map(|(l, s)| l - s).collect();
+        let shift = downsample.trailing_zeros() as u8;
+        // Merged cells (issue 3, dense): a code must lie in the bands of all
+        // the cells it covers — above every hi and below every hi + s (and
+        // mirrored for the lower envelope). An empty band has no codes.
+        let group = |v: &[f64], s: &[f64], up: bool| -> (Vec<f64>, Vec<f64>) {
+            v.chunks(downsample as usize)
+                .zip(s.chunks(downsample as usize))
+                .map(|(v, a)| {
+                    let ends = v
+                        .iter()
+                        .zip(a)
+                        .map(|(&x, &s)| if up { (x, x + s) } else { (x - s, x) });
+                    if up {
+                        ends.fold((f64::NEG_INFINITY, f64::INFINITY), |(m, t), (x, y)| {
+                            (m.max(x), t.min(y))
+                        })
+                    } else {
+                        ends.fold((f64::NEG_INFINITY, f64::INFINITY), |(b, m), (x, y)| {
+                            (b.max(x), m.min(y))
+                        })
+                    }
+                })
+                .unzip()
+        };
+        let (hi, up_top) = group(enc.hi(), allowed, true);
+        let (lo_bot, lo) = group(enc.lo(), allowed, false);
+        let (hi, lo) = (&hi[..], &lo[..]);
         // One ascending grid for both envelopes, from the bottom of the
         // lowest lower band (so that an enclosure with `lo = hi` still has
         // a grid point in every lower band) to the largest `hi`.
@@ -378,9 +419,9 @@ impl ArithFunction {
             base: grid.base(),
             step: grid.step(),
             bits,
-            predictors: umode | (lmode << 4),
+            modes: umode | (lmode << 3) | (shift << 6),
             payload,
-            floor: (!two).then(|| floor_of(lo)),
+            floor: (!two).then(|| floor_of(enc.lo())),
         })?;
         // Defence in depth: the bytes decode to the chosen codes, and the
         // decoded function meets the laws at every cell.
@@ -422,10 +463,22 @@ impl ArithFunction {
         self.wire.floor.is_some()
     }
 
+    /// Number of original cells merged into one code.
+    #[must_use]
+    pub fn downsample(&self) -> u32 {
+        1 << self.merge_shift()
+    }
+
+    #[inline]
+    fn merge_shift(&self) -> u8 {
+        self.wire.modes >> 6
+    }
+
     #[inline]
     fn upper_cell(&self, c: usize) -> f64 {
-        if c < self.hi.len() {
-            self.hi.decode(c)
+        let m = c >> self.merge_shift();
+        if m < self.hi.len() {
+            self.hi.decode(m)
         } else {
             f64::INFINITY
         }
@@ -436,8 +489,9 @@ impl ArithFunction {
         if let Some(f) = self.wire.floor {
             return f;
         }
+        let m = c >> self.merge_shift();
         match &self.lo {
-            Some(q) if c < q.len() => q.decode(c),
+            Some(q) if m < q.len() => q.decode(m),
             _ => f64::NEG_INFINITY,
         }
     }
@@ -451,6 +505,81 @@ impl ArithFunction {
     }
 }
 
+/// The coded size of an [`ArithFunction`]'s residual streams against other
+/// codes of the *same* residuals (issue 3: "measure bits per cell against
+/// the Rice stream on the same inputs").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamStats {
+    /// Coded values (cells × envelopes).
+    pub values: usize,
+    /// Range-coded payload, in bits (whole bytes).
+    pub payload_bits: usize,
+    /// The same residuals Rice coded with the best parameter `k` per
+    /// envelope (as `dense-rice` codes its streams), plus the raw first code.
+    pub rice_bits: u64,
+    /// Order-0 empirical entropy of the residuals per envelope (a lower
+    /// bound for any static per-symbol code, not counting its table), plus
+    /// the raw first code.
+    pub entropy_bits: f64,
+}
+
+fn rice_and_entropy(res: &[i64]) -> (u64, f64) {
+    let zz = |r: i64| ((r << 1) ^ (r >> 63)) as u64;
+    let rice = (0..=16u32)
+        .map(|k| {
+            res.iter()
+                .map(|&r| (zz(r) >> k) + 1 + u64::from(k))
+                .sum::<u64>()
+        })
+        .min()
+        .unwrap_or(0);
+    let mut sorted = res.to_vec();
+    sorted.sort_unstable();
+    let n = res.len() as f64;
+    let mut h = 0.0;
+    for run in sorted.chunk_by(|a, b| a == b) {
+        let c = run.len() as f64;
+        h -= c * (c / n).log2();
+    }
+    (rice, h)
+}
+
+impl ArithFunction {
+    /// The residual streams' coded sizes ([`StreamStats`]).
+    #[must_use]
+    pub fn stream_stats(&self) -> StreamStats {
+        let codes = |q: &Quantized| {
+            (0..q.len())
+                .map(|i| i64::from(q.code(i)))
+                .collect::<Vec<_>>()
+        };
+        let (umode, lmode, _) = unpack_modes(self.wire.modes);
+        let u = codes(&self.hi);
+        let ur: Vec<i64> = (1..u.len())
+            .map(|c| u[c] - predict_upper(umode, &u, c))
+            .collect();
+        let (mut rice, mut h) = rice_and_entropy(&ur);
+        let mut values = u.len();
+        if let Some(lq) = &self.lo {
+            let l = codes(lq);
+            let lr: Vec<i64> = (0..l.len())
+                .map(|c| l[c] - predict_lower(lmode, &u, &l, c))
+                .collect();
+            let (r2, h2) = rice_and_entropy(&lr);
+            rice += r2;
+            h += h2;
+            values += l.len();
+        }
+        let first = u64::from(self.wire.bits);
+        StreamStats {
+            values,
+            payload_bits: 8 * self.wire.payload.len(),
+            rice_bits: rice + first,
+            entropy_bits: h + first as f64,
+        }
+    }
+}
+
 crate::backend::cell_backend_function!(ArithFunction);
 
 #[cfg(test)]
@@ -458,6 +587,60 @@ mod tests {
     use super::*;
     use crate::DirectionalFunction;
     use crate::synthetic::canopy;
+
+    #[test]
+    fn stream_stats_count_the_same_residuals() {
+        // Rice cost and entropy of a known stream: residuals 0, 0, 1, −1.
+        let (rice, h) = rice_and_entropy(&[0, 0, 1, -1]);
+        assert_eq!(rice, 1 + 1 + 3 + 2); // k = 0: zig-zag 0, 0, 2, 1
+        assert!((h - 6.0).abs() < 1e-12, "{h}"); // 2·1 + 1·2 + 1·2 bits
+        let e = canopy(300, 256, 11).unwrap();
+        let f = ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(9), 1, &[0.004; 256])
+            .unwrap()
+            .unwrap();
+        let st = f.stream_stats();
+        assert_eq!(st.values, 512);
+        assert_eq!(st.payload_bits, 8 * f.payload_len());
+        assert!(st.entropy_bits <= st.rice_bits as f64 + 1e-9);
+    }
+
+    #[test]
+    fn merged_cells_cover_all_their_members() {
+        let e = crate::synthetic::smooth(64, 3).unwrap();
+        let allowed = vec![0.2; 64];
+        for env in [Envelope::TwoSided, Envelope::UpperOnly] {
+            let f = ArithFunction::build(&e, env, ArithGrid::Step(0.01), 4, &allowed)
+                .unwrap()
+                .unwrap();
+            assert_eq!(f.downsample(), 4);
+            let w = e.domain().cell_width();
+            for c in 0..64 {
+                let t = (c as f64 + 0.5) * w;
+                assert!(f.upper(t) >= e.hi()[c] && f.upper(t) <= e.hi()[c] + 0.2);
+                assert!(f.lower(t) <= e.lo()[c]);
+                assert_eq!(f.upper(t), f.upper(((c & !3) as f64 + 0.5) * w));
+            }
+        }
+        for bad in [0, 3, 16] {
+            assert!(
+                ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(8), bad, &allowed)
+                    .is_err()
+            );
+        }
+        // A band narrower than its group's spread has no code.
+        let steps = crate::synthetic::canopy(300, 64, 1).unwrap();
+        assert!(
+            ArithFunction::build(
+                &steps,
+                Envelope::UpperOnly,
+                ArithGrid::Step(1e-4),
+                8,
+                &[1e-4; 64]
+            )
+            .unwrap()
+            .is_none()
+        );
+    }
 
     #[test]
     fn predictors_are_exact_integer_arithmetic() {
@@ -481,7 +664,7 @@ mod tests {
         let e = canopy(300, 256, 11).unwrap();
         let allowed = vec![0.004; 256];
         for env in [Envelope::TwoSided, Envelope::UpperOnly] {
-            let f = ArithFunction::build(&e, env, ArithGrid::Bits(9), &allowed)
+            let f = ArithFunction::build(&e, env, ArithGrid::Bits(9), 1, &allowed)
                 .unwrap()
                 .unwrap();
             let bytes = crate::wire::to_bytes(&f).unwrap();
@@ -504,37 +687,43 @@ mod tests {
         let e = canopy(300, 64, 2).unwrap();
         let allowed = vec![1e-4; 64];
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(2), &allowed)
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(2), 1, &allowed)
                 .unwrap()
                 .is_none()
         );
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(0), &allowed).is_err()
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(0), 1, &allowed).is_err()
         );
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(17), &allowed).is_err()
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(17), 1, &allowed).is_err()
         );
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(8), &allowed[1..])
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Bits(8), 1, &allowed[1..])
                 .is_err()
         );
         for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-50] {
             assert!(
-                ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(bad), &allowed)
+                ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(bad), 1, &allowed)
                     .is_err(),
                 "step {bad}"
             );
         }
         // A step needing more than 16 bits over the range: no grid.
         assert!(
-            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(1e-7), &allowed)
+            ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(1e-7), 1, &allowed)
                 .unwrap()
                 .is_none()
         );
         // A step just below the slack fits every band.
-        let f = ArithFunction::build(&e, Envelope::TwoSided, ArithGrid::Step(0.99e-4), &allowed)
-            .unwrap()
-            .unwrap();
+        let f = ArithFunction::build(
+            &e,
+            Envelope::TwoSided,
+            ArithGrid::Step(0.99e-4),
+            1,
+            &allowed,
+        )
+        .unwrap()
+        .unwrap();
         assert!(f.bits() >= 11, "{} bits", f.bits());
     }
 }

@@ -142,6 +142,9 @@ pub enum CodecSpec {
     DenseArith {
         /// The slack target.
         precision: Precision,
+        /// Largest merge factor tried (power of two; 1 = no merging;
+        /// at most [`crate::arith::MAX_DOWNSAMPLE`] is used).
+        max_downsample: u32,
     },
 }
 
@@ -182,6 +185,7 @@ impl CodecSpec {
             },
             "dense-arith" => Self::DenseArith {
                 precision: Precision::Absolute(DEFAULT_SLACK),
+                max_downsample: 4,
             },
             "haar" => Self::Haar {
                 target: slack,
@@ -225,8 +229,11 @@ impl CodecSpec {
                 },
                 _ => self.clone(),
             },
-            Self::DenseArith { .. } => match target {
-                Target::Slack(p) => Self::DenseArith { precision: p },
+            Self::DenseArith { max_downsample, .. } => match target {
+                Target::Slack(p) => Self::DenseArith {
+                    precision: p,
+                    max_downsample,
+                },
                 _ => self.clone(),
             },
             Self::Dense { .. } | Self::DenseFor { .. } => match target {
@@ -358,6 +365,8 @@ pub enum PlanChoice {
     DenseArith {
         /// The quantisation grid.
         grid: ArithGrid,
+        /// Cells merged per code.
+        downsample: u32,
         /// The band each code was chosen in.
         precision: Precision,
     },
@@ -418,9 +427,13 @@ impl fmt::Display for Plan {
                 "dense rice-coded {bits}-bit grid ×{downsample}, band {precision:?} ({} cells, {env})",
                 self.cells
             )?,
-            PlanChoice::DenseArith { grid, precision } => write!(
+            PlanChoice::DenseArith {
+                grid,
+                downsample,
+                precision,
+            } => write!(
                 f,
-                "dense range-coded, grid {}, band {precision:?} ({} cells, {env})",
+                "dense range-coded ×{downsample}, grid {}, band {precision:?} ({} cells, {env})",
                 match grid {
                     ArithGrid::Bits(b) => format!("{b}-bit over the range"),
                     ArithGrid::Step(s) => format!("step {s:.4e}"),
@@ -673,15 +686,19 @@ fn build(
                     })?,
             )
         }
-        PlanChoice::DenseArith { grid, precision } => {
+        PlanChoice::DenseArith {
+            grid,
+            downsample,
+            precision,
+        } => {
             let allowed = allowed_slack(*precision, enc.hi());
             AnyFunction::Arith(
-                ArithFunction::build(enc, envelope, *grid, &allowed)?.ok_or_else(|| {
-                    StorageError::BadParameter {
+                ArithFunction::build(enc, envelope, *grid, *downsample, &allowed)?.ok_or_else(
+                    || StorageError::BadParameter {
                         name: "grid",
                         reason: format!("grid {grid:?} is too coarse for {precision:?}"),
-                    }
-                })?,
+                    },
+                )?,
             )
         }
         PlanChoice::Haar(p) => AnyFunction::Haar(HaarFunction::build(enc, envelope, p)?),
@@ -769,7 +786,10 @@ pub fn plan(
             precision,
             max_downsample,
         } => plan_dense_rice(enc, envelope, *precision, *max_downsample),
-        CodecSpec::DenseArith { precision } => plan_dense_arith(enc, envelope, *precision),
+        CodecSpec::DenseArith {
+            precision,
+            max_downsample,
+        } => plan_dense_arith(enc, envelope, *precision, *max_downsample),
         CodecSpec::Haar {
             target,
             block_shift,
@@ -935,45 +955,56 @@ fn plan_dense_rice(
 /// band (the fewest residual bits), finer ones more freedom.
 const ARITH_STEP_FRACTIONS: [f64; 9] = [0.999, 0.99, 0.97, 0.94, 0.9, 0.8, 0.7, 0.6, 0.5];
 
-/// The fewest-bytes grid for [`CodecSpec::DenseArith`]: every grid width
-/// from the first whose steps fit the bands to three bits finer, and steps
-/// of [`ARITH_STEP_FRACTIONS`] of the smallest allowed slack, each built
-/// (and re-checked) in full.
+/// The fewest-bytes encoding for [`CodecSpec::DenseArith`]: for every
+/// merge factor up to `max_downsample`, every grid width from the first
+/// whose steps fit the bands to three bits finer, and steps of
+/// [`ARITH_STEP_FRACTIONS`] of the smallest allowed slack, each built (and
+/// re-checked) in full.
 fn plan_dense_arith(
     enc: &Enclosure<Circle>,
     envelope: Envelope,
     precision: Precision,
+    max_downsample: u32,
 ) -> Result<Plan, StorageError> {
-    let allowed = dense_allowed_slack(enc, precision, 1)?;
+    let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
     let mut best: Option<Plan> = None;
-    let mut first_ok: Option<u8> = None;
     let smallest = allowed.iter().fold(f64::INFINITY, |a, &b| a.min(b));
-    let grids = (1..=16u8).map(ArithGrid::Bits).chain(
-        ARITH_STEP_FRACTIONS
-            .iter()
-            .map(|f| ArithGrid::Step(f * smallest)),
-    );
-    for grid in grids {
-        if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
-            if bits > b + 3 {
+    let mut ds = 1u32;
+    let max_downsample = max_downsample.min(crate::arith::MAX_DOWNSAMPLE);
+    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
+        let mut first_ok: Option<u8> = None;
+        let grids = (1..=16u8).map(ArithGrid::Bits).chain(
+            ARITH_STEP_FRACTIONS
+                .iter()
+                .map(|f| ArithGrid::Step(f * smallest)),
+        );
+        for grid in grids {
+            if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
+                if bits > b + 3 {
+                    continue;
+                }
+            }
+            let Some(f) = ArithFunction::build(enc, envelope, grid, ds, &allowed)? else {
                 continue;
+            };
+            if let ArithGrid::Bits(bits) = grid {
+                first_ok.get_or_insert(bits);
+            }
+            let choice = PlanChoice::DenseArith {
+                grid,
+                downsample: ds,
+                precision,
+            };
+            let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
+            if meets(&slack, &allowed)
+                && best
+                    .as_ref()
+                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+            {
+                best = Some(p);
             }
         }
-        let Some(f) = ArithFunction::build(enc, envelope, grid, &allowed)? else {
-            continue;
-        };
-        if let ArithGrid::Bits(bits) = grid {
-            first_ok.get_or_insert(bits);
-        }
-        let choice = PlanChoice::DenseArith { grid, precision };
-        let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
-        if meets(&slack, &allowed)
-            && best
-                .as_ref()
-                .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
-        {
-            best = Some(p);
-        }
+        ds *= 2;
     }
     best.ok_or_else(|| StorageError::BadParameter {
         name: "precision",

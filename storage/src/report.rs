@@ -42,7 +42,10 @@ pub fn table_codecs() -> Vec<TableCodec> {
             precision: s,
             max_downsample: 8,
         }),
-        ("dense-arith", |s| CodecSpec::DenseArith { precision: s }),
+        ("dense-arith", |s| CodecSpec::DenseArith {
+            precision: s,
+            max_downsample: 8,
+        }),
         ("haar", |s| CodecSpec::Haar {
             target: slack(s),
             block_shift: None,
@@ -196,4 +199,51 @@ impl fmt::Display for SizeTable<'_> {
         }
         Ok(())
     }
+}
+
+/// One line per input and target: the `dense-arith` plan's residual
+/// streams in bits per coded value — range coder, Rice code of the same
+/// residuals, and their order-0 entropy ([`crate::arith::StreamStats`]).
+#[must_use]
+pub fn arith_stream_table(
+    inputs: &[(String, Enclosure<Circle>)],
+    targets: &[Precision],
+    envelope: Envelope,
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "| input | slack | range coder | Rice, same residuals | order-0 entropy |\n|---|---|---|---|---|\n",
+    );
+    for (name, enc) in inputs {
+        for &t in targets {
+            let spec = CodecSpec::DenseArith {
+                precision: t,
+                max_downsample: 8,
+            };
+            let stats = plan(&spec, enc, envelope)
+                .and_then(|p| encode(&p, enc))
+                .ok()
+                .and_then(|f| match f {
+                    AnyFunction::Arith(a) => Some(a.stream_stats()),
+                    _ => None,
+                });
+            let (Precision::Absolute(v) | Precision::Relative(v)) = t;
+            match stats {
+                Some(s) => {
+                    let per = |b: f64| b / s.values as f64;
+                    let _ = writeln!(
+                        out,
+                        "| {name} | {v} | {:.2} | {:.2} | {:.2} |",
+                        per(s.payload_bits as f64),
+                        per(s.rice_bits as f64),
+                        per(s.entropy_bits)
+                    );
+                }
+                None => {
+                    let _ = writeln!(out, "| {name} | {v} | — | — | — |");
+                }
+            }
+        }
+    }
+    out
 }

@@ -41,12 +41,15 @@ fn specs() -> Vec<CodecSpec> {
         },
         CodecSpec::DenseArith {
             precision: Precision::Absolute(0.004),
+            max_downsample: 1,
         },
         CodecSpec::DenseArith {
             precision: Precision::Absolute(0.05),
+            max_downsample: 8,
         },
         CodecSpec::DenseArith {
             precision: Precision::Relative(0.05),
+            max_downsample: 2,
         },
     ];
     for t in [
@@ -115,6 +118,7 @@ fn acceptable(spec: &CodecSpec, n: usize, e: &StorageError) -> bool {
             }
             | CodecSpec::DenseArith {
                 precision: Precision::Relative(_),
+                ..
             } => true,
             _ => false,
         }

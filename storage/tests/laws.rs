@@ -86,9 +86,9 @@ laws! {
     dense_for: enclosure(false), CodecSpec::DenseFor { precision: Precision::Relative(0.05), max_downsample: 2 };
     dense_rice: enclosure(false), CodecSpec::DenseRice { precision: Precision::Absolute(0.01), max_downsample: 2 };
     dense_rice_relative: enclosure(false), CodecSpec::DenseRice { precision: Precision::Relative(0.1), max_downsample: 1 };
-    dense_arith: enclosure(false), CodecSpec::DenseArith { precision: Precision::Absolute(0.01) };
-    dense_arith_tight: enclosure(false), CodecSpec::DenseArith { precision: Precision::Absolute(1e-4) };
-    dense_arith_relative: enclosure(false), CodecSpec::DenseArith { precision: Precision::Relative(0.1) };
+    dense_arith: enclosure(false), CodecSpec::DenseArith { precision: Precision::Absolute(0.01), max_downsample: 2 };
+    dense_arith_tight: enclosure(false), CodecSpec::DenseArith { precision: Precision::Absolute(1e-4), max_downsample: 1 };
+    dense_arith_relative: enclosure(false), CodecSpec::DenseArith { precision: Precision::Relative(0.1), max_downsample: 4 };
     dense_log: nonneg_enclosure(), CodecSpec::DenseFor { precision: Precision::Relative(0.03), max_downsample: 2 };
     haar_slack: enclosure(true), CodecSpec::Haar { target: slack(0.01), block_shift: None, coeff_step: None };
     haar_coeffs: enclosure(true), CodecSpec::Haar { target: Target::Coefficients(4), block_shift: None, coeff_step: None };

@@ -10,7 +10,10 @@ use mrvis_storage::{AnyFunction, ArcWindow, CodecSpec, DirectionalFunction, wire
 use support::{Kind, check_spec, enclosure};
 
 fn arith(p: Precision) -> CodecSpec {
-    CodecSpec::DenseArith { precision: p }
+    CodecSpec::DenseArith {
+        precision: p,
+        max_downsample: 4,
+    }
 }
 
 fn encoded(
@@ -147,7 +150,7 @@ fn smaller_than_rice_on_the_same_inputs() {
             let p = Precision::Absolute(s);
             let rice = CodecSpec::DenseRice {
                 precision: p,
-                max_downsample: 1,
+                max_downsample: 4,
             };
             let bytes = |spec: &CodecSpec, env| {
                 mrvis_storage::plan(spec, &enc, env)
@@ -175,7 +178,7 @@ fn smaller_than_rice_on_the_same_inputs() {
     let r = mrvis_storage::plan(
         &CodecSpec::DenseRice {
             precision: p,
-            max_downsample: 1,
+            max_downsample: 4,
         },
         &enc,
         Envelope::TwoSided,
