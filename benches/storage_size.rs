@@ -5,9 +5,10 @@
 //!
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
+use mrvis_storage::codec::CodecSpec;
 use mrvis_storage::codec::{Envelope, Precision};
 use mrvis_storage::report::{SizeTable, arith_stream_table, size_table};
-use mrvis_storage::synthetic::{canopy, canopy_r2, smooth};
+use mrvis_storage::synthetic::{canopy, canopy_r2, canopy_split, smooth};
 
 fn main() {
     let verbose = std::env::args().any(|a| a == "--plans");
@@ -50,4 +51,39 @@ fn main() {
     let rows = size_table(&r2, &rel, Envelope::UpperOnly);
     println!("\n### Bytes per function, N = {n}, R2-like upper envelopes, relative slack\n");
     println!("{}", SizeTable(&rows));
+    // Prediction from the parent (issue 3's lever): a parent of 2L leaves
+    // split by x into two children of L leaves each; bytes of dense-arith
+    // for each, and for the second child's residual once predicted from the
+    // parent and the first child by inclusion–exclusion (an optimistic
+    // proxy, see `synthetic::CanopySplit`).
+    println!(
+        "\n### Prediction from the parent: dense-arith bytes, N = {n} (upper-only / two-sided)\n"
+    );
+    println!(
+        "| parent leaves | slack | parent | first child | second child | second given parent + first |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for leaves in [60usize, 600, 6000] {
+        let split = canopy_split(leaves, n, 11).expect("split");
+        for s in [0.001, 0.004, 0.01] {
+            let bytes = |e: &mrvis_storage::Enclosure<mrvis_storage::Circle>| {
+                let spec = CodecSpec::DenseArith {
+                    precision: Precision::Absolute(s),
+                    max_downsample: 8,
+                };
+                let b = |env| {
+                    mrvis_storage::plan(&spec, e, env)
+                        .map_or("—".to_string(), |p| p.predicted_bytes.to_string())
+                };
+                format!("{} / {}", b(Envelope::UpperOnly), b(Envelope::TwoSided))
+            };
+            println!(
+                "| {leaves} | {s} | {} | {} | {} | {} |",
+                bytes(&split.parent),
+                bytes(&split.first),
+                bytes(&split.second),
+                bytes(&split.second_given_parent_and_first)
+            );
+        }
+    }
 }

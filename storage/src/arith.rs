@@ -146,28 +146,71 @@ fn lazy_lower(mode: u8, u: &[i64], bands: &[(i64, i64)]) -> Vec<i64> {
     l
 }
 
-/// Codes the upper (and lower) codes into one range-coded stream.
+/// The upper residuals of the codes `u` with predictor `umode`.
+fn upper_residuals(umode: u8, u: &[i64]) -> Vec<i64> {
+    (1..u.len())
+        .map(|c| u[c] - predict_upper(umode, u, c))
+        .collect()
+}
+
+/// The lower residuals of the codes `l` with predictor `lmode`.
+fn lower_residuals(lmode: u8, u: &[i64], l: &[i64]) -> Vec<i64> {
+    (0..l.len())
+        .map(|c| l[c] - predict_lower(lmode, u, l, c))
+        .collect()
+}
+
+/// One envelope's residual stream: predictor, Rice parameter, residuals.
+struct Stream {
+    mode: u8,
+    k: u32,
+    residuals: Vec<i64>,
+}
+
+/// Codes the first upper code raw, then the upper (and lower) residual
+/// streams, each with its Rice parameter, into one range-coded stream.
 fn encode_stream(
     bits: u8,
-    umode: u8,
-    u: &[i64],
-    lower: Option<(u8, &[i64])>,
+    first: i64,
+    upper: &Stream,
+    lower: Option<&Stream>,
 ) -> Result<Vec<u8>, StorageError> {
     let mut e = Encoder::new();
-    let mut m = ResidualModel::default();
-    if let Some(&first) = u.first() {
-        e.direct_bits(first as u64, u32::from(bits));
-    }
-    for c in 1..u.len() {
-        m.encode(&mut e, u[c] - predict_upper(umode, u, c))?;
-    }
-    if let Some((lmode, l)) = lower {
-        let mut m = ResidualModel::default();
-        for c in 0..l.len() {
-            m.encode(&mut e, l[c] - predict_lower(lmode, u, l, c))?;
+    e.direct_bits(first as u64, u32::from(bits));
+    for s in std::iter::once(upper).chain(lower) {
+        let mut m = ResidualModel::start_encode(&mut e, s.k);
+        for &r in &s.residuals {
+            m.encode(&mut e, r)?;
         }
     }
     Ok(e.finish())
+}
+
+/// The shortest coding of one envelope: for each predictor, the Rice
+/// parameters around the static optimum; `codes(mode)` gives the codes and
+/// residuals, `bytes(stream)` the coded length with the other streams.
+fn best_stream(
+    modes: u8,
+    residuals: impl Fn(u8) -> Vec<i64>,
+    bytes: impl Fn(&Stream) -> Result<usize, StorageError>,
+) -> Result<Option<(Stream, usize)>, StorageError> {
+    let mut best: Option<(Stream, usize)> = None;
+    for mode in 0..modes {
+        let r = residuals(mode);
+        let k0 = coder::rice_k(&r);
+        for k in k0.saturating_sub(1)..=(k0 + 1).min(coder::MAX_RICE_K) {
+            let s = Stream {
+                mode,
+                k,
+                residuals: r.clone(),
+            };
+            let b = bytes(&s)?;
+            if best.as_ref().is_none_or(|(_, bb)| b < *bb) {
+                best = Some((s, b));
+            }
+        }
+    }
+    Ok(best)
 }
 
 type Codes = (Vec<i64>, Option<Vec<i64>>);
@@ -203,15 +246,15 @@ fn decode_stream(w: &ArithWire, n: usize) -> Result<Codes, StorageError> {
         }
     };
     let mut d = Decoder::new(&w.payload)?;
-    let mut m = ResidualModel::default();
     let mut u = Vec::with_capacity(n);
     u.push(d.direct_bits(u32::from(w.bits))? as i64);
+    let mut m = ResidualModel::start_decode(&mut d)?;
     for c in 1..n {
         let r = m.decode(&mut d)?;
         u.push(on_grid(predict_upper(umode, &u, c) + r)?);
     }
     let l = if two {
-        let mut m = ResidualModel::default();
+        let mut m = ResidualModel::start_decode(&mut d)?;
         let mut l = Vec::with_capacity(n);
         for c in 0..n {
             let r = m.decode(&mut d)?;
@@ -383,37 +426,40 @@ impl ArithFunction {
         let Some(ub) = feasible_codes(&grid, hi, &up_top) else {
             return Ok(None);
         };
-        let mut best_u: Option<(Vec<u8>, u8, Vec<i64>)> = None;
-        for mode in 0..UPPER_PREDICTORS {
-            let u = lazy_upper(mode, &ub);
-            let s = encode_stream(bits, mode, &u, None)?;
-            if best_u.as_ref().is_none_or(|b| s.len() < b.0.len()) {
-                best_u = Some((s, mode, u));
-            }
-        }
-        let Some((mut payload, umode, u)) = best_u else {
+        let uo: Vec<Vec<i64>> = (0..UPPER_PREDICTORS).map(|m| lazy_upper(m, &ub)).collect();
+        let first = uo[0].first().copied().unwrap_or(0);
+        let Some((us, _)) = best_stream(
+            UPPER_PREDICTORS,
+            |m| upper_residuals(m, &uo[usize::from(m)]),
+            |st| Ok(encode_stream(bits, first, st, None)?.len()),
+        )?
+        else {
             return Ok(None);
         };
-        let mut lmode = 0u8;
-        let mut lcodes = None;
-        if two {
+        let u = &uo[usize::from(us.mode)];
+        let (ls, lcodes) = if two {
             let Some(lb) = feasible_codes(&grid, &lo_bot, lo) else {
                 return Ok(None);
             };
-            let mut best: Option<(Vec<u8>, u8, Vec<i64>)> = None;
-            for mode in 0..LOWER_PREDICTORS {
-                let l = lazy_lower(mode, &u, &lb);
-                let s = encode_stream(bits, umode, &u, Some((mode, &l)))?;
-                if best.as_ref().is_none_or(|b| s.len() < b.0.len()) {
-                    best = Some((s, mode, l));
-                }
-            }
-            if let Some((s, mode, l)) = best {
-                payload = s;
-                lmode = mode;
-                lcodes = Some(l);
-            }
-        }
+            let lo_codes: Vec<Vec<i64>> = (0..LOWER_PREDICTORS)
+                .map(|m| lazy_lower(m, u, &lb))
+                .collect();
+            let Some((ls, _)) = best_stream(
+                LOWER_PREDICTORS,
+                |m| lower_residuals(m, u, &lo_codes[usize::from(m)]),
+                |st| Ok(encode_stream(bits, first, &us, Some(st))?.len()),
+            )?
+            else {
+                return Ok(None);
+            };
+            let l = lo_codes[usize::from(ls.mode)].clone();
+            (Some(ls), Some(l))
+        } else {
+            (None, None)
+        };
+        let payload = encode_stream(bits, first, &us, ls.as_ref())?;
+        let (umode, lmode) = (us.mode, ls.as_ref().map_or(0, |s| s.mode));
+        let u = u.clone();
         let f = Self::try_from(ArithWire {
             domain: *enc.domain(),
             base: grid.base(),

@@ -63,13 +63,31 @@ fn union_len(mut iv: Vec<(f64, f64)>, a: f64, b: f64) -> f64 {
 /// 1 − |∪ proj segments| / |proj box| (DESIGN.md §2.3, opaque case).
 #[must_use]
 pub fn canopy_tau(segs: &[[f64; 4]], theta: f64) -> f64 {
+    canopy_tau_in(segs, [0.0, 0.0, 1.0, 1.0], theta)
+}
+
+/// τ̄(θ) of opaque segments inside the box `[x_min, y_min, x_max, y_max]`
+/// (DESIGN.md §2.3, opaque case; the box must contain the segments).
+#[must_use]
+pub fn canopy_tau_in(segs: &[[f64; 4]], bbox: [f64; 4], theta: f64) -> f64 {
+    1.0 - canopy_opacity_in(segs, bbox, theta) / box_projection(bbox, theta)
+}
+
+/// `|proj box|` at θ: the length of the box's projection on `n(θ)`.
+#[must_use]
+pub fn box_projection(bbox: [f64; 4], theta: f64) -> f64 {
+    (bbox[2] - bbox[0]) * theta.cos().abs() + (bbox[3] - bbox[1]) * theta.sin().abs()
+}
+
+/// `|∪ proj segments|` at θ, clipped to the box's projection.
+fn canopy_opacity_in(segs: &[[f64; 4]], bbox: [f64; 4], theta: f64) -> f64 {
     let (c, s) = (theta.cos(), theta.sin());
     let proj = |x: f64, y: f64| x * c + y * s;
     let k = [
-        proj(0.0, 0.0),
-        proj(1.0, 0.0),
-        proj(0.0, 1.0),
-        proj(1.0, 1.0),
+        proj(bbox[0], bbox[1]),
+        proj(bbox[2], bbox[1]),
+        proj(bbox[0], bbox[3]),
+        proj(bbox[2], bbox[3]),
     ];
     let a = k.iter().copied().fold(f64::INFINITY, f64::min);
     let b = k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -80,7 +98,7 @@ pub fn canopy_tau(segs: &[[f64; 4]], theta: f64) -> f64 {
             (p.min(q), p.max(q))
         })
         .collect();
-    1.0 - union_len(iv, a, b) / (b - a)
+    union_len(iv, a, b)
 }
 
 /// Random leaves: `count` segments of length 0.01–0.06 (× `size`) in the box.
@@ -180,4 +198,121 @@ pub fn canopy_r2(
     })?;
     let lo = e.lo().iter().map(|v| v.max(0.0)).collect();
     Enclosure::try_new(*e.domain(), lo, e.hi().to_vec())
+}
+
+/// A parent cluster and its two children, for measuring prediction from
+/// the parent (issue 3's "prediction of a cluster's function from its
+/// parent's"): the leaves of [`canopy`] split in two halves by `x`, each
+/// half in its own bounding box, as a BVH would split them.
+#[derive(Clone, Debug)]
+pub struct CanopySplit {
+    /// τ̄ of all the leaves in the unit box.
+    pub parent: Enclosure<Circle>,
+    /// τ̄ of the left half in its bounding box.
+    pub first: Enclosure<Circle>,
+    /// τ̄ of the right half in its bounding box.
+    pub second: Enclosure<Circle>,
+    /// What is left of `second` once predicted from `parent` and `first`
+    /// by inclusion–exclusion: `τ̄_B − (1 − (o_P − o_A) / |P_B|)` with
+    /// opacities `o_X = (1 − τ̄_X) |P_X|` (exact in θ, so an optimistic
+    /// proxy: a decoder would predict from stored, slack-widened values).
+    /// Since `o_P = o_A + o_B − |∪A ∩ ∪B|` (projections), it is
+    /// `−|∪A ∩ ∪B| / |P_B| ≤ 0`: minus the projected overlap of the halves.
+    pub second_given_parent_and_first: Enclosure<Circle>,
+}
+
+/// The [`CanopySplit`] of `leaf_count` leaves on `n` cells.
+///
+/// # Errors
+/// As [`sampled`]; [`StorageError::BadParameter`] for fewer than 2 leaves.
+pub fn canopy_split(leaf_count: usize, n: usize, seed: u64) -> Result<CanopySplit, StorageError> {
+    if leaf_count < 2 {
+        return Err(StorageError::BadParameter {
+            name: "leaf_count",
+            reason: format!("a split needs at least 2 leaves, found {leaf_count}"),
+        });
+    }
+    let size = (30.0 / leaf_count as f64).sqrt().min(1.0);
+    let mut segs = leaves(leaf_count, size, seed);
+    segs.sort_by(|a, b| (a[0] + a[2]).total_cmp(&(b[0] + b[2])));
+    let (a, b) = segs.split_at(leaf_count / 2);
+    let bbox = |g: &[[f64; 4]]| {
+        g.iter().fold(
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |m, s| {
+                [
+                    m[0].min(s[0].min(s[2])),
+                    m[1].min(s[1].min(s[3])),
+                    m[2].max(s[0].max(s[2])),
+                    m[3].max(s[1].max(s[3])),
+                ]
+            },
+        )
+    };
+    let (unit, ba, bb) = ([0.0, 0.0, 1.0, 1.0], bbox(a), bbox(b));
+    Ok(CanopySplit {
+        parent: sampled(n, |t| canopy_tau_in(&segs, unit, t))?,
+        first: sampled(n, |t| canopy_tau_in(a, ba, t))?,
+        second: sampled(n, |t| canopy_tau_in(b, bb, t))?,
+        second_given_parent_and_first: sampled(n, |t| {
+            let o_p = canopy_opacity_in(&segs, unit, t);
+            let o_a = canopy_opacity_in(a, ba, t);
+            let tau_b = canopy_tau_in(b, bb, t);
+            tau_b - (1.0 - (o_p - o_a) / box_projection(bb, t))
+        })?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_residual_is_the_projected_overlap() {
+        let s = canopy_split(300, 64, 3).unwrap();
+        // Minus the overlap: ≤ 0 (up to the sampling widening), and the
+        // overlap is at most the second child's opacity 1 − τ̄_B.
+        let r = &s.second_given_parent_and_first;
+        let mut some_overlap = false;
+        for c in 0..64 {
+            assert!(r.hi()[c] <= 1e-6, "cell {c}: {}", r.hi()[c]);
+            assert!(
+                r.lo()[c] >= -(1.0 - s.second.lo()[c]) - 1e-6,
+                "cell {c}: {}",
+                r.lo()[c]
+            );
+            some_overlap |= r.lo()[c] < -1e-3;
+        }
+        assert!(
+            some_overlap,
+            "300 leaves in two halves overlap in projection"
+        );
+        // The unit-box τ̄ is the old formula.
+        let g = leaves(30, 1.0, 5);
+        for k in 0..20 {
+            let t = k as f64 * 0.15;
+            let (c, sn) = (t.cos(), t.sin());
+            let iv: Vec<(f64, f64)> = g
+                .iter()
+                .map(|s| {
+                    let (p, q) = (s[0] * c + s[1] * sn, s[2] * c + s[3] * sn);
+                    (p.min(q), p.max(q))
+                })
+                .collect();
+            let a = [0.0, c, sn, c + sn]
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
+            let b = [0.0, c, sn, c + sn]
+                .into_iter()
+                .fold(f64::NEG_INFINITY, f64::max);
+            let want = 1.0 - union_len(iv, a, b) / (b - a);
+            assert!((canopy_tau(&g, t) - want).abs() < 1e-12);
+        }
+        assert!(canopy_split(1, 64, 0).is_err());
+    }
 }

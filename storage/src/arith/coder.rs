@@ -40,7 +40,7 @@ const TOP: u32 = 1 << 24;
 /// encoder trims at most `MAX_PAD − 1` trailing zeros; one more byte is
 /// always read past the untrimmed end).
 pub const MAX_PAD: usize = 5;
-/// Length bits of a residual magnitude: magnitudes are below `2^MAX_LEN_BITS`.
+/// Raw bits of an escaped residual: magnitudes are at most `2^MAX_LEN_BITS`.
 pub const MAX_LEN_BITS: usize = 18;
 
 /// An adaptive probability that the next bit is 0.
@@ -261,37 +261,61 @@ impl<'a> Decoder<'a> {
 /// Contexts of the zero flag: the magnitude of the previous residual of
 /// the same stream, bucketed as 0, 1, ≥ 2.
 const ZERO_CONTEXTS: usize = 3;
+/// Unary quotients of at least this escape to [`MAX_LEN_BITS`] raw bits.
+pub const MAX_QUOTIENT: usize = 24;
+/// The largest Golomb–Rice parameter (4 bits in the stream).
+pub const MAX_RICE_K: u32 = 15;
 
-/// The adaptive model of one stream of signed prediction residuals.
+/// The adaptive model of one stream of signed prediction residuals: an
+/// adaptive Golomb–Rice code.
 ///
 /// A residual `r` is binarised as: a zero flag (context: the previous
 /// residual's magnitude bucket); if non-zero, a sign bit (context: the
-/// previous residual's sign) and the magnitude `m ≥ 1` as its bit length
-/// `ℓ = ⌊log₂ m⌋ + 1` in unary (one adaptive probability per position —
-/// an adaptive Elias-γ/Golomb code), then the bit below the leading one
-/// (adaptive, per `ℓ`) and the remaining `ℓ − 2` bits at probability ½.
+/// previous residual's sign) and `v = |r| − 1` as the Rice code of
+/// parameter `k` — the quotient `v >> k` in unary, one adaptive
+/// probability per position (positions ≥ [`MAX_QUOTIENT`] escape to `v`
+/// in [`MAX_LEN_BITS`] bits at probability ½), then the `k` low bits at
+/// probability ½. The encoder picks `k` per stream (written as 4 bits at
+/// probability ½): the parameter carries the scale, so only the few
+/// quotient and flag probabilities have to be learnt from ~256 symbols —
+/// measured, a pure adaptive Elias-γ code (no parameter) lost 0.1–0.3
+/// bits per value to the static Rice code on high-entropy canopy streams.
 #[derive(Clone, Debug)]
 pub(crate) struct ResidualModel {
+    k: u32,
     zero: [Prob; ZERO_CONTEXTS],
     sign: [Prob; 3],
-    unary: [Prob; MAX_LEN_BITS],
-    second: [Prob; MAX_LEN_BITS + 1],
+    unary: [Prob; MAX_QUOTIENT],
     prev: i64,
 }
 
-impl Default for ResidualModel {
-    fn default() -> Self {
+impl ResidualModel {
+    /// A fresh model with Rice parameter `k` (≤ [`MAX_RICE_K`]).
+    pub(crate) fn new(k: u32) -> Self {
         Self {
+            k: k.min(MAX_RICE_K),
             zero: [Prob::default(); ZERO_CONTEXTS],
             sign: [Prob::default(); 3],
-            unary: [Prob::default(); MAX_LEN_BITS],
-            second: [Prob::default(); MAX_LEN_BITS + 1],
+            unary: [Prob::default(); MAX_QUOTIENT],
             prev: 0,
         }
     }
-}
 
-impl ResidualModel {
+    /// Writes `k` (4 bits) and returns the model.
+    pub(crate) fn start_encode(e: &mut Encoder, k: u32) -> Self {
+        let m = Self::new(k);
+        e.direct_bits(u64::from(m.k), 4);
+        m
+    }
+
+    /// Reads `k` (4 bits) and returns the model.
+    ///
+    /// # Errors
+    /// [`StorageError::Corrupt`] from the decoder.
+    pub(crate) fn start_decode(d: &mut Decoder<'_>) -> Result<Self, StorageError> {
+        Ok(Self::new(d.direct_bits(4)? as u32))
+    }
+
     fn zero_ctx(&self) -> usize {
         (self.prev.unsigned_abs() as usize).min(ZERO_CONTEXTS - 1)
     }
@@ -304,13 +328,13 @@ impl ResidualModel {
         }
     }
 
-    /// Codes `r` (`|r| < 2^MAX_LEN_BITS`).
+    /// Codes `r` (`|r| ≤ 2^MAX_LEN_BITS`).
     ///
     /// # Errors
     /// [`StorageError::BadInput`] if `|r|` is too large to code.
     pub(crate) fn encode(&mut self, e: &mut Encoder, r: i64) -> Result<(), StorageError> {
         let m = r.unsigned_abs();
-        if m >= 1 << MAX_LEN_BITS {
+        if m > 1 << MAX_LEN_BITS {
             return Err(StorageError::BadInput(format!(
                 "residual {r} too large for the range coder"
             )));
@@ -320,16 +344,16 @@ impl ResidualModel {
         if m != 0 {
             let sc = self.sign_ctx();
             e.bit(&mut self.sign[sc], r < 0);
-            let len = (64 - m.leading_zeros()) as usize; // 1..=MAX_LEN_BITS
-            for i in 0..len - 1 {
+            let v = m - 1;
+            let q = (v >> self.k) as usize;
+            for i in 0..q.min(MAX_QUOTIENT) {
                 e.bit(&mut self.unary[i], true);
             }
-            if len < MAX_LEN_BITS {
-                e.bit(&mut self.unary[len - 1], false);
-            }
-            if len >= 2 {
-                e.bit(&mut self.second[len], (m >> (len - 2)) & 1 == 1);
-                e.direct_bits(m, (len - 2) as u32);
+            if q < MAX_QUOTIENT {
+                e.bit(&mut self.unary[q], false);
+                e.direct_bits(v, self.k);
+            } else {
+                e.direct_bits(v, MAX_LEN_BITS as u32);
             }
         }
         self.prev = r;
@@ -345,17 +369,16 @@ impl ResidualModel {
         let r = if d.bit(&mut self.zero[zc])? {
             let sc = self.sign_ctx();
             let negative = d.bit(&mut self.sign[sc])?;
-            let mut len = 1usize;
-            while len < MAX_LEN_BITS && d.bit(&mut self.unary[len - 1])? {
-                len += 1;
+            let mut q = 0usize;
+            while q < MAX_QUOTIENT && d.bit(&mut self.unary[q])? {
+                q += 1;
             }
-            let mut m = 1u64;
-            if len >= 2 {
-                m = (m << 1) | u64::from(d.bit(&mut self.second[len])?);
-                let rest = (len - 2) as u32;
-                m = (m << rest) | d.direct_bits(rest)?;
-            }
-            let m = m as i64;
+            let v = if q < MAX_QUOTIENT {
+                ((q as u64) << self.k) | d.direct_bits(self.k)?
+            } else {
+                d.direct_bits(MAX_LEN_BITS as u32)?
+            };
+            let m = (v + 1) as i64;
             if negative { -m } else { m }
         } else {
             0
@@ -365,20 +388,41 @@ impl ResidualModel {
     }
 }
 
+/// The Rice parameter minimising `Σ (z >> k) + 1 + k` over the zig-zag
+/// residuals (the static Rice code's length), for the encoder's search.
+#[must_use]
+pub(crate) fn rice_k(res: &[i64]) -> u32 {
+    let zz = |r: i64| ((r << 1) ^ (r >> 63)) as u64;
+    (0..=MAX_RICE_K)
+        .min_by_key(|&k| {
+            res.iter()
+                .map(|&r| (zz(r) >> k) + 1 + u64::from(k))
+                .sum::<u64>()
+        })
+        .unwrap_or(0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::synthetic::SplitMix;
 
     fn round_trip(rs: &[i64]) -> Vec<u8> {
+        (0..=MAX_RICE_K)
+            .map(|k| round_trip_k(rs, k))
+            .min_by_key(Vec::len)
+            .unwrap_or_default()
+    }
+
+    fn round_trip_k(rs: &[i64], k: u32) -> Vec<u8> {
         let mut e = Encoder::new();
-        let mut m = ResidualModel::default();
+        let mut m = ResidualModel::start_encode(&mut e, k);
         for &r in rs {
             m.encode(&mut e, r).unwrap();
         }
         let bytes = e.finish();
         let mut d = Decoder::new(&bytes).unwrap();
-        let mut m = ResidualModel::default();
+        let mut m = ResidualModel::start_decode(&mut d).unwrap();
         for (i, &r) in rs.iter().enumerate() {
             assert_eq!(m.decode(&mut d).unwrap(), r, "symbol {i} of {rs:?}");
         }
@@ -392,8 +436,8 @@ mod tests {
         round_trip(&[]);
         round_trip(&[0]);
         round_trip(&[0; 300]);
-        let max = (1i64 << MAX_LEN_BITS) - 1;
-        round_trip(&[max, -max, 1, -1, 0, max, 2, -3]);
+        let max = 1i64 << MAX_LEN_BITS;
+        round_trip(&[max, -max, 1, -1, 0, max, 2, -3, max - 1]);
         for scale in [1u64, 3, 20, 1000, 200_000] {
             let rs: Vec<i64> = (0..500)
                 .map(|_| (g.next_u64() % (2 * scale + 1)) as i64 - scale as i64)
@@ -407,8 +451,14 @@ mod tests {
         let b = round_trip(&rs);
         // ≈ 400 · H(0.1) ≈ 188 bits: well below one bit per symbol.
         assert!(b.len() < 40, "{} bytes", b.len());
-        let mut m = ResidualModel::default();
-        assert!(m.encode(&mut Encoder::new(), 1 << MAX_LEN_BITS).is_err());
+        let mut m = ResidualModel::new(3);
+        assert!(
+            m.encode(&mut Encoder::new(), (1 << MAX_LEN_BITS) + 1)
+                .is_err()
+        );
+        assert_eq!(rice_k(&[0, 0, 0]), 0);
+        // zig-zag 2000, 1999, 1400: k = 10 and 11 both cost 36 bits; the first wins.
+        assert_eq!(rice_k(&[1000, -1000, 700]), 10);
     }
 
     #[test]
@@ -416,14 +466,14 @@ mod tests {
         let mut g = SplitMix(5);
         let rs: Vec<i64> = (0..200).map(|_| g.below(21) as i64 - 10).collect();
         let mut e = Encoder::new();
-        let mut m = ResidualModel::default();
+        let mut m = ResidualModel::start_encode(&mut e, 2);
         for &r in &rs {
             m.encode(&mut e, r).unwrap();
         }
         let bytes = e.finish();
         let decode_all = |b: &[u8]| -> Result<Vec<i64>, StorageError> {
             let mut d = Decoder::new(b)?;
-            let mut m = ResidualModel::default();
+            let mut m = ResidualModel::start_decode(&mut d)?;
             let v = (0..rs.len())
                 .map(|_| m.decode(&mut d))
                 .collect::<Result<Vec<_>, _>>()?;
