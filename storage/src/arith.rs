@@ -226,12 +226,12 @@ fn decode_stream(w: &ArithWire, n: usize) -> Result<Codes, StorageError> {
     if umode >= UPPER_PREDICTORS || lmode >= LOWER_PREDICTORS || (!two && lmode != 0) {
         return Err(bad(format!("mode byte {:#04x}", w.modes)));
     }
-    // Every symbol costs more than 1/1024 of a byte (the most skewed
-    // adaptive probability is 2033/2048, ≈ 0.0106 bits), so a stream of
-    // `b` bytes cannot hold more than ≈ 755 b symbols: refuse larger cell
-    // counts before allocating.
+    // Every symbol costs at least one adaptive decision, and a decision at
+    // least 0.0028 bits (coder::RATE_LIMIT), so a stream of `b` bytes holds
+    // fewer than ≈ 2850 b symbols: refuse larger cell counts before
+    // allocating.
     let symbols = n * if two { 2 } else { 1 };
-    if symbols > 1024 * (w.payload.len() + coder::MAX_PAD + 4) {
+    if symbols > 4096 * (w.payload.len() + 16) {
         return Err(bad(format!(
             "{symbols} codes cannot fit in {} payload bytes",
             w.payload.len()
@@ -686,6 +686,32 @@ mod tests {
             .unwrap()
             .is_none()
         );
+    }
+
+    #[test]
+    fn long_runs_of_zero_residuals_pass_the_symbol_guard() {
+        // The cheapest stream there is (a constant, two-sided), at 2^18
+        // cells: it must still decode (the guard of `decode_stream` is a
+        // bound, not a guess).
+        let n = 1 << 18;
+        let d = Circle::half_turn(n).unwrap();
+        let e = Enclosure::try_new(d, vec![0.25; n], vec![0.5; n]).unwrap();
+        for env in [Envelope::TwoSided, Envelope::UpperOnly] {
+            let f = ArithFunction::build(&e, env, ArithGrid::Step(0.009), 1, &vec![0.01; n])
+                .unwrap()
+                .unwrap();
+            let bytes = crate::wire::to_bytes(&f).unwrap();
+            let (g, _): (ArithFunction, usize) = crate::wire::from_bytes(&bytes).unwrap();
+            assert_eq!(g, f);
+            // Far below 0.01 bits per coded value, and within the guard.
+            let symbols = if env == Envelope::TwoSided { 2 * n } else { n };
+            assert!(
+                f.payload_len() * 8 * 100 < symbols,
+                "{} bytes",
+                f.payload_len()
+            );
+            assert!(symbols <= 4096 * (f.payload_len() + 16));
+        }
     }
 
     #[test]

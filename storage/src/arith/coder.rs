@@ -30,10 +30,7 @@ use crate::StorageError;
 const PROB_BITS: u32 = 11;
 /// Probability of a 0 bit is `p / 2^PROB_BITS`.
 const PROB_ONE: u32 = 1 << PROB_BITS;
-/// Adaptation speed: `p += (1 − p) / 2^ADAPT_SHIFT` (LZMA uses 5; the
-/// streams here hold only a few hundred symbols, so faster learning wins —
-/// measured in `tests::adapt_shift_choice`).
-pub(crate) const ADAPT_SHIFT: u32 = 4;
+
 /// Renormalise when the range falls below this (LZMA `kTopValue`).
 const TOP: u32 = 1 << 24;
 /// Zero bytes the decoder may read past the end of the stream (the
@@ -43,13 +40,54 @@ pub const MAX_PAD: usize = 5;
 /// Raw bits of an escaped residual: magnitudes are at most `2^MAX_LEN_BITS`.
 pub const MAX_LEN_BITS: usize = 18;
 
-/// An adaptive probability that the next bit is 0.
+/// An adaptive probability that the next bit is 0, in units of
+/// `2^-STATE_BITS`, with the number of bits seen so far (saturating at
+/// [`RATE_LIMIT`]): after `n` bits it moves by `1/(n + 2)` of the way to the
+/// observed bit — the running frequency (a Krichevsky–Trofimov-like count)
+/// while `n` is small, a moving average over ≈ `RATE_LIMIT` bits after.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Prob(u16);
+pub(crate) struct Prob {
+    p: u16,
+    n: u16,
+}
+
+/// Precision of [`Prob`]'s state.
+const STATE_BITS: u32 = 15;
+/// See [`Prob`]. Measured on the size bench's canopy inputs (dense-arith
+/// totals, upper-only + two-sided bytes): a fixed LZMA-style rate 2^-4
+/// gave 1075 + 1478, this count-based rate with limit 14 / 30 / 62 / 126
+/// gave 1076 + 1456 / 1071 + 1449 / 1071 + 1446 / 1071 + 1446.
+///
+/// With the limit 62 an estimate stops moving once it is within 63 units
+/// of 0 or `2^15`, so a coded probability is at most `2044/2048`: every
+/// decision costs at least `−log₂(2044/2048) ≈ 0.0028` bits (the decoder's
+/// bound on symbols per byte relies on it).
+pub(crate) const RATE_LIMIT: u16 = 62;
 
 impl Default for Prob {
     fn default() -> Self {
-        Self((PROB_ONE / 2) as u16)
+        Self {
+            p: 1 << (STATE_BITS - 1),
+            n: 0,
+        }
+    }
+}
+
+impl Prob {
+    /// The coded probability of a 0, in `[1, 2^PROB_BITS − 1]` units of
+    /// `2^-PROB_BITS`.
+    #[inline]
+    fn coded(self) -> u32 {
+        (u32::from(self.p) >> (STATE_BITS - PROB_BITS)).clamp(1, PROB_ONE - 1)
+    }
+
+    #[inline]
+    fn update(&mut self, bit: bool) {
+        let target: i32 = if bit { 0 } else { 1 << STATE_BITS };
+        let p = i32::from(self.p);
+        let next = p + (target - p) / (i32::from(self.n) + 2);
+        self.p = next.clamp(0, (1 << STATE_BITS) - 1) as u16;
+        self.n = (self.n + 1).min(RATE_LIMIT);
     }
 }
 
@@ -111,15 +149,14 @@ impl Encoder {
 
     /// Codes `bit` with the adaptive probability `p`.
     pub(crate) fn bit(&mut self, p: &mut Prob, bit: bool) {
-        let bound = (self.range >> PROB_BITS) * u32::from(p.0);
+        let bound = (self.range >> PROB_BITS) * p.coded();
         if bit {
             self.low += u64::from(bound);
             self.range -= bound;
-            p.0 -= p.0 >> ADAPT_SHIFT;
         } else {
             self.range = bound;
-            p.0 += ((PROB_ONE - u32::from(p.0)) >> ADAPT_SHIFT) as u16;
         }
+        p.update(bit);
         self.normalise();
     }
 
@@ -216,17 +253,16 @@ impl<'a> Decoder<'a> {
 
     /// Decodes one bit with the adaptive probability `p`.
     pub(crate) fn bit(&mut self, p: &mut Prob) -> Result<bool, StorageError> {
-        let bound = (self.range >> PROB_BITS) * u32::from(p.0);
+        let bound = (self.range >> PROB_BITS) * p.coded();
         let bit = if self.code < bound {
             self.range = bound;
-            p.0 += ((PROB_ONE - u32::from(p.0)) >> ADAPT_SHIFT) as u16;
             false
         } else {
             self.code -= bound;
             self.range -= bound;
-            p.0 -= p.0 >> ADAPT_SHIFT;
             true
         };
+        p.update(bit);
         self.normalise()?;
         Ok(bit)
     }
