@@ -20,7 +20,8 @@
 //!
 //! # Hostile input
 //! The decoder never panics and never loops unboundedly: every read is
-//! bounds-checked, a magnitude has at most [`MAX_LEN_BITS`] length bits,
+//! bounds-checked, a unary Rice quotient has at most [`MAX_QUOTIENT`] bits (then
+//! an escape of [`MAX_LEN_BITS`] raw bits),
 //! and the invariant `code < range` of every valid stream is checked after
 //! each bit (a violation is [`StorageError::Corrupt`]).
 
