@@ -22,7 +22,8 @@
 //!     fraction of a bit per cell instead of as much as the upper one.
 //! - **Bytes (serialised):** domain (4 for the half turn) + base and step
 //!   (f32, 8) + bits (1) + predictor byte (1) + payload (length varint +
-//!   bytes) + floor (1, or 5 for upper-only). The payload is what the
+//!   bytes) + floor (1, or 2–3 for upper-only: a varint count of grid steps
+//!   below the base). The payload is what the
 //!   range coder produced; there is no per-cell index.
 //! - **Resident:** decoded at load time to bit-packed codes (as
 //!   `dense-packed`: `⌈N · bits / 8⌉` per envelope), plus the payload,
@@ -41,7 +42,7 @@
 
 pub mod coder;
 
-use crate::backend::{WindowIndex, check_circle, corrupt, floor_of, verify_cells};
+use crate::backend::{WindowIndex, check_circle, corrupt, verify_cells};
 use crate::codec::Envelope;
 use crate::quantize::{Quantized, f32_down, feasible_codes, min_max};
 use crate::{Circle, Enclosure, StorageError};
@@ -75,8 +76,16 @@ pub struct ArithWire {
     /// 6–7: the merge shift (`2^shift` consecutive cells share one code).
     modes: u8,
     payload: Vec<u8>,
-    /// `Some(min lo)` for an upper-only function (its `lower`).
-    #[serde(with = "crate::quantize::opt_f32_wire")]
+    /// Upper-only functions: `Some(q)`, their `lower` is the floor
+    /// `base − q · step ≤ min lo` (a varint of 1–2 bytes instead of an f32).
+    floor_steps: Option<u64>,
+}
+
+/// What the shared query code reads (`cell_backend_function!`): the
+/// domain and the decoded floor of an upper-only function.
+#[derive(Clone, Debug, PartialEq)]
+struct ArithView {
+    domain: Circle,
     floor: Option<f64>,
 }
 
@@ -85,7 +94,8 @@ pub struct ArithWire {
 #[serde(try_from = "ArithWire", into = "ArithWire")]
 pub struct ArithFunction {
     width: f64,
-    wire: ArithWire,
+    wire: ArithView,
+    stored: ArithWire,
     hi: Quantized,
     lo: Option<Quantized>,
     index: WindowIndex,
@@ -93,8 +103,13 @@ pub struct ArithFunction {
 
 impl From<ArithFunction> for ArithWire {
     fn from(f: ArithFunction) -> Self {
-        f.wire
+        f.stored
     }
+}
+
+/// The floor `base − q · step` (the same expression at build and load).
+fn floor_value(base: f64, step: f64, q: u64) -> f64 {
+    base - q as f64 * step
 }
 
 /// Prediction of upper code `c` (`c ≥ 1`) with predictor `mode` (`a = mode/4`).
@@ -222,7 +237,7 @@ fn decode_stream(w: &ArithWire, n: usize) -> Result<Codes, StorageError> {
         return Err(bad(format!("grid bits {} outside 1..=16", w.bits)));
     }
     let (umode, lmode, _) = unpack_modes(w.modes);
-    let two = w.floor.is_none();
+    let two = w.floor_steps.is_none();
     if umode >= UPPER_PREDICTORS || lmode >= LOWER_PREDICTORS || (!two && lmode != 0) {
         return Err(bad(format!("mode byte {:#04x}", w.modes)));
     }
@@ -275,10 +290,13 @@ impl TryFrom<ArithWire> for ArithFunction {
 
     fn try_from(mut wire: ArithWire) -> Result<Self, StorageError> {
         let domain = check_circle(&wire.domain)?;
-        if let Some(f) = wire.floor {
-            if f.is_nan() {
-                return Err(corrupt("dense-arith floor is NaN".into()));
-            }
+        let floor = wire
+            .floor_steps
+            .map(|q| floor_value(wire.base, wire.step, q));
+        if floor.is_some_and(|f| !f.is_finite()) {
+            return Err(corrupt(format!(
+                "dense-arith floor {floor:?} is not finite"
+            )));
         }
         let n = domain.cells();
         let shift = unpack_modes(wire.modes).2;
@@ -297,7 +315,8 @@ impl TryFrom<ArithWire> for ArithFunction {
         wire.payload.shrink_to_fit();
         let mut f = Self {
             width: domain.cell_width(),
-            wire,
+            wire: ArithView { domain, floor },
+            stored: wire,
             hi,
             lo,
             index: WindowIndex::default(),
@@ -458,6 +477,31 @@ impl ArithFunction {
             (None, None)
         };
         let payload = encode_stream(bits, first, &us, ls.as_ref())?;
+        // Upper-only: the floor `base − q · step ≤ min lo` with the fewest
+        // steps (exact query expression; `None` if it cannot be reached).
+        let floor_steps = if two {
+            None
+        } else {
+            let target = min_max(enc.lo()).0;
+            let (base, step) = (grid.base(), grid.step());
+            let mut q = if step > 0.0 {
+                ((base - target) / step).ceil().max(0.0)
+            } else {
+                0.0
+            };
+            if q.is_nan() || q >= 2f64.powi(53) {
+                return Ok(None);
+            }
+            let mut guard = 0;
+            while floor_value(base, step, q as u64) > target {
+                if step <= 0.0 || guard > 64 {
+                    return Ok(None);
+                }
+                q += 1.0;
+                guard += 1;
+            }
+            Some(q as u64)
+        };
         let (umode, lmode) = (us.mode, ls.as_ref().map_or(0, |s| s.mode));
         let u = u.clone();
         let f = Self::try_from(ArithWire {
@@ -467,7 +511,7 @@ impl ArithFunction {
             bits,
             modes: umode | (lmode << 3) | (shift << 6),
             payload,
-            floor: (!two).then(|| floor_of(enc.lo())),
+            floor_steps,
         })?;
         // Defence in depth: the bytes decode to the chosen codes, and the
         // decoded function meets the laws at every cell.
@@ -494,13 +538,13 @@ impl ArithFunction {
     /// Grid bits.
     #[must_use]
     pub fn bits(&self) -> u8 {
-        self.wire.bits
+        self.stored.bits
     }
 
     /// Range-coded payload bytes.
     #[must_use]
     pub fn payload_len(&self) -> usize {
-        self.wire.payload.len()
+        self.stored.payload.len()
     }
 
     /// Whether `lower` is the trivially safe global floor.
@@ -517,7 +561,7 @@ impl ArithFunction {
 
     #[inline]
     fn merge_shift(&self) -> u8 {
-        self.wire.modes >> 6
+        self.stored.modes >> 6
     }
 
     #[inline]
@@ -544,7 +588,7 @@ impl ArithFunction {
 
     /// Heap bytes held (the resident size less `size_of::<Self>()`).
     fn heap_bytes(&self) -> usize {
-        self.wire.payload.capacity()
+        self.stored.payload.capacity()
             + self.hi.heap_bytes()
             + self.lo.as_ref().map_or(0, Quantized::heap_bytes)
             + self.index.heap_bytes()
@@ -599,7 +643,7 @@ impl ArithFunction {
                 .map(|i| i64::from(q.code(i)))
                 .collect::<Vec<_>>()
         };
-        let (umode, lmode, _) = unpack_modes(self.wire.modes);
+        let (umode, lmode, _) = unpack_modes(self.stored.modes);
         let u = codes(&self.hi);
         let ur: Vec<i64> = (1..u.len())
             .map(|c| u[c] - predict_upper(umode, &u, c))
@@ -616,10 +660,10 @@ impl ArithFunction {
             h += h2;
             values += l.len();
         }
-        let first = u64::from(self.wire.bits);
+        let first = u64::from(self.stored.bits);
         StreamStats {
             values,
-            payload_bits: 8 * self.wire.payload.len(),
+            payload_bits: 8 * self.stored.payload.len(),
             rice_bits: rice + first,
             entropy_bits: h + first as f64,
         }
@@ -631,8 +675,8 @@ crate::backend::cell_backend_function!(ArithFunction);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::DirectionalFunction;
     use crate::synthetic::canopy;
+    use crate::{ArcWindow, DirectionalFunction};
 
     #[test]
     fn stream_stats_count_the_same_residuals() {
@@ -711,6 +755,27 @@ mod tests {
                 f.payload_len()
             );
             assert!(symbols <= 4096 * (f.payload_len() + 16));
+        }
+    }
+
+    #[test]
+    fn upper_only_floor_is_below_every_lo_and_within_one_step() {
+        for (leaves, seed) in [(30usize, 1u64), (300, 2), (3000, 3)] {
+            let e = canopy(leaves, 256, seed).unwrap();
+            let min_lo = min_max(e.lo()).0;
+            for grid in [ArithGrid::Step(0.0039), ArithGrid::Bits(10)] {
+                let f = ArithFunction::build(&e, Envelope::UpperOnly, grid, 1, &[0.004; 256])
+                    .unwrap()
+                    .unwrap();
+                let step = f.hi.step();
+                for k in 0..50 {
+                    let low = f.lower(k as f64 * 0.07 - 0.2);
+                    assert!(low <= min_lo, "{low} > {min_lo}");
+                    assert!(low > min_lo - step - 1e-12, "{low} far below {min_lo}");
+                }
+                let w = ArcWindow::new(0.3, 1.1);
+                assert_eq!(f.min_over(w), f.lower(0.5));
+            }
         }
     }
 
