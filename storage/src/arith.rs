@@ -20,8 +20,9 @@
 //!     `lo_c = hi_{c+1}` (decreasing), and `lo_c ≈ min(hi_{c−1}, hi_{c+1})`
 //!     except at an interior minimum. The lower envelope then costs a
 //!     fraction of a bit per cell instead of as much as the upper one.
-//! - **Bytes (serialised):** domain (4 for the half turn) + base and step
-//!   (f32, 8) + bits (1) + predictor byte (1) + payload (length varint +
+//! - **Bytes (serialised):** domain (4 for the half turn) + step (a 16-bit
+//!   float, 2) + base as a whole number of steps (zig-zag varint, 1–3) +
+//!   bits (1) + mode byte (1) + payload (length varint +
 //!   bytes) + floor (1, or 2–3 for upper-only: a varint count of grid steps
 //!   below the base). The payload is what the
 //!   range coder produced; there is no per-cell index.
@@ -44,7 +45,7 @@ pub mod coder;
 
 use crate::backend::{WindowIndex, check_circle, corrupt, verify_cells};
 use crate::codec::Envelope;
-use crate::quantize::{Quantized, f32_down, feasible_codes, min_max};
+use crate::quantize::{Quantized, f32_down, f32_up, feasible_codes, min_max};
 use crate::{Circle, Enclosure, StorageError};
 use coder::{Decoder, Encoder, ResidualModel};
 use serde::{Deserialize, Serialize};
@@ -67,10 +68,10 @@ pub const LOWER_PREDICTORS: u8 = 6;
 pub struct ArithWire {
     #[serde(with = "crate::backend::circle_wire")]
     domain: Circle,
-    #[serde(with = "crate::quantize::f32_wire")]
-    base: f64,
-    #[serde(with = "crate::quantize::f32_wire")]
-    step: f64,
+    /// The grid step: the upper 16 bits of a positive `f32` ("bf16").
+    step: [u8; 2],
+    /// The grid base in steps: `base = base_steps · step` (zig-zag varint).
+    base_steps: i64,
     bits: u8,
     /// Bits 0–2: the upper predictor; bits 3–5: the lower predictor; bits
     /// 6–7: the merge shift (`2^shift` consecutive cells share one code).
@@ -105,6 +106,45 @@ impl From<ArithFunction> for ArithWire {
     fn from(f: ArithFunction) -> Self {
         f.stored
     }
+}
+
+/// The step a wire `step` stands for.
+fn step_from_wire(w: [u8; 2]) -> f64 {
+    f64::from(f32::from_bits(u32::from(u16::from_le_bytes(w)) << 16))
+}
+
+/// `step` as a wire step (16-bit float) rounded down, or up; `None` if that
+/// is not finite and positive.
+fn step_to_wire(step: f64, up: bool) -> Option<[u8; 2]> {
+    let f = if up { f32_up(step) } else { f32_down(step) };
+    if !(f.is_finite() && f > 0.0) {
+        return None;
+    }
+    let b = f.to_bits();
+    let mut top = (b >> 16) as u16;
+    if up && b & 0xFFFF != 0 {
+        // The next 16-bit float up (positive floats order like their bits).
+        top = top.checked_add(1)?;
+    }
+    let w = top.to_le_bytes();
+    let v = step_from_wire(w);
+    (v.is_finite() && v > 0.0).then_some(w)
+}
+
+/// The largest multiple `k · step ≤ vmin` (`None` if `|k| ≥ 2^53`).
+fn base_steps_below(vmin: f64, step: f64) -> Option<i64> {
+    let k = (vmin / step).floor();
+    if k.is_nan() || k.abs() >= 2f64.powi(53) {
+        return None;
+    }
+    let mut k = k as i64;
+    for _ in 0..4 {
+        if (k as f64) * step <= vmin {
+            return Some(k);
+        }
+        k -= 1;
+    }
+    None
 }
 
 /// The floor `base − q · step` (the same expression at build and load).
@@ -290,9 +330,14 @@ impl TryFrom<ArithWire> for ArithFunction {
 
     fn try_from(mut wire: ArithWire) -> Result<Self, StorageError> {
         let domain = check_circle(&wire.domain)?;
-        let floor = wire
-            .floor_steps
-            .map(|q| floor_value(wire.base, wire.step, q));
+        let step = step_from_wire(wire.step);
+        let base = wire.base_steps as f64 * step;
+        if !(step.is_finite() && step > 0.0 && base.is_finite()) {
+            return Err(corrupt(format!(
+                "dense-arith grid step {step} / base {base} not finite and positive"
+            )));
+        }
+        let floor = wire.floor_steps.map(|q| floor_value(base, step, q));
         if floor.is_some_and(|f| !f.is_finite()) {
             return Err(corrupt(format!(
                 "dense-arith floor {floor:?} is not finite"
@@ -302,14 +347,9 @@ impl TryFrom<ArithWire> for ArithFunction {
         let shift = unpack_modes(wire.modes).2;
         let (u, l) = decode_stream(&wire, n.div_ceil(1 << shift))?;
         let as_u32 = |v: &[i64]| v.iter().map(|&x| x as u32).collect::<Vec<_>>();
-        let hi = Quantized::from_codes(wire.base, wire.step, wire.bits, &as_u32(&u))?;
+        let hi = Quantized::from_codes(base, step, wire.bits, &as_u32(&u))?;
         let lo = match &l {
-            Some(l) => Some(Quantized::from_codes(
-                wire.base,
-                wire.step,
-                wire.bits,
-                &as_u32(l),
-            )?),
+            Some(l) => Some(Quantized::from_codes(base, step, wire.bits, &as_u32(l))?),
             None => None,
         };
         wire.payload.shrink_to_fit();
@@ -330,11 +370,13 @@ impl TryFrom<ArithWire> for ArithFunction {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ArithGrid {
     /// `2^bits − 1` equal steps over the values' range (1..=16 bits), as
-    /// bit-packed dense.
+    /// bit-packed dense (the step rounded up to a 16-bit float, the base a
+    /// whole number of steps at or below the smallest value).
     Bits(u8),
-    /// This step (rounded down to `f32`) from the smallest value, with the
-    /// fewest bits (≤ 16) whose top reaches the largest: a step just below
-    /// the slack, whatever the range (`Ok(None)` if 16 bits do not reach).
+    /// This step (rounded down to a 16-bit float) from a whole number of
+    /// steps at or below the smallest value, with the fewest bits (≤ 16)
+    /// whose top reaches the largest: a step just below the slack, whatever
+    /// the range (`Ok(None)` if 16 bits do not reach).
     Step(f64),
 }
 
@@ -402,7 +444,19 @@ impl ArithFunction {
         // a grid point in every lower band) to the largest `hi`.
         let span = [min_max(&lo_bot).0, min_max(hi).1];
         let values: &[f64] = if two { &span } else { hi };
-        let (bits, grid) = match grid {
+        let (vmin, vmax) = min_max(values);
+        if !(vmin.is_finite() && vmax.is_finite()) {
+            return Err(StorageError::BadInput(format!(
+                "values [{vmin}, {vmax}] not finite"
+            )));
+        }
+        // The grid `k · step + q · step`, q < 2^bits: a 16-bit step, the
+        // base a whole number of steps at or below vmin, the top at or
+        // above vmax (all checked with the decoder's expressions).
+        let top_ok = |k: i64, step: f64, bits: u8| {
+            (k as f64) * step + f64::from((1u32 << bits) - 1) * step >= vmax
+        };
+        let (bits, step_w, k) = match grid {
             ArithGrid::Bits(bits) => {
                 if !(1..=16).contains(&bits) {
                     return Err(StorageError::BadParameter {
@@ -410,37 +464,58 @@ impl ArithFunction {
                         reason: format!("dense-arith needs 1..=16 bits, found {bits}"),
                     });
                 }
-                (bits, Quantized::upper(values, bits)?)
+                if vmax <= vmin {
+                    // A constant: the step grids serve it.
+                    return Ok(None);
+                }
+                let levels = f64::from((1u32 << bits) - 1);
+                let Some(mut w) = step_to_wire((vmax - vmin) / levels, true) else {
+                    return Ok(None);
+                };
+                let mut found = None;
+                for _ in 0..8 {
+                    let step = step_from_wire(w);
+                    let Some(k) = base_steps_below(vmin, step) else {
+                        return Ok(None);
+                    };
+                    if top_ok(k, step, bits) {
+                        found = Some((bits, w, k));
+                        break;
+                    }
+                    let Some(next) = u16::from_le_bytes(w).checked_add(1) else {
+                        return Ok(None);
+                    };
+                    w = next.to_le_bytes();
+                }
+                let Some(g) = found else { return Ok(None) };
+                g
             }
             ArithGrid::Step(step) => {
-                let step = if step.is_finite() && step > 0.0 {
-                    f64::from(f32_down(step))
-                } else {
-                    0.0
-                };
-                if !(step.is_finite() && step > 0.0) {
+                let Some(w) = (step.is_finite() && step > 0.0)
+                    .then(|| step_to_wire(step, false))
+                    .flatten()
+                else {
                     return Err(StorageError::BadParameter {
                         name: "step",
                         reason: format!(
-                            "grid step must be finite and positive (f32), found {step}"
+                            "grid step must be finite and positive (16-bit float), found {step}"
                         ),
                     });
-                }
-                let (vmin, vmax) = min_max(values);
-                let base = f64::from(f32_down(vmin));
-                if !base.is_finite() || !vmax.is_finite() {
-                    return Err(StorageError::BadInput(format!(
-                        "values [{vmin}, {vmax}] outside the f32 range of grids"
-                    )));
-                }
-                // The fewest bits whose top code reaches vmax (exact decoder).
-                let Some(bits) =
-                    (1..=16u8).find(|&b| base + f64::from((1u32 << b) - 1) * step >= vmax)
-                else {
+                };
+                let step = step_from_wire(w);
+                let Some(k) = base_steps_below(vmin, step) else {
                     return Ok(None);
                 };
-                (bits, Quantized::from_codes(base, step, bits, &[])?)
+                // The fewest bits whose top code reaches vmax.
+                let Some(bits) = (1..=16u8).find(|&b| top_ok(k, step, b)) else {
+                    return Ok(None);
+                };
+                (bits, w, k)
             }
+        };
+        let grid = {
+            let step = step_from_wire(step_w);
+            Quantized::from_codes(k as f64 * step, step, bits, &[])?
         };
         let Some(ub) = feasible_codes(&grid, hi, &up_top) else {
             return Ok(None);
@@ -506,8 +581,8 @@ impl ArithFunction {
         let u = u.clone();
         let f = Self::try_from(ArithWire {
             domain: *enc.domain(),
-            base: grid.base(),
-            step: grid.step(),
+            step: step_w,
+            base_steps: k,
             bits,
             modes: umode | (lmode << 3) | (shift << 6),
             payload,
@@ -777,6 +852,32 @@ mod tests {
                 assert_eq!(f.min_over(w), f.lower(0.5));
             }
         }
+    }
+
+    #[test]
+    fn sixteen_bit_steps_round_in_the_asked_direction() {
+        for x in [1e-4, 0.00123, 0.004, 0.01, 0.7, 3.0, 1234.5, 1e-30, 1e30] {
+            let down = step_from_wire(step_to_wire(x, false).unwrap());
+            let up = step_from_wire(step_to_wire(x, true).unwrap());
+            assert!(down <= x && up >= x, "{x}: {down} {up}");
+            // 7 mantissa bits: within 2^-7 relative.
+            assert!(down > x * (1.0 - 1.0 / 128.0) && up < x * (1.0 + 1.0 / 64.0));
+        }
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(step_to_wire(bad, false).is_none() && step_to_wire(bad, true).is_none());
+        }
+        // Below the smallest positive 16-bit float rounding down fails, above
+        // the largest rounding up fails.
+        assert!(step_to_wire(1e-50, false).is_none());
+        assert!(step_to_wire(1e40, true).is_none());
+        for (v, st) in [(0.5, 0.004), (-0.37, 0.001), (0.0, 0.3), (1e6, 1e-3)] {
+            let k = base_steps_below(v, st).unwrap();
+            assert!(
+                (k as f64) * st <= v && (k as f64 + 1.0) * st > v,
+                "{v} {st} {k}"
+            );
+        }
+        assert!(base_steps_below(1e300, 1e-300).is_none());
     }
 
     #[test]
