@@ -21,6 +21,7 @@
 //! `f̂(t_c) + dev_c + up − hi_c` (see [`crate::backend::harmonic`]), which is
 //! ≥ the slack at every angle of the cell.
 
+use crate::arith::{ArithFunction, ArithGrid};
 use crate::backend::daubechies::{self, DaubechiesFunction};
 use crate::backend::dense::DenseFunction;
 use crate::backend::haar::{self, HaarFunction, WaveletParams};
@@ -133,6 +134,18 @@ pub enum CodecSpec {
         /// Coefficient quantisation step (`None`: searched).
         coeff_step: Option<f64>,
     },
+    /// Dense codes chosen inside each cell's slack band, range coded with
+    /// an adaptive context model, the lower envelope predicted from the
+    /// upper one ([`crate::arith`]): the fewest serialised bytes meeting
+    /// `precision`. Resident form and access cost are those of bit-packed
+    /// dense.
+    DenseArith {
+        /// The slack target.
+        precision: Precision,
+        /// Largest merge factor tried (power of two; 1 = no merging;
+        /// at most [`crate::arith::MAX_DOWNSAMPLE`] is used).
+        max_downsample: u32,
+    },
 }
 
 /// The default slack target of the named codecs (absolute, for τ̄ ∈ [0, 1]).
@@ -144,6 +157,7 @@ impl CodecSpec {
     /// - `dense`: 8-bit packed, no merging; `dense-f32`: f32;
     /// - `dense-auto`: fewest bits for slack [`DEFAULT_SLACK`], merging up to 4;
     /// - `dense-rice`: Rice-coded residuals for slack [`DEFAULT_SLACK`], merging up to 4;
+    /// - `dense-arith`: range-coded residuals for slack [`DEFAULT_SLACK`];
     /// - `haar`, `daubechies` (= `d4`), `d6`, `harmonic`: slack
     ///   [`DEFAULT_SLACK`], block length and step searched.
     ///
@@ -169,6 +183,10 @@ impl CodecSpec {
                 precision: Precision::Absolute(DEFAULT_SLACK),
                 max_downsample: 4,
             },
+            "dense-arith" => Self::DenseArith {
+                precision: Precision::Absolute(DEFAULT_SLACK),
+                max_downsample: 4,
+            },
             "haar" => Self::Haar {
                 target: slack,
                 block_shift: None,
@@ -191,7 +209,7 @@ impl CodecSpec {
                     name: "codec",
                     reason: format!(
                         "unknown codec `{name}`; expected one of exact, dense, dense-f32, \
-                         dense-auto, dense-rice, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
+                         dense-auto, dense-rice, dense-arith, haar, daubechies, d4, d6, harmonic, harmonic-continuous"
                     ),
                 });
             }
@@ -206,6 +224,13 @@ impl CodecSpec {
             Self::Exact => Self::Exact,
             Self::DenseRice { max_downsample, .. } => match target {
                 Target::Slack(p) => Self::DenseRice {
+                    precision: p,
+                    max_downsample,
+                },
+                _ => self.clone(),
+            },
+            Self::DenseArith { max_downsample, .. } => match target {
+                Target::Slack(p) => Self::DenseArith {
                     precision: p,
                     max_downsample,
                 },
@@ -336,6 +361,15 @@ pub enum PlanChoice {
     },
     /// Truncated Fourier series.
     Harmonic(HarmonicParams),
+    /// Dense codes inside the slack band of `precision`, range coded.
+    DenseArith {
+        /// The quantisation grid.
+        grid: ArithGrid,
+        /// Cells merged per code.
+        downsample: u32,
+        /// The band each code was chosen in.
+        precision: Precision,
+    },
 }
 
 /// Every decision of an encoding, made before any byte is produced.
@@ -391,6 +425,19 @@ impl fmt::Display for Plan {
             } => write!(
                 f,
                 "dense rice-coded {bits}-bit grid ×{downsample}, band {precision:?} ({} cells, {env})",
+                self.cells
+            )?,
+            PlanChoice::DenseArith {
+                grid,
+                downsample,
+                precision,
+            } => write!(
+                f,
+                "dense range-coded ×{downsample}, grid {}, band {precision:?} ({} cells, {env})",
+                match grid {
+                    ArithGrid::Bits(b) => format!("{b}-bit over the range"),
+                    ArithGrid::Step(s) => format!("step {s:.4e}"),
+                },
                 self.cells
             )?,
             PlanChoice::Haar(p) | PlanChoice::Daubechies { params: p, .. } => {
@@ -471,6 +518,8 @@ pub enum AnyFunction {
     Daubechies(DaubechiesFunction),
     /// Harmonic.
     Harmonic(HarmonicFunction),
+    /// Range-coded dense.
+    Arith(ArithFunction),
 }
 
 macro_rules! dispatch {
@@ -481,6 +530,7 @@ macro_rules! dispatch {
             AnyFunction::Haar($f) => $e,
             AnyFunction::Daubechies($f) => $e,
             AnyFunction::Harmonic($f) => $e,
+            AnyFunction::Arith($f) => $e,
         }
     };
 }
@@ -495,6 +545,7 @@ impl AnyFunction {
             Self::Haar(_) => "haar",
             Self::Daubechies(_) => "daubechies",
             Self::Harmonic(_) => "harmonic",
+            Self::Arith(_) => "dense-arith",
         }
     }
 
@@ -635,6 +686,21 @@ fn build(
                     })?,
             )
         }
+        PlanChoice::DenseArith {
+            grid,
+            downsample,
+            precision,
+        } => {
+            let allowed = allowed_slack(*precision, enc.hi());
+            AnyFunction::Arith(
+                ArithFunction::build(enc, envelope, *grid, *downsample, &allowed)?.ok_or_else(
+                    || StorageError::BadParameter {
+                        name: "grid",
+                        reason: format!("grid {grid:?} is too coarse for {precision:?}"),
+                    },
+                )?,
+            )
+        }
         PlanChoice::Haar(p) => AnyFunction::Haar(HaarFunction::build(enc, envelope, p)?),
         PlanChoice::Daubechies { taps, params } => {
             AnyFunction::Daubechies(DaubechiesFunction::build(enc, envelope, *taps, params)?)
@@ -720,6 +786,10 @@ pub fn plan(
             precision,
             max_downsample,
         } => plan_dense_rice(enc, envelope, *precision, *max_downsample),
+        CodecSpec::DenseArith {
+            precision,
+            max_downsample,
+        } => plan_dense_arith(enc, envelope, *precision, *max_downsample),
         CodecSpec::Haar {
             target,
             block_shift,
@@ -877,6 +947,68 @@ fn plan_dense_rice(
     best.ok_or_else(|| StorageError::BadParameter {
         name: "precision",
         reason: format!("rice-coded dense cannot reach {precision:?} on this enclosure"),
+    })
+}
+
+/// Steps tried by [`CodecSpec::DenseArith`], as fractions of the smallest
+/// allowed slack: a step just below the slack leaves one or two codes per
+/// band (the fewest residual bits), finer ones more freedom.
+const ARITH_STEP_FRACTIONS: [f64; 9] = [0.999, 0.99, 0.97, 0.94, 0.9, 0.8, 0.7, 0.6, 0.5];
+
+/// The fewest-bytes encoding for [`CodecSpec::DenseArith`]: for every
+/// merge factor up to `max_downsample`, every grid width from the first
+/// whose steps fit the bands to three bits finer, and steps of
+/// [`ARITH_STEP_FRACTIONS`] of the smallest allowed slack, each built (and
+/// re-checked) in full.
+fn plan_dense_arith(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    precision: Precision,
+    max_downsample: u32,
+) -> Result<Plan, StorageError> {
+    let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
+    let mut best: Option<Plan> = None;
+    let smallest = allowed.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    let mut ds = 1u32;
+    let max_downsample = max_downsample.min(crate::arith::MAX_DOWNSAMPLE);
+    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
+        let mut first_ok: Option<u8> = None;
+        let grids = (1..=16u8).map(ArithGrid::Bits).chain(
+            ARITH_STEP_FRACTIONS
+                .iter()
+                .map(|f| ArithGrid::Step(f * smallest)),
+        );
+        for grid in grids {
+            if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
+                if bits > b + 3 {
+                    continue;
+                }
+            }
+            let Some(f) = ArithFunction::build(enc, envelope, grid, ds, &allowed)? else {
+                continue;
+            };
+            if let ArithGrid::Bits(bits) = grid {
+                first_ok.get_or_insert(bits);
+            }
+            let choice = PlanChoice::DenseArith {
+                grid,
+                downsample: ds,
+                precision,
+            };
+            let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
+            if meets(&slack, &allowed)
+                && best
+                    .as_ref()
+                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+            {
+                best = Some(p);
+            }
+        }
+        ds *= 2;
+    }
+    best.ok_or_else(|| StorageError::BadParameter {
+        name: "precision",
+        reason: format!("range-coded dense cannot reach {precision:?} on this enclosure"),
     })
 }
 
