@@ -14,9 +14,11 @@
 //! fixture is conservative, not merely unchanged) and the evaluator's
 //! contract on the loaded file against the exact reference.
 //!
-//! To write the fixtures again (only for a deliberate, reviewed format
-//! change, never to make a failing reader pass):
-//! `MRVIS_REGENERATE_FIXTURES=1 cargo test --release --test stored_fixture -- --test-threads 1`.
+//! To write the fixture of a new codec (listed in [`CODECS`]), run
+//! `MRVIS_REGENERATE_FIXTURES=1 cargo test --release --test stored_fixture -- --test-threads 1`:
+//! it writes only the fixtures that are missing. To write one again (only
+//! for a deliberate, reviewed format change, never to make a failing reader
+//! pass), delete its two files first.
 
 #[path = "support/eval.rs"]
 mod eval_support;
@@ -32,7 +34,7 @@ use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::{Deserialize, Serialize};
 
-const CODECS: [&str; 7] = [
+const CODECS: [&str; 8] = [
     "dense",
     "dense-f32",
     "dense-rice",
@@ -40,6 +42,7 @@ const CODECS: [&str; 7] = [
     "d4",
     "d6",
     "harmonic",
+    "dense-arith",
 ];
 
 /// What a fixture answered when it was written.
@@ -133,6 +136,9 @@ fn answers(stored: &StoredHierarchy<AnyFunction>) -> Expected {
 fn write_fixtures() {
     let (scene, _, _) = scene();
     for codec in CODECS {
+        if fixture(codec, "mrvis").exists() && fixture(codec, "json").exists() {
+            continue;
+        }
         let stored = build_stored(&scene, &params(codec), None).expect("build");
         stored.save(&fixture(codec, "mrvis")).expect("save");
         let loaded: StoredHierarchy<AnyFunction> =
