@@ -12,10 +12,11 @@ use mrvis::formfactor::recursive::{BoundForm, cluster_bound};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 
-const BACKENDS: [&str; 7] = [
+const BACKENDS: [&str; 8] = [
     "dense",
     "dense-f32",
     "dense-rice",
+    "dense-arith",
     "haar",
     "daubechies",
     "harmonic",

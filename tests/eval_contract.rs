@@ -17,10 +17,11 @@ use proptest::prelude::*;
 const REFERENCE_ACCURACY: f64 = 1e-12;
 
 /// The backends under test (codec names of `CodecSpec::from_str`).
-const BACKENDS: [&str; 7] = [
+const BACKENDS: [&str; 8] = [
     "dense",
     "dense-f32",
     "dense-rice",
+    "dense-arith",
     "haar",
     "daubechies",
     "harmonic",

@@ -26,9 +26,10 @@ pub struct PrecomputeArgs {
 /// Codec and precomputation parameters shared by `precompute` and `eval --scene`.
 #[derive(Args, Debug, Clone)]
 pub struct CodecArgs {
-    /// Storage backend: exact, dense, dense-f32, dense-auto, haar, daubechies
-    /// (d4, d6), harmonic; `name:value` sets the bits (dense) or the absolute
-    /// slack of τ̄ (the others). Default: dense (8-bit codes, outward rounded).
+    /// Storage backend: exact, dense, dense-f32, dense-auto, dense-rice,
+    /// dense-arith, haar, daubechies (d4, d6), harmonic, harmonic-continuous;
+    /// `name:value` sets the bits (dense) or the absolute slack of τ̄ (the
+    /// others). Default: dense (8-bit codes, outward rounded).
     #[arg(long, default_value = "dense")]
     pub codec: String,
     /// Absolute slack target of τ̄ for compressed codecs (overrides `name:value`).

@@ -35,6 +35,7 @@ pub const FULL_LADDER: &[&str] = &[
     "dense:4",
     "dense-auto:0.004",
     "dense-rice:0.004",
+    "dense-arith:0.004",
     "haar:0.01",
     "haar:0.004",
     "haar:0.001",
@@ -55,6 +56,7 @@ pub const QUICK_LADDER: &[&str] = &[
     "dense:8",
     "dense:4",
     "dense-rice:0.004",
+    "dense-arith:0.004",
     "haar:0.004",
     "d4:0.004",
     "harmonic:0.004",
@@ -205,6 +207,10 @@ pub fn describe_codec(codec: &str, spec: &CodecSpec) -> (String, String) {
         ("dense-f32", _) => "f32".into(),
         ("dense-auto", v) => format!("auto, slack {}", v.unwrap_or_else(|| "default".into())),
         ("dense-rice", v) => format!("rice, slack {}", v.unwrap_or_else(|| "default".into())),
+        ("dense-arith", v) => format!(
+            "range-coded, slack {}",
+            v.unwrap_or_else(|| "default".into())
+        ),
         ("harmonic-continuous", v) => format!(
             "continuous, slack {}",
             v.unwrap_or_else(|| "default".into())
