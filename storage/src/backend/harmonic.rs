@@ -11,7 +11,7 @@
 //! `a_k = (2/N) Σ s_c cos kωt_c`, `b_k = (2/N) Σ s_c sin kωt_c`, `a₀ = mean`.
 //! The coefficients are quantised to multiples of `coeff_step`.
 //!
-//! # Two evaluation modes
+//! # Evaluation modes
 //! By default (`continuous = false`) a query at θ evaluates the series at
 //! the centre `t_c` of θ's cell: the answer is constant on the cell, the
 //! offsets are computed from exactly the values queries return, and the
@@ -20,6 +20,24 @@
 //! between-sample argument below and costs slack `≈ |f′| · w`; it exists
 //! to measure that cost honestly (the contract is per cell, so it buys
 //! nothing).
+//!
+//! The centre value is a direct sum over a table ([`EvalMode::CentreTable`],
+//! what [`HarmonicFunction::build`] writes): at the centre of cell `c`,
+//! `kωt_c = π k (2c+1)/N` for every period `P`, so with `m = k(2c+1) mod 2N`
+//! (exact integer reduction) `cos kωt_c = cos(πm/N)` and the same for sin.
+//! The `2N` pairs `(cos πm/N, sin πm/N)` are one deterministic function of
+//! `(m, N)` ([`trig_entry`]: [`sin_cos_poly`], pure IEEE arithmetic); for
+//! `N` a power of two up to 2¹⁶ they are cached once per process and per
+//! `N` in a table shared by every function with that `N` (`32 N` bytes,
+//! e.g. 8 KiB at N = 256, reported by [`shared_table_bytes`] and not
+//! counted in any one function's `resident_bytes`); otherwise each entry is
+//! computed on the fly (same values, slower). The query is then
+//! `a₀ + Σ_k (a_k cos + b_k sin)` summed in a fixed order into four pairs
+//! of accumulators (independent multiply-adds instead of a serial
+//! recurrence). Files written before this mode existed hold mode 0
+//! ([`EvalMode::CentreClenshaw`]: Clenshaw's recurrence with `sin_cos_poly`
+//! at `t_c`); they keep being answered by that code path, bit for bit,
+//! because their offsets were computed from it.
 //!
 //! # Why the continuous offsets hold between samples
 //! A query at θ in cell `c` evaluates `f` at θ itself. With `h = w/2`
@@ -43,8 +61,11 @@
 //!   [`BlockOffsets`], floor.
 //! - **Bytes:** ≈ 13 + 1–5 + 9 + (2K+1)·(1..3) + offsets.
 //!
-//!   **Resident:** the struct + `2K + 1` `f64` + the window table.
-//! - **Access:** one `sin_cos`, `2K` multiply-adds (Clenshaw), one offset.
+//!   **Resident:** the struct + `2K + 1` `f64` + the window table (+ the
+//!   shared per-`N` trig table above, once per process, not per function).
+//! - **Access:** centre mode: `K` table reads (one 16-byte pair each) and
+//!   `2K` independent multiply-adds, one offset decode; continuous mode:
+//!   one `sin_cos` and `2K` multiply-adds (Clenshaw, a serial chain).
 //! - **Fails (loses):** Gibbs: at a jump the truncated series overshoots
 //!   and rings by about half the jump whatever `K`, and `|f′|` is large there,
 //!   so the offsets (hence the slack) of the blocks holding steps stay large.
@@ -78,12 +99,28 @@ pub struct HarmonicParams {
     pub continuous: bool,
 }
 
+/// Where and how the series is evaluated (module docs). On the wire this is
+/// one byte, the variant index: 0 and 1 are the bytes of the `continuous:
+/// bool` that files written before [`EvalMode::CentreTable`] existed hold,
+/// so those files decode to the mode they were built for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EvalMode {
+    /// At the cell centre, by Clenshaw's recurrence with [`sin_cos_poly`]
+    /// (files of the first format; still read, no longer written).
+    CentreClenshaw,
+    /// At the query angle itself (Taylor/Bernstein offsets).
+    Continuous,
+    /// At the cell centre, as a direct sum over the `(cos πm/N, sin πm/N)`
+    /// table (what [`HarmonicFunction::build`] writes for centre mode).
+    CentreTable,
+}
+
 /// The serialised form of a [`HarmonicFunction`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicWire {
     #[serde(with = "super::circle_wire")]
     domain: Circle,
-    continuous: bool,
+    mode: EvalMode,
     terms: u32,
     coeffs: QuantCoeffs,
     offsets: BlockOffsets,
@@ -100,8 +137,74 @@ pub struct HarmonicFunction {
     wire: HarmonicWire,
     omega: f64,
     a0: f64,
-    ab: Vec<(f64, f64)>,
+    /// `(a_k, b_k)` for `k = 1..=K`.
+    ab: Vec<[f64; 2]>,
+    /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
+    trig: TrigTable,
     index: WindowIndex,
+}
+
+/// A reference to the shared per-`N` table of [`trig_entry`] values (its
+/// `Debug` prints the length only).
+#[derive(Clone, Copy, PartialEq)]
+struct TrigTable(Option<&'static [[f64; 2]]>);
+
+impl std::fmt::Debug for TrigTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(t) => write!(f, "TrigTable({} shared entries)", t.len()),
+            None => write!(f, "TrigTable(on the fly)"),
+        }
+    }
+}
+
+/// Largest `log₂ N` whose trig table is cached (2¹⁶ cells: 2 MiB).
+const MAX_TABLE_LOG2: usize = 16;
+
+/// The per-process tables, one per power-of-two `N ≤ 2^MAX_TABLE_LOG2`,
+/// built on first use and never freed (at most ≈ 4 MiB for all of them).
+static TABLES: [std::sync::OnceLock<Box<[[f64; 2]]>>; MAX_TABLE_LOG2 + 1] =
+    [const { std::sync::OnceLock::new() }; MAX_TABLE_LOG2 + 1];
+
+/// `[cos(πm/N), sin(πm/N)]` by [`sin_cos_poly`] of the `f64` angle
+/// `(m · π)/N` (module docs: the centre of cell `c` at harmonic `k` has
+/// angle `π k(2c+1)/N`). Pure IEEE arithmetic: the same bits on every
+/// platform, in the table and on the fly.
+#[inline]
+#[must_use]
+pub fn trig_entry(m: usize, n: usize) -> [f64; 2] {
+    let (s, c) = sin_cos_poly(m as f64 * std::f64::consts::PI / n as f64);
+    [c, s]
+}
+
+/// [`trig_entry`] kept out of line (the on-the-fly path), so that the
+/// table loop keeps its accumulators in registers.
+#[cold]
+#[inline(never)]
+fn trig_entry_cold(m: usize, n: usize) -> [f64; 2] {
+    trig_entry(m, n)
+}
+
+/// The shared table of [`trig_entry`]`(m, n)` for `m < 2n`, or `None` if
+/// `n` is not a power of two or exceeds 2¹⁶ (then entries are computed on
+/// the fly).
+fn shared_table(n: usize) -> Option<&'static [[f64; 2]]> {
+    if !n.is_power_of_two() || n > 1 << MAX_TABLE_LOG2 {
+        return None;
+    }
+    let slot = TABLES.get(n.trailing_zeros() as usize)?;
+    Some(slot.get_or_init(|| (0..2 * n).map(|m| trig_entry(m, n)).collect()))
+}
+
+/// Bytes held by the shared trig tables built so far in this process (not
+/// counted in any function's `resident_bytes`; module docs).
+#[must_use]
+pub fn shared_table_bytes() -> usize {
+    TABLES
+        .iter()
+        .filter_map(|t| t.get())
+        .map(|t| std::mem::size_of_val(&**t))
+        .sum()
 }
 
 impl From<HarmonicFunction> for HarmonicWire {
@@ -218,22 +321,22 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         wire.offsets.shrink();
         let v = wire.coeffs.values();
         let a0 = v[0];
-        let ab: Vec<(f64, f64)> = (1..=k).map(|j| (v[2 * j - 1], v[2 * j])).collect();
+        let ab: Vec<[f64; 2]> = (1..=k).map(|j| [v[2 * j - 1], v[2 * j]]).collect();
         let omega = std::f64::consts::TAU / domain.period();
+        let trig = TrigTable(match wire.mode {
+            EvalMode::CentreTable => shared_table(n),
+            EvalMode::CentreClenshaw | EvalMode::Continuous => None,
+        });
         let mut f = Self {
             width: domain.cell_width(),
             wire,
             omega,
             a0,
             ab,
+            trig,
             index: WindowIndex::default(),
         };
-        let w = domain.cell_width();
-        f.index = WindowIndex::build(
-            n,
-            |c| f.upper((c as f64 + 0.5) * w),
-            |c| f.lower((c as f64 + 0.5) * w),
-        );
+        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
         Ok(f)
     }
 }
@@ -264,7 +367,11 @@ impl HarmonicFunction {
         let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = HarmonicWire {
             domain: d,
-            continuous: p.continuous,
+            mode: if p.continuous {
+                EvalMode::Continuous
+            } else {
+                EvalMode::CentreTable
+            },
             terms: p.terms,
             coeffs,
             offsets: BlockOffsets::fit(
@@ -304,8 +411,11 @@ impl HarmonicFunction {
         let mut dev = Vec::with_capacity(n);
         for c in 0..n {
             let t = (c as f64 + 0.5) * w;
-            g.push(self.eval(t));
-            if self.wire.continuous {
+            g.push(match self.wire.mode {
+                EvalMode::CentreTable => self.centre_sum(c),
+                EvalMode::CentreClenshaw | EvalMode::Continuous => self.eval(t),
+            });
+            if self.wire.mode == EvalMode::Continuous {
                 let fp = self.derivative(t);
                 dev.push((fp.abs() * (1.0 + 1e-9)) * h + 0.5 * m2 * h * h + 2.0 * m);
             } else {
@@ -317,7 +427,7 @@ impl HarmonicFunction {
 
     fn derivative(&self, t: f64) -> f64 {
         let mut s = 0.0;
-        for (j, &(a, b)) in self.ab.iter().enumerate() {
+        for (j, &[a, b]) in self.ab.iter().enumerate() {
             let k = (j + 1) as f64 * self.omega;
             let (sn, cs) = (k * t).sin_cos();
             s += k * (b * cs - a * sn);
@@ -331,14 +441,14 @@ impl HarmonicFunction {
         let x = self.omega * t;
         // Centre mode: pure IEEE arithmetic, identical on every platform, so
         // the values checked at build time are the values queries return.
-        let (s1, c1) = if self.wire.continuous {
+        let (s1, c1) = if self.wire.mode == EvalMode::Continuous {
             x.sin_cos()
         } else {
             sin_cos_poly(x)
         };
         let two_c = 2.0 * c1;
         let (mut u1, mut u2, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0);
-        for &(a, b) in self.ab.iter().rev() {
+        for &[a, b] in self.ab.iter().rev() {
             // (a − u₂) first: the dependent path is one multiply-add.
             let u0 = (a - u2) + two_c * u1;
             u2 = u1;
@@ -350,14 +460,89 @@ impl HarmonicFunction {
         self.a0 + (u1 * c1 - u2) + v1 * s1
     }
 
-    /// Where the series is evaluated for a query at `theta` in cell `c`.
+    /// `f̂(t_c)` at the centre of cell `c` by the table sum of the module
+    /// docs ([`EvalMode::CentreTable`]): term `k` reads entry
+    /// `m = k(2c+1) mod 2N` and goes into accumulator pair `(k−1) mod 4`;
+    /// the result is `a₀ + ((Σ₀ + Σ₁) + (Σ₂ + Σ₃))`, `Σ_j` = cos part + sin
+    /// part of pair `j`. One fixed order, whether entries come from the
+    /// shared table or from [`trig_entry`].
     #[inline]
-    fn point(&self, theta: f64, c: usize) -> f64 {
-        let d = &self.wire.domain;
-        if self.wire.continuous {
-            d.wrap(theta)
-        } else {
-            (c as f64 + 0.5) * d.cell_width()
+    fn centre_sum(&self, c: usize) -> f64 {
+        let s = 2 * c + 1;
+        // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
+        // and always in range (the fallback is never taken).
+        match self.trig.0.and_then(|t| Some((t, t.len().checked_sub(1)?))) {
+            Some((t, mask)) => self.sum_terms(|k| {
+                let m = (k * s) & mask;
+                match t.get(m) {
+                    Some(x) => *x,
+                    None => trig_entry_cold(m, self.wire.domain.cells()),
+                }
+            }),
+            None => self.centre_sum_on_the_fly(c),
+        }
+    }
+
+    /// [`Self::centre_sum`] without the shared table: the same entries
+    /// computed by [`trig_entry`], the same order, so the same bits.
+    #[inline(never)]
+    fn centre_sum_on_the_fly(&self, c: usize) -> f64 {
+        let n = self.wire.domain.cells();
+        let s = 2 * c + 1;
+        self.sum_terms(|k| trig_entry((k * s) % (2 * n), n))
+    }
+
+    /// `a₀ + Σ_{k=1}^{K} (a_k e(k)[0] + b_k e(k)[1])` in the order of
+    /// [`Self::centre_sum`].
+    #[inline(always)]
+    fn sum_terms(&self, e: impl Fn(usize) -> [f64; 2]) -> f64 {
+        let mut acc = [[0.0f64; 2]; 4];
+        let mut chunks = self.ab.chunks_exact(4);
+        let mut k = 1;
+        for ch in &mut chunks {
+            for (a, ab) in acc.iter_mut().zip(ch) {
+                let x = e(k);
+                a[0] += ab[0] * x[0];
+                a[1] += ab[1] * x[1];
+                k += 1;
+            }
+        }
+        for (a, ab) in acc.iter_mut().zip(chunks.remainder()) {
+            let x = e(k);
+            a[0] += ab[0] * x[0];
+            a[1] += ab[1] * x[1];
+            k += 1;
+        }
+        let lane = |a: [f64; 2]| a[0] + a[1];
+        self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
+    }
+
+    /// `f̂` at the centre of cell `c` as the stored mode defines it (the
+    /// base every centre-mode query and offset uses); for the continuous
+    /// mode, the series at the centre.
+    #[inline]
+    fn centre_value(&self, c: usize) -> f64 {
+        match self.wire.mode {
+            EvalMode::CentreTable => self.centre_sum(c),
+            EvalMode::CentreClenshaw | EvalMode::Continuous => {
+                self.eval((c as f64 + 0.5) * self.wire.domain.cell_width())
+            }
+        }
+    }
+
+    /// The upper answer for every angle of cell `c` in the centre modes,
+    /// and at the cell centre in the continuous mode (window queries).
+    #[inline]
+    fn upper_cell(&self, c: usize) -> f64 {
+        self.centre_value(c) + self.wire.offsets.up(c)
+    }
+
+    /// As [`Self::upper_cell`] for `lower`.
+    #[inline]
+    fn lower_cell(&self, c: usize) -> f64 {
+        match self.wire.floor {
+            Some(f) => f,
+            None => self.centre_value(c) - self.wire.offsets.down(c),
         }
     }
 
@@ -365,7 +550,13 @@ impl HarmonicFunction {
     /// cell centre).
     #[must_use]
     pub fn continuous(&self) -> bool {
-        self.wire.continuous
+        self.wire.mode == EvalMode::Continuous
+    }
+
+    /// How the series is evaluated (module docs).
+    #[must_use]
+    pub fn mode(&self) -> EvalMode {
+        self.wire.mode
     }
 
     /// Number of harmonics `K`.
@@ -395,7 +586,10 @@ impl DirectionalFunction for HarmonicFunction {
         }
         let d = &self.wire.domain;
         let c = super::cell_index(d, self.width, theta);
-        self.eval(self.point(theta, c)) + self.wire.offsets.up(c)
+        match self.wire.mode {
+            EvalMode::Continuous => self.eval(d.wrap(theta)) + self.wire.offsets.up(c),
+            EvalMode::CentreTable | EvalMode::CentreClenshaw => self.upper_cell(c),
+        }
     }
 
     #[inline]
@@ -408,14 +602,16 @@ impl DirectionalFunction for HarmonicFunction {
         }
         let d = &self.wire.domain;
         let c = super::cell_index(d, self.width, theta);
-        self.eval(self.point(theta, c)) - self.wire.offsets.down(c)
+        match self.wire.mode {
+            EvalMode::Continuous => self.eval(d.wrap(theta)) - self.wire.offsets.down(c),
+            EvalMode::CentreTable | EvalMode::CentreClenshaw => self.lower_cell(c),
+        }
     }
 
     fn max_over(&self, w: ArcWindow) -> f64 {
         let d = &self.wire.domain;
-        let cw = d.cell_width();
         self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper((c as f64 + 0.5) * cw))
+            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
     }
 
     fn min_over(&self, w: ArcWindow) -> f64 {
@@ -423,9 +619,8 @@ impl DirectionalFunction for HarmonicFunction {
             return f;
         }
         let d = &self.wire.domain;
-        let cw = d.cell_width();
         self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower((c as f64 + 0.5) * cw))
+            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
     }
 
     fn serialized_bytes(&self) -> usize {
@@ -455,6 +650,104 @@ mod tests {
                 "{x}"
             );
         }
+    }
+
+    /// A two-sided function with random coefficients (a random enclosure,
+    /// least-squares fitted) on `n` cells with `k` harmonics.
+    fn random_function(n: usize, k: u32, r: &mut crate::synthetic::SplitMix) -> HarmonicFunction {
+        let d = Circle::half_turn(n).unwrap();
+        let hi: Vec<f64> = (0..n).map(|_| r.range(-3.0, 3.0)).collect();
+        let lo: Vec<f64> = hi.iter().map(|h| h - r.range(0.0, 0.5)).collect();
+        let e = Enclosure::try_new(d, lo, hi).unwrap();
+        let p = HarmonicParams {
+            terms: k,
+            coeff_step: 10f64.powi(-(r.below(9) as i32)),
+            block_shift: r.below(4) as u8,
+            offset_bits: 8,
+            rice: None,
+            continuous: false,
+        };
+        HarmonicFunction::build(&e, Envelope::TwoSided, &p).unwrap()
+    }
+
+    #[test]
+    fn shared_table_holds_the_on_the_fly_entries() {
+        for n in [1usize, 2, 64, 256, 1024] {
+            let t = shared_table(n).unwrap();
+            assert_eq!(t.len(), 2 * n);
+            for (m, e) in t.iter().enumerate() {
+                assert_eq!(e.map(f64::to_bits), trig_entry(m, n).map(f64::to_bits));
+                let x = m as f64 * std::f64::consts::PI / n as f64;
+                assert!((e[0] - x.cos()).abs() < 1e-13 && (e[1] - x.sin()).abs() < 1e-13);
+            }
+        }
+        assert!(shared_table(48).is_none() && shared_table(1 << 17).is_none());
+        assert!(shared_table_bytes() >= 32 * (1 + 2 + 64 + 256 + 1024));
+    }
+
+    /// The table path, the on-the-fly path and (to rounding) the series
+    /// evaluated at the cell centre agree on every cell, for many random
+    /// functions, and every query in a cell returns the table value.
+    #[test]
+    fn table_sum_is_bit_identical_to_on_the_fly() {
+        let mut r = crate::synthetic::SplitMix(11);
+        for trial in 0..120 {
+            let n = [16usize, 64, 256, 1024][trial % 4];
+            let k = r.below(n / 2) as u32;
+            let f = random_function(n, k, &mut r);
+            assert_eq!(f.mode(), EvalMode::CentreTable);
+            assert!(f.trig.0.is_some());
+            let w = f.wire.domain.cell_width();
+            let coef = f.wire.coeffs.values();
+            let scale: f64 = coef.iter().map(|c| c.abs()).sum();
+            for c in 0..n {
+                let (a, b) = (f.centre_sum(c), f.centre_sum_on_the_fly(c));
+                assert_eq!(a.to_bits(), b.to_bits(), "n {n} k {k} cell {c}");
+                let t = (c as f64 + 0.5) * w;
+                let direct: f64 = coef[0]
+                    + (1..=k as usize)
+                        .map(|j| {
+                            let x = j as f64 * 2.0 * t;
+                            coef[2 * j - 1] * x.cos() + coef[2 * j] * x.sin()
+                        })
+                        .sum::<f64>();
+                assert!(
+                    (a - direct).abs() <= 1e-12 * scale.max(1.0),
+                    "{a} vs {direct}"
+                );
+                let up = a + f.wire.offsets.up(c);
+                let (lo_edge, hi_edge) = f.wire.domain.cell_range(c);
+                for th in [lo_edge, t, 0.5 * (lo_edge + t)] {
+                    if f.wire.domain.cell_of_angle(th) == c {
+                        assert_eq!(f.upper(th).to_bits(), up.to_bits());
+                    }
+                }
+                assert!(hi_edge > lo_edge);
+            }
+        }
+    }
+
+    /// Without a shared table (N not a power of two, or forced off) the
+    /// answers are those of the table path, bit for bit.
+    #[test]
+    fn functions_without_table_answer_identically() {
+        let mut r = crate::synthetic::SplitMix(5);
+        for _ in 0..40 {
+            let n = 256;
+            let f = random_function(n, r.below(40) as u32, &mut r);
+            let mut g = f.clone();
+            g.trig = TrigTable(None);
+            g.index = WindowIndex::build(n, |c| g.upper_cell(c), |c| g.lower_cell(c));
+            assert_eq!(g.index, f.index);
+            for c in 0..n {
+                let t = (c as f64 + 0.5) * f.wire.domain.cell_width();
+                assert_eq!(f.upper(t).to_bits(), g.upper(t).to_bits());
+                assert_eq!(f.lower(t).to_bits(), g.lower(t).to_bits());
+            }
+        }
+        // Odd N: no table, and the build's own check at every cell passed.
+        let f = random_function(100, 7, &mut r);
+        assert!(f.trig.0.is_none());
     }
 
     #[test]
