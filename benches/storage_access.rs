@@ -3,7 +3,8 @@
 //! `Vec<f32>` index (the baseline: the same cell mapping,
 //! `backend::cell_index`, + one load).
 //! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
-//! at its default slack target (0.004); harmonic with K = 16 harmonics.
+//! at its default slack target (0.004); `haar-k64` with 64 kept
+//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics.
 // criterion_group!/criterion_main! generate undocumented public functions.
 #![allow(missing_docs)]
 
@@ -42,6 +43,17 @@ fn backends(
             },
         ),
         ("haar", "haar".parse().expect("codec")),
+        // The planner keeps only 0–5 Haar coefficients for this input (its
+        // offsets do the work); 64 kept coefficients show the cost of the
+        // level walk itself.
+        (
+            "haar-k64",
+            CodecSpec::Haar {
+                target: Target::Coefficients(64),
+                block_shift: Some(4),
+                coeff_step: None,
+            },
+        ),
         ("d4", "d4".parse().expect("codec")),
         (
             "harmonic-k16",

@@ -72,6 +72,16 @@ pub struct HaarFunction {
     words: Vec<u64>,
     rank: Vec<u32>,
     amps: Vec<f64>,
+    /// Number `L` of coarse levels folded into [`Self::coarse`].
+    coarse_levels: u32,
+    /// Partial sums of the mean and levels `0..L` per block of `N/2^L`
+    /// cells, in the summation order of [`Self::base_walk`] (built at load,
+    /// counted in `resident_bytes`, not serialised).
+    coarse: Vec<f64>,
+    /// The levels `j ≥ L` that hold at least one kept coefficient, in
+    /// ascending order (the others add `±0.0`, which leaves `g` unchanged;
+    /// see [`Self::base`]).
+    fine: Vec<u8>,
     index: WindowIndex,
 }
 
@@ -189,6 +199,14 @@ pub(crate) fn add_basis(g: &mut [f64], t: usize, v: f64) {
     }
 }
 
+/// How many coarse levels `L` a function with `J` levels and `kept`
+/// coefficients folds into its table of partial sums: the largest `L ≤ J`
+/// with `2^L ≤ max(kept, 1)`, so the table (`2^L` f64) is never larger than
+/// the kept amplitudes themselves.
+pub(crate) fn coarse_levels_for(levels: u32, kept: usize) -> u32 {
+    kept.max(1).ilog2().min(levels)
+}
+
 /// Squared L2 norm of an amplitude-form basis function (for ordering).
 pub(crate) fn support(n: usize, t: usize) -> usize {
     if t == 0 {
@@ -246,8 +264,22 @@ impl TryFrom<HaarWire> for HaarFunction {
             words,
             rank,
             amps,
+            coarse_levels: 0,
+            coarse: Vec::new(),
+            fine: Vec::new(),
             index: WindowIndex::default(),
         };
+        f.coarse_levels = coarse_levels_for(levels, idx.len());
+        let coarse: Vec<f64> = (0..1usize << f.coarse_levels)
+            .map(|b| f.partial_walk(b << (levels - f.coarse_levels), f.coarse_levels))
+            .collect();
+        f.coarse = coarse;
+        // Level j holds coefficients 2^j .. 2^(j+1).
+        f.fine = (f.coarse_levels..levels)
+            .filter(|&j| idx.iter().any(|&t| t >> j == 1))
+            .map(|j| j as u8)
+            .collect();
+        f.fine.shrink_to_fit();
         f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
         Ok(f)
     }
@@ -331,17 +363,60 @@ impl HaarFunction {
         self.amps.get(idx).copied().unwrap_or(0.0)
     }
 
-    /// The reconstruction `g` at cell `c` (fixed summation order: mean,
-    /// then levels coarse to fine; the sign of a level's term is the bit
-    /// of `c` below the level, applied by flipping the sign bit).
+    /// The term of level `j` at cell `c`: `±A_t` for `t = 2^j + (c >> (J−j))`,
+    /// the sign being the bit of `c` below the level, applied by flipping
+    /// the sign bit (module docs).
+    #[inline]
+    fn level_term(&self, c: usize, j: u32) -> f64 {
+        let j_max = self.levels;
+        let t = (1usize << j) | (c >> (j_max - j));
+        let neg = ((c >> (j_max - j - 1)) & 1) as u64;
+        f64::from_bits(self.amp(t).to_bits() ^ (neg << 63))
+    }
+
+    /// The mean plus the terms of levels `0..l` at cell `c`, added in that
+    /// order (the first part of [`Self::base_walk`]).
+    fn partial_walk(&self, c: usize, l: u32) -> f64 {
+        let mut g = self.amp(0);
+        for j in 0..l {
+            g += self.level_term(c, j);
+        }
+        g
+    }
+
+    /// The reconstruction `g` at cell `c` by walking every level: fixed
+    /// summation order, mean then levels coarse to fine. This order
+    /// *defines* `g` (the offsets are computed from it); [`Self::base`]
+    /// returns the same bits faster (this walk is kept as the test oracle).
+    #[cfg(test)]
+    fn base_walk(&self, c: usize) -> f64 {
+        let mut g = self.partial_walk(c, 0);
+        for j in 0..self.levels {
+            g += self.level_term(c, j);
+        }
+        g
+    }
+
+    /// [`Self::base_walk`], the same bits, faster: its first `L + 1`
+    /// additions are read from the table of partial sums (the same
+    /// operations in the same order, done once per block at load); of
+    /// levels `L..J` only those holding a kept coefficient are walked.
+    ///
+    /// Skipping the others is exact: their term is `±0.0` (the sentinel,
+    /// sign-flipped), and `x + (±0.0)` has the bits of `x` for every `x`
+    /// except `−0.0`. The running sum is never `−0.0`: it starts at the
+    /// mean `k·step` (`step > 0`, so `k = 0` gives `+0.0`) or the sentinel
+    /// `+0.0`, and a round-to-nearest sum is `−0.0` only if both addends
+    /// are. Unit tests compare the bits on every cell of many functions.
     #[inline]
     fn base(&self, c: usize) -> f64 {
-        let j_max = self.levels;
-        let mut g = self.amp(0);
-        for j in 0..j_max {
-            let t = (1usize << j) | (c >> (j_max - j));
-            let neg = ((c >> (j_max - j - 1)) & 1) as u64;
-            g += f64::from_bits(self.amp(t).to_bits() ^ (neg << 63));
+        let l = self.coarse_levels;
+        let mut g = match self.coarse.get(c >> (self.levels - l)) {
+            Some(&p) => p,
+            None => self.partial_walk(c, l),
+        };
+        for &j in &self.fine {
+            g += self.level_term(c, u32::from(j));
         }
         g
     }
@@ -371,6 +446,8 @@ impl HaarFunction {
             + self.words.capacity() * 8
             + self.rank.capacity() * 4
             + self.amps.capacity() * 8
+            + self.coarse.capacity() * 8
+            + self.fine.capacity()
             + self.index.heap_bytes()
     }
 }
@@ -391,6 +468,67 @@ mod tests {
         for (x, y) in g.iter().zip(&s) {
             assert!((x - y).abs() < 1e-12);
         }
+    }
+
+    /// The query's reconstruction (coarse table + live fine levels) has the
+    /// bits of the full walk on every cell, for many random functions:
+    /// random signals, random kept sets from empty to all, random steps
+    /// (so that some kept amplitudes quantise to zero), both envelopes.
+    #[test]
+    fn fast_base_is_bit_identical_to_the_walk() {
+        let mut r = crate::synthetic::SplitMix(21);
+        let mut coarse_seen = 0;
+        for trial in 0..300 {
+            let n = 1usize << (trial % 11);
+            let d = Circle::half_turn(n).unwrap();
+            let hi: Vec<f64> = (0..n)
+                .map(|_| {
+                    if r.below(3) == 0 {
+                        r.range(-2.0, 2.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let lo: Vec<f64> = hi.iter().map(|h| h - r.range(0.0, 0.1)).collect();
+            let e = Enclosure::try_new(d, lo, hi).unwrap();
+            let share = r.unit();
+            let kept: Vec<u32> = (0..n as u32).filter(|_| r.unit() < share).collect();
+            let p = WaveletParams {
+                kept,
+                coeff_step: 10f64.powi(-(r.below(6) as i32)),
+                block_shift: r.below(5) as u8,
+                offset_bits: 10,
+                rice: None,
+            };
+            let env = if r.below(2) == 0 {
+                Envelope::TwoSided
+            } else {
+                Envelope::UpperOnly
+            };
+            let f = HaarFunction::build(&e, env, &p).unwrap();
+            assert!(f.coarse.len() <= f.kept().max(1));
+            coarse_seen += usize::from(f.coarse_levels > 2);
+            for c in 0..n {
+                assert_eq!(
+                    f.base(c).to_bits(),
+                    f.base_walk(c).to_bits(),
+                    "n {n}, {} kept, cell {c}",
+                    f.kept()
+                );
+            }
+        }
+        assert!(coarse_seen > 20, "{coarse_seen}");
+    }
+
+    #[test]
+    fn coarse_levels_stay_within_the_kept_count() {
+        assert_eq!(coarse_levels_for(8, 0), 0);
+        assert_eq!(coarse_levels_for(8, 1), 0);
+        assert_eq!(coarse_levels_for(8, 7), 2);
+        assert_eq!(coarse_levels_for(8, 8), 3);
+        assert_eq!(coarse_levels_for(8, 256), 8);
+        assert_eq!(coarse_levels_for(3, 100), 3);
     }
 
     #[test]
