@@ -115,14 +115,16 @@ pub mod circle_wire {
 
 /// The cell of `theta`, bit-for-bit equal to [`Circle::cell_of_angle`]
 /// but without its `rem_euclid` (an `fmod` call) when `theta` is already in
-/// `[0, period)`, where `rem_euclid` returns `theta` unchanged. `width`
+/// `[0, period)`, where `rem_euclid` returns `theta` unchanged, and without
+/// its `floor` (a libm call on baseline x86-64, which has no `roundsd`):
+/// there `theta / width ≥ 0`, and for a non-negative float the saturating
+/// `as usize` truncation equals `floor` followed by the same cast. `width`
 /// must be `d.cell_width()`.
 #[inline]
 #[must_use]
 pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
     if theta >= 0.0 && theta < d.period() {
-        let c = (theta / width).floor();
-        (c.max(0.0) as usize).min(d.cells() - 1)
+        ((theta / width) as usize).min(d.cells() - 1)
     } else {
         d.cell_of_angle(theta)
     }
@@ -712,4 +714,57 @@ pub(crate) fn verify_cells<F: crate::DirectionalFunction<Domain = Circle>>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `cell_index` is `Circle::cell_of_angle`, bit for bit: at every cell
+    /// edge, ±1 and ±2 ulp around it, the centres, random angles, far
+    /// outside the period, and non-finite input, for several `N` and periods.
+    #[test]
+    fn cell_index_is_cell_of_angle() {
+        let mut r = crate::synthetic::SplitMix(3);
+        let ulps = |x: f64, k: i64| {
+            if x == 0.0 {
+                f64::from_bits(k.unsigned_abs()) * k.signum() as f64
+            } else {
+                f64::from_bits((x.to_bits() as i64 + k * x.signum() as i64) as u64)
+            }
+        };
+        for (n, p) in [
+            (1usize, std::f64::consts::PI),
+            (3, std::f64::consts::PI),
+            (64, std::f64::consts::PI),
+            (100, 1.0),
+            (256, std::f64::consts::PI),
+            (1024, std::f64::consts::TAU),
+            (1 << 20, std::f64::consts::PI),
+        ] {
+            let d = Circle::new(n, p).unwrap();
+            let w = d.cell_width();
+            let mut angles = vec![
+                0.0,
+                -0.0,
+                p,
+                -p,
+                1e300,
+                -1e300,
+                f64::MIN_POSITIVE,
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            for c in (0..=n).step_by((n / 512).max(1)) {
+                let e = c as f64 * w;
+                angles.extend((-2..=2).map(|k| ulps(e, k)));
+                angles.push(e + 0.5 * w);
+            }
+            angles.extend((0..2000).map(|_| r.range(-3.0 * p, 3.0 * p)));
+            for t in angles {
+                assert_eq!(cell_index(&d, w, t), d.cell_of_angle(t), "n {n} θ {t:e}");
+            }
+        }
+    }
 }
