@@ -4,25 +4,20 @@
 //! `backend::cell_index`, + one load).
 //! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
 //! at its default slack target (0.004); `haar-k64` with 64 kept
-//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics.
+//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics,
+//! also with its opt-in per-cell cache (`harmonic-k16-cached`).
 // criterion_group!/criterion_main! generate undocumented public functions.
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use mrvis_storage::codec::{Envelope, Target};
 use mrvis_storage::synthetic::{SplitMix, canopy};
-use mrvis_storage::{ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
+use mrvis_storage::{AnyFunction, ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
 use std::hint::black_box;
 
 const QUERIES: usize = 1024;
 
-fn backends(
-    n: usize,
-) -> (
-    Circle,
-    Vec<f32>,
-    Vec<(&'static str, mrvis_storage::AnyFunction)>,
-) {
+fn backends(n: usize) -> (Circle, Vec<f32>, Vec<(&'static str, AnyFunction)>) {
     let enc = canopy(300, n, 7).expect("synthetic canopy");
     let d = *enc.domain();
     let baseline: Vec<f32> = enc.hi().iter().map(|&v| v as f32).collect();
@@ -65,13 +60,21 @@ fn backends(
             },
         ),
     ];
-    let fs = specs
+    let mut fs: Vec<(&'static str, AnyFunction)> = specs
         .into_iter()
         .map(|(name, spec)| {
             let p = plan(&spec, &enc, Envelope::TwoSided).expect("plan");
             (name, encode(&p, &enc).expect("encode"))
         })
         .collect();
+    // The same K = 16 function with its opt-in per-cell cache (8 N bytes).
+    let cached = fs.iter().find_map(|(name, f)| match f {
+        AnyFunction::Harmonic(h) if *name == "harmonic-k16" => {
+            Some(AnyFunction::Harmonic(h.clone().with_cell_cache()))
+        }
+        _ => None,
+    });
+    fs.extend(cached.map(|f| ("harmonic-k16-cached", f)));
     (d, baseline, fs)
 }
 

@@ -167,3 +167,54 @@ fn unknown_mode_byte_is_an_error() {
         assert!(wire::from_bytes::<AnyFunction>(&b).is_err(), "mode {m}");
     }
 }
+
+/// The opt-in cell cache changes no answer (bit for bit, at every probe
+/// angle of every cell and on random windows), costs exactly `8 N`
+/// resident bytes, and leaves continuous-mode functions alone.
+#[test]
+fn cell_cache_answers_identically() {
+    use support::{ALL_KINDS, enclosure};
+    let mut r = support::Rng(17);
+    for (i, kind) in ALL_KINDS.iter().enumerate() {
+        for n in [16usize, 100, 256] {
+            for continuous in [false, true] {
+                let enc = enclosure(*kind, n, 40 + i as u64);
+                let env = if i % 2 == 0 {
+                    Envelope::TwoSided
+                } else {
+                    Envelope::UpperOnly
+                };
+                let spec = CodecSpec::Harmonic {
+                    continuous,
+                    target: Target::Coefficients((n / 4) as u32),
+                    block_shift: None,
+                    coeff_step: None,
+                };
+                let AnyFunction::Harmonic(f) =
+                    encode(&plan(&spec, &enc, env).unwrap(), &enc).unwrap()
+                else {
+                    panic!("not harmonic")
+                };
+                let g = f.clone().with_cell_cache();
+                assert_eq!(g.has_cell_cache(), !continuous);
+                let extra = if continuous { 0 } else { 8 * n };
+                assert_eq!(g.resident_bytes(), f.resident_bytes() + extra);
+                assert_eq!(g.serialized_bytes(), f.serialized_bytes());
+                let d = *enc.domain();
+                let same = |x: f64, y: f64| x.to_bits() == y.to_bits();
+                for c in 0..n {
+                    for t in support::probe_angles(&d, c, &mut r) {
+                        assert!(same(f.upper(t), g.upper(t)), "{kind:?} {n} upper({t})");
+                        assert!(same(f.lower(t), g.lower(t)), "{kind:?} {n} lower({t})");
+                    }
+                }
+                for _ in 0..100 {
+                    let w = support::random_window(&d, &mut r);
+                    assert!(same(f.max_over(w), g.max_over(w)));
+                    assert!(same(f.min_over(w), g.min_over(w)));
+                }
+                support::check_function(&g, &enc, 5, "cached harmonic");
+            }
+        }
+    }
+}

@@ -141,6 +141,10 @@ pub struct HarmonicFunction {
     ab: Vec<[f64; 2]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
+    /// Opt-in cache of [`Self::centre_value`] at every cell
+    /// ([`HarmonicFunction::with_cell_cache`]; empty by default, never
+    /// serialised).
+    cache: Vec<f64>,
     index: WindowIndex,
 }
 
@@ -334,6 +338,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             a0,
             ab,
             trig,
+            cache: Vec::new(),
             index: WindowIndex::default(),
         };
         f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
@@ -522,6 +527,15 @@ impl HarmonicFunction {
     /// mode, the series at the centre.
     #[inline]
     fn centre_value(&self, c: usize) -> f64 {
+        if let Some(&g) = self.cache.get(c) {
+            return g;
+        }
+        self.centre_value_direct(c)
+    }
+
+    /// [`Self::centre_value`] without the cache.
+    #[inline]
+    fn centre_value_direct(&self, c: usize) -> f64 {
         match self.wire.mode {
             EvalMode::CentreTable => self.centre_sum(c),
             EvalMode::CentreClenshaw | EvalMode::Continuous => {
@@ -544,6 +558,31 @@ impl HarmonicFunction {
             Some(f) => f,
             None => self.centre_value(c) - self.wire.offsets.down(c),
         }
+    }
+
+    /// Caches the centre value `f̂(t_c)` of every cell (`8 N` bytes,
+    /// counted in `resident_bytes`), so that a centre-mode point query is
+    /// one load and one offset decode instead of `K` table reads and `2K`
+    /// multiply-adds. The answers do not change, bit for bit: the cache
+    /// holds exactly the values the query would compute. It is a load-time
+    /// choice, not serialised (a decoded function has no cache until this
+    /// is called again), and it trades the backend's small resident form
+    /// for that of a dense `f64` table. A continuous-mode function is
+    /// returned unchanged (its answer depends on θ, not only on the cell).
+    #[must_use]
+    pub fn with_cell_cache(mut self) -> Self {
+        if self.wire.mode != EvalMode::Continuous {
+            let n = self.wire.domain.cells();
+            let cache: Vec<f64> = (0..n).map(|c| self.centre_value_direct(c)).collect();
+            self.cache = cache;
+        }
+        self
+    }
+
+    /// Whether [`Self::with_cell_cache`] is in effect.
+    #[must_use]
+    pub fn has_cell_cache(&self) -> bool {
+        !self.cache.is_empty()
     }
 
     /// Whether the series is evaluated at the query angle (else at the
@@ -632,6 +671,7 @@ impl DirectionalFunction for HarmonicFunction {
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
             + self.ab.capacity() * 16
+            + self.cache.capacity() * 8
             + self.index.heap_bytes()
     }
 }
