@@ -117,6 +117,21 @@ fn upper(c: &mut Criterion) {
                 });
             });
         }
+        // The dense backends as concrete types (what an evaluator generic
+        // over the trait calls), without the `AnyFunction` dispatch.
+        for (name, f) in &fs {
+            let AnyFunction::Dense(dense) = f else {
+                continue;
+            };
+            let id = format!("{name}-direct");
+            g.bench_with_input(BenchmarkId::new(id, n), &th, |b, th| {
+                let mut i = 0;
+                b.iter(|| {
+                    i = (i + 1) % QUERIES;
+                    dense.upper(black_box(th[i]))
+                });
+            });
+        }
     }
     g.finish();
 }
