@@ -17,9 +17,14 @@
 //!   plus offsets (`≈ 20 + ⌈blocks · bits/8⌉` per side) and 1–9 (floor).
 //!
 //!   **Resident:** the struct + a bitmap of `N` bits with per-word ranks +
-//!   `K` `f64` amplitudes + the window table.
-//! - **Access:** `upper` = `cell_of_angle` + `J + 1` bitmap tests, a rank
-//!   (popcount) per kept coefficient on the path, one offset decode.
+//!   `K` `f64` amplitudes + a load-time table of partial sums of the `L`
+//!   coarsest levels (`2^L ≤ max(K, 1)` `f64`, so at most the size of the
+//!   amplitudes; `L = J` when `K = N`) + the list of finer levels that hold
+//!   coefficients + the window table.
+//! - **Access:** `upper` = cell index + one read of the partial-sum table +
+//!   per finer level *that holds a kept coefficient* a bitmap test and a
+//!   rank (software popcount), one offset decode. The answer has the bits
+//!   of the plain walk over all `J + 1` levels (see `base`).
 //! - **Fails (loses):** needs `N` a power of two. Smooth functions need many
 //!   fine-scale coefficients (Haar is piecewise constant): there the
 //!   harmonic or Daubechies fit wins. Each isolated step costs about `J`

@@ -6,9 +6,9 @@
 //! |---|---|---|---|
 //! | [`exact`] | the enclosure itself (2 × f64 per cell) | 1 load | loop over the cells |
 //! | [`dense`] | f32 or bit-packed per (merged) cell | 1 load (+ unpack) | block table + ends |
-//! | [`haar`] | sparse Haar coefficients + per-block offsets | ≤ log₂N + 1 rank look-ups | block table + ends |
+//! | [`haar`] | sparse Haar coefficients + per-block offsets | coarse partial-sum table + a rank look-up per occupied finer level | block table + ends |
 //! | [`daubechies`] | sparse D4/D6 coefficients + per-block offsets | decoded to a table at load | block table + ends |
-//! | [`harmonic`] | truncated Fourier series + per-block offsets | Clenshaw, 2K mul-adds + sin/cos | block table + ends |
+//! | [`harmonic`] | truncated Fourier series + per-block offsets | K reads of a shared trig table + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
 //! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
