@@ -74,19 +74,21 @@ pub struct HaarFunction {
     width: f64,
     wire: HaarWire,
     levels: u32,
-    words: Vec<u64>,
-    rank: Vec<u32>,
-    amps: Vec<f64>,
+    // Boxed slices, not `Vec`s: 8 bytes less each in the struct, whose size
+    // is also that of every `AnyFunction` (Haar is its largest variant).
+    words: Box<[u64]>,
+    rank: Box<[u32]>,
+    amps: Box<[f64]>,
     /// Number `L` of coarse levels folded into [`Self::coarse`].
-    coarse_levels: u32,
+    coarse_levels: u8,
     /// Partial sums of the mean and levels `0..L` per block of `N/2^L`
     /// cells, in the summation order of [`Self::base_walk`] (built at load,
     /// counted in `resident_bytes`, not serialised).
-    coarse: Vec<f64>,
-    /// The levels `j ≥ L` that hold at least one kept coefficient, in
-    /// ascending order (the others add `±0.0`, which leaves `g` unchanged;
-    /// see [`Self::base`]).
-    fine: Vec<u8>,
+    coarse: Box<[f64]>,
+    /// Bit `j` set for each level `j ≥ L` that holds at least one kept
+    /// coefficient (the others add `±0.0`, which leaves `g` unchanged; see
+    /// [`Self::base`]); `J ≤ 20`.
+    fine: u32,
     index: WindowIndex,
 }
 
@@ -261,30 +263,31 @@ impl TryFrom<HaarWire> for HaarFunction {
         let mut amps = wire.coeffs.values();
         // Sentinel 0.0 at index K: absent coefficients read it (branch-free query).
         amps.push(0.0);
-        amps.shrink_to_fit();
         let mut f = Self {
             width: domain.cell_width(),
             wire,
             levels,
-            words,
-            rank,
-            amps,
+            words: words.into_boxed_slice(),
+            rank: rank.into_boxed_slice(),
+            amps: amps.into_boxed_slice(),
             coarse_levels: 0,
-            coarse: Vec::new(),
-            fine: Vec::new(),
+            coarse: Box::default(),
+            fine: 0,
             index: WindowIndex::default(),
         };
-        f.coarse_levels = coarse_levels_for(levels, idx.len());
-        let coarse: Vec<f64> = (0..1usize << f.coarse_levels)
-            .map(|b| f.partial_walk(b << (levels - f.coarse_levels), f.coarse_levels))
+        let l = coarse_levels_for(levels, idx.len());
+        let coarse: Box<[f64]> = (0..1usize << l)
+            .map(|b| f.partial_walk(b << (levels - l), l))
             .collect();
         f.coarse = coarse;
-        // Level j holds coefficients 2^j .. 2^(j+1).
-        f.fine = (f.coarse_levels..levels)
-            .filter(|&j| idx.iter().any(|&t| t >> j == 1))
-            .map(|j| j as u8)
-            .collect();
-        f.fine.shrink_to_fit();
+        f.coarse_levels = l as u8;
+        // Level j holds coefficients 2^j .. 2^(j+1); levels ≤ 20 (N ≤ 2^20).
+        f.fine = idx
+            .iter()
+            .filter(|&&t| t > 0)
+            .map(|&t| 1u32 << t.ilog2())
+            .fold(0, |m, b| m | b)
+            & !((1u32 << l) - 1);
         f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
         Ok(f)
     }
@@ -415,13 +418,16 @@ impl HaarFunction {
     /// are. Unit tests compare the bits on every cell of many functions.
     #[inline]
     fn base(&self, c: usize) -> f64 {
-        let l = self.coarse_levels;
+        let l = u32::from(self.coarse_levels);
         let mut g = match self.coarse.get(c >> (self.levels - l)) {
             Some(&p) => p,
             None => self.partial_walk(c, l),
         };
-        for &j in &self.fine {
-            g += self.level_term(c, u32::from(j));
+        // Set bits of `fine`, lowest (coarsest) first.
+        let mut m = self.fine;
+        while m != 0 {
+            g += self.level_term(c, m.trailing_zeros());
+            m &= m - 1;
         }
         g
     }
@@ -448,11 +454,10 @@ impl HaarFunction {
         self.wire.kept.capacity() * 4
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
-            + self.words.capacity() * 8
-            + self.rank.capacity() * 4
-            + self.amps.capacity() * 8
-            + self.coarse.capacity() * 8
-            + self.fine.capacity()
+            + self.words.len() * 8
+            + self.rank.len() * 4
+            + self.amps.len() * 8
+            + self.coarse.len() * 8
             + self.index.heap_bytes()
     }
 }
@@ -514,6 +519,18 @@ mod tests {
             let f = HaarFunction::build(&e, env, &p).unwrap();
             assert!(f.coarse.len() <= f.kept().max(1));
             coarse_seen += usize::from(f.coarse_levels > 2);
+            for j in 0..f.levels {
+                let holds = undelta(&f.wire.kept, n)
+                    .unwrap()
+                    .iter()
+                    .any(|&t| t >> j == 1);
+                let listed = f.fine & (1 << j) != 0;
+                assert_eq!(
+                    listed,
+                    holds && j >= u32::from(f.coarse_levels),
+                    "level {j}"
+                );
+            }
             for c in 0..n {
                 assert_eq!(
                     f.base(c).to_bits(),

@@ -138,13 +138,13 @@ pub struct HarmonicFunction {
     omega: f64,
     a0: f64,
     /// `(a_k, b_k)` for `k = 1..=K`.
-    ab: Vec<[f64; 2]>,
+    ab: Box<[[f64; 2]]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
     /// Opt-in cache of [`Self::centre_value`] at every cell
     /// ([`HarmonicFunction::with_cell_cache`]; empty by default, never
     /// serialised).
-    cache: Vec<f64>,
+    cache: Box<[f64]>,
     index: WindowIndex,
 }
 
@@ -325,7 +325,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         wire.offsets.shrink();
         let v = wire.coeffs.values();
         let a0 = v[0];
-        let ab: Vec<[f64; 2]> = (1..=k).map(|j| [v[2 * j - 1], v[2 * j]]).collect();
+        let ab: Box<[[f64; 2]]> = (1..=k).map(|j| [v[2 * j - 1], v[2 * j]]).collect();
         let omega = std::f64::consts::TAU / domain.period();
         let trig = TrigTable(match wire.mode {
             EvalMode::CentreTable => shared_table(n),
@@ -338,7 +338,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             a0,
             ab,
             trig,
-            cache: Vec::new(),
+            cache: Box::default(),
             index: WindowIndex::default(),
         };
         f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
@@ -573,7 +573,7 @@ impl HarmonicFunction {
     pub fn with_cell_cache(mut self) -> Self {
         if self.wire.mode != EvalMode::Continuous {
             let n = self.wire.domain.cells();
-            let cache: Vec<f64> = (0..n).map(|c| self.centre_value_direct(c)).collect();
+            let cache: Box<[f64]> = (0..n).map(|c| self.centre_value_direct(c)).collect();
             self.cache = cache;
         }
         self
@@ -670,8 +670,8 @@ impl DirectionalFunction for HarmonicFunction {
         std::mem::size_of::<Self>()
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
-            + self.ab.capacity() * 16
-            + self.cache.capacity() * 8
+            + self.ab.len() * 16
+            + self.cache.len() * 8
             + self.index.heap_bytes()
     }
 }
