@@ -478,7 +478,8 @@ impl HarmonicFunction {
         // and always in range (the fallback is never taken).
         match self.trig.0.and_then(|t| Some((t, t.len().checked_sub(1)?))) {
             Some((t, mask)) => self.sum_terms(|k| {
-                let m = (k * s) & mask;
+                // Wrapping is exact here: 2N divides 2^usize::BITS.
+                let m = k.wrapping_mul(s) & mask;
                 match t.get(m) {
                     Some(x) => *x,
                     None => trig_entry_cold(m, self.wire.domain.cells()),
@@ -494,7 +495,9 @@ impl HarmonicFunction {
     fn centre_sum_on_the_fly(&self, c: usize) -> f64 {
         let n = self.wire.domain.cells();
         let s = 2 * c + 1;
-        self.sum_terms(|k| trig_entry((k * s) % (2 * n), n))
+        // In u64: k(2c+1) < N² ≤ 2⁴⁰ may exceed a 32-bit usize.
+        let (s, period) = (s as u64, 2 * n as u64);
+        self.sum_terms(|k| trig_entry(((k as u64 * s) % period) as usize, n))
     }
 
     /// `a₀ + Σ_{k=1}^{K} (a_k e(k)[0] + b_k e(k)[1])` in the order of
@@ -567,8 +570,10 @@ impl HarmonicFunction {
     /// holds exactly the values the query would compute. It is a load-time
     /// choice, not serialised (a decoded function has no cache until this
     /// is called again), and it trades the backend's small resident form
-    /// for that of a dense `f64` table. A continuous-mode function is
-    /// returned unchanged (its answer depends on θ, not only on the cell).
+    /// for that of a dense `f64` table (and `==` compares it: a cached and
+    /// an uncached copy of one function are not equal). A continuous-mode
+    /// function is returned unchanged (its answer depends on θ, not only on
+    /// the cell).
     #[must_use]
     pub fn with_cell_cache(mut self) -> Self {
         if self.wire.mode != EvalMode::Continuous {
