@@ -19,8 +19,8 @@
 //!   **Resident:** the struct + a bitmap of `N` bits with per-word ranks +
 //!   `K` `f64` amplitudes + a load-time table of partial sums of the `L`
 //!   coarsest levels (`2^L ≤ max(K, 1)` `f64`, so at most the size of the
-//!   amplitudes; `L = J` when `K = N`) + the list of finer levels that hold
-//!   coefficients + the window table.
+//!   amplitudes; `L = J` when `K = N`) + a bitmask of the finer levels
+//!   that hold coefficients + the window table.
 //! - **Access:** `upper` = cell index + one read of the partial-sum table +
 //!   per finer level *that holds a kept coefficient* a bitmap test and a
 //!   rank (software popcount), one offset decode. The answer has the bits
