@@ -3,25 +3,21 @@
 //! `Vec<f32>` index (the baseline: the same cell mapping,
 //! `backend::cell_index`, + one load).
 //! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
-//! at its default slack target (0.004); harmonic with K = 16 harmonics.
+//! at its default slack target (0.004); `haar-k64` with 64 kept
+//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics,
+//! also with its opt-in per-cell cache (`harmonic-k16-cached`).
 // criterion_group!/criterion_main! generate undocumented public functions.
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use mrvis_storage::codec::{Envelope, Target};
 use mrvis_storage::synthetic::{SplitMix, canopy};
-use mrvis_storage::{ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
+use mrvis_storage::{AnyFunction, ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
 use std::hint::black_box;
 
 const QUERIES: usize = 1024;
 
-fn backends(
-    n: usize,
-) -> (
-    Circle,
-    Vec<f32>,
-    Vec<(&'static str, mrvis_storage::AnyFunction)>,
-) {
+fn backends(n: usize) -> (Circle, Vec<f32>, Vec<(&'static str, AnyFunction)>) {
     let enc = canopy(300, n, 7).expect("synthetic canopy");
     let d = *enc.domain();
     let baseline: Vec<f32> = enc.hi().iter().map(|&v| v as f32).collect();
@@ -42,6 +38,17 @@ fn backends(
             },
         ),
         ("haar", "haar".parse().expect("codec")),
+        // The planner keeps only 0–5 Haar coefficients for this input (its
+        // offsets do the work); 64 kept coefficients show the cost of the
+        // level walk itself.
+        (
+            "haar-k64",
+            CodecSpec::Haar {
+                target: Target::Coefficients(64),
+                block_shift: Some(4),
+                coeff_step: None,
+            },
+        ),
         ("d4", "d4".parse().expect("codec")),
         (
             "harmonic-k16",
@@ -53,13 +60,21 @@ fn backends(
             },
         ),
     ];
-    let fs = specs
+    let mut fs: Vec<(&'static str, AnyFunction)> = specs
         .into_iter()
         .map(|(name, spec)| {
             let p = plan(&spec, &enc, Envelope::TwoSided).expect("plan");
             (name, encode(&p, &enc).expect("encode"))
         })
         .collect();
+    // The same K = 16 function with its opt-in per-cell cache (8 N bytes).
+    let cached = fs.iter().find_map(|(name, f)| match f {
+        AnyFunction::Harmonic(h) if *name == "harmonic-k16" => {
+            Some(AnyFunction::Harmonic(h.clone().with_cell_cache()))
+        }
+        _ => None,
+    });
+    fs.extend(cached.map(|f| ("harmonic-k16-cached", f)));
     (d, baseline, fs)
 }
 
@@ -99,6 +114,21 @@ fn upper(c: &mut Criterion) {
                 b.iter(|| {
                     i = (i + 1) % QUERIES;
                     f.upper(black_box(th[i]))
+                });
+            });
+        }
+        // The dense backends as concrete types (what an evaluator generic
+        // over the trait calls), without the `AnyFunction` dispatch.
+        for (name, f) in &fs {
+            let AnyFunction::Dense(dense) = f else {
+                continue;
+            };
+            let id = format!("{name}-direct");
+            g.bench_with_input(BenchmarkId::new(id, n), &th, |b, th| {
+                let mut i = 0;
+                b.iter(|| {
+                    i = (i + 1) % QUERIES;
+                    dense.upper(black_box(th[i]))
                 });
             });
         }

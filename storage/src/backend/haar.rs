@@ -17,9 +17,14 @@
 //!   plus offsets (`≈ 20 + ⌈blocks · bits/8⌉` per side) and 1–9 (floor).
 //!
 //!   **Resident:** the struct + a bitmap of `N` bits with per-word ranks +
-//!   `K` `f64` amplitudes + the window table.
-//! - **Access:** `upper` = `cell_of_angle` + `J + 1` bitmap tests, a rank
-//!   (popcount) per kept coefficient on the path, one offset decode.
+//!   `K` `f64` amplitudes + a load-time table of partial sums of the `L`
+//!   coarsest levels (`2^L ≤ max(K, 1)` `f64`, so at most the size of the
+//!   amplitudes; `L = J` when `K = N`) + a bitmask of the finer levels
+//!   that hold coefficients + the window table.
+//! - **Access:** `upper` = cell index + one read of the partial-sum table +
+//!   per finer level *that holds a kept coefficient* a bitmap test and a
+//!   rank (software popcount), one offset decode. The answer has the bits
+//!   of the plain walk over all `J + 1` levels (see `base`).
 //! - **Fails (loses):** needs `N` a power of two. Smooth functions need many
 //!   fine-scale coefficients (Haar is piecewise constant): there the
 //!   harmonic or Daubechies fit wins. Each isolated step costs about `J`
@@ -69,9 +74,21 @@ pub struct HaarFunction {
     width: f64,
     wire: HaarWire,
     levels: u32,
-    words: Vec<u64>,
-    rank: Vec<u32>,
-    amps: Vec<f64>,
+    // Boxed slices, not `Vec`s: 8 bytes less each in the struct, whose size
+    // is also that of every `AnyFunction` (Haar is its largest variant).
+    words: Box<[u64]>,
+    rank: Box<[u32]>,
+    amps: Box<[f64]>,
+    /// Number `L` of coarse levels folded into [`Self::coarse`].
+    coarse_levels: u8,
+    /// Partial sums of the mean and levels `0..L` per block of `N/2^L`
+    /// cells, in the summation order of [`Self::base_walk`] (built at load,
+    /// counted in `resident_bytes`, not serialised).
+    coarse: Box<[f64]>,
+    /// Bit `j` set for each level `j ≥ L` that holds at least one kept
+    /// coefficient (the others add `±0.0`, which leaves `g` unchanged; see
+    /// [`Self::base`]); `J ≤ 20`.
+    fine: u32,
     index: WindowIndex,
 }
 
@@ -189,6 +206,14 @@ pub(crate) fn add_basis(g: &mut [f64], t: usize, v: f64) {
     }
 }
 
+/// How many coarse levels `L` a function with `J` levels and `kept`
+/// coefficients folds into its table of partial sums: the largest `L ≤ J`
+/// with `2^L ≤ max(kept, 1)`, so the table (`2^L` f64) is never larger than
+/// the kept amplitudes themselves.
+pub(crate) fn coarse_levels_for(levels: u32, kept: usize) -> u32 {
+    kept.max(1).ilog2().min(levels)
+}
+
 /// Squared L2 norm of an amplitude-form basis function (for ordering).
 pub(crate) fn support(n: usize, t: usize) -> usize {
     if t == 0 {
@@ -238,16 +263,31 @@ impl TryFrom<HaarWire> for HaarFunction {
         let mut amps = wire.coeffs.values();
         // Sentinel 0.0 at index K: absent coefficients read it (branch-free query).
         amps.push(0.0);
-        amps.shrink_to_fit();
         let mut f = Self {
             width: domain.cell_width(),
             wire,
             levels,
-            words,
-            rank,
-            amps,
+            words: words.into_boxed_slice(),
+            rank: rank.into_boxed_slice(),
+            amps: amps.into_boxed_slice(),
+            coarse_levels: 0,
+            coarse: Box::default(),
+            fine: 0,
             index: WindowIndex::default(),
         };
+        let l = coarse_levels_for(levels, idx.len());
+        let coarse: Box<[f64]> = (0..1usize << l)
+            .map(|b| f.partial_walk(b << (levels - l), l))
+            .collect();
+        f.coarse = coarse;
+        f.coarse_levels = l as u8;
+        // Level j holds coefficients 2^j .. 2^(j+1); levels ≤ 20 (N ≤ 2^20).
+        f.fine = idx
+            .iter()
+            .filter(|&&t| t > 0)
+            .map(|&t| 1u32 << t.ilog2())
+            .fold(0, |m, b| m | b)
+            & !((1u32 << l) - 1);
         f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
         Ok(f)
     }
@@ -331,17 +371,63 @@ impl HaarFunction {
         self.amps.get(idx).copied().unwrap_or(0.0)
     }
 
-    /// The reconstruction `g` at cell `c` (fixed summation order: mean,
-    /// then levels coarse to fine; the sign of a level's term is the bit
-    /// of `c` below the level, applied by flipping the sign bit).
+    /// The term of level `j` at cell `c`: `±A_t` for `t = 2^j + (c >> (J−j))`,
+    /// the sign being the bit of `c` below the level, applied by flipping
+    /// the sign bit (module docs).
+    #[inline]
+    fn level_term(&self, c: usize, j: u32) -> f64 {
+        let j_max = self.levels;
+        let t = (1usize << j) | (c >> (j_max - j));
+        let neg = ((c >> (j_max - j - 1)) & 1) as u64;
+        f64::from_bits(self.amp(t).to_bits() ^ (neg << 63))
+    }
+
+    /// The mean plus the terms of levels `0..l` at cell `c`, added in that
+    /// order (the first part of [`Self::base_walk`]).
+    fn partial_walk(&self, c: usize, l: u32) -> f64 {
+        let mut g = self.amp(0);
+        for j in 0..l {
+            g += self.level_term(c, j);
+        }
+        g
+    }
+
+    /// The reconstruction `g` at cell `c` by walking every level: fixed
+    /// summation order, mean then levels coarse to fine. This order
+    /// *defines* `g` (the offsets are computed from it); [`Self::base`]
+    /// returns the same bits faster (this walk is kept as the test oracle).
+    #[cfg(test)]
+    fn base_walk(&self, c: usize) -> f64 {
+        let mut g = self.partial_walk(c, 0);
+        for j in 0..self.levels {
+            g += self.level_term(c, j);
+        }
+        g
+    }
+
+    /// [`Self::base_walk`], the same bits, faster: its first `L + 1`
+    /// additions are read from the table of partial sums (the same
+    /// operations in the same order, done once per block at load); of
+    /// levels `L..J` only those holding a kept coefficient are walked.
+    ///
+    /// Skipping the others is exact: their term is `±0.0` (the sentinel,
+    /// sign-flipped), and `x + (±0.0)` has the bits of `x` for every `x`
+    /// except `−0.0`. The running sum is never `−0.0`: it starts at the
+    /// mean `k·step` (`step > 0`, so `k = 0` gives `+0.0`) or the sentinel
+    /// `+0.0`, and a round-to-nearest sum is `−0.0` only if both addends
+    /// are. Unit tests compare the bits on every cell of many functions.
     #[inline]
     fn base(&self, c: usize) -> f64 {
-        let j_max = self.levels;
-        let mut g = self.amp(0);
-        for j in 0..j_max {
-            let t = (1usize << j) | (c >> (j_max - j));
-            let neg = ((c >> (j_max - j - 1)) & 1) as u64;
-            g += f64::from_bits(self.amp(t).to_bits() ^ (neg << 63));
+        let l = u32::from(self.coarse_levels);
+        let mut g = match self.coarse.get(c >> (self.levels - l)) {
+            Some(&p) => p,
+            None => self.partial_walk(c, l),
+        };
+        // Set bits of `fine`, lowest (coarsest) first.
+        let mut m = self.fine;
+        while m != 0 {
+            g += self.level_term(c, m.trailing_zeros());
+            m &= m - 1;
         }
         g
     }
@@ -368,9 +454,10 @@ impl HaarFunction {
         self.wire.kept.capacity() * 4
             + self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
-            + self.words.capacity() * 8
-            + self.rank.capacity() * 4
-            + self.amps.capacity() * 8
+            + self.words.len() * 8
+            + self.rank.len() * 4
+            + self.amps.len() * 8
+            + self.coarse.len() * 8
             + self.index.heap_bytes()
     }
 }
@@ -391,6 +478,79 @@ mod tests {
         for (x, y) in g.iter().zip(&s) {
             assert!((x - y).abs() < 1e-12);
         }
+    }
+
+    /// The query's reconstruction (coarse table + live fine levels) has the
+    /// bits of the full walk on every cell, for many random functions:
+    /// random signals, random kept sets from empty to all, random steps
+    /// (so that some kept amplitudes quantise to zero), both envelopes.
+    #[test]
+    fn fast_base_is_bit_identical_to_the_walk() {
+        let mut r = crate::synthetic::SplitMix(21);
+        let mut coarse_seen = 0;
+        for trial in 0..300 {
+            let n = 1usize << (trial % 11);
+            let d = Circle::half_turn(n).unwrap();
+            let hi: Vec<f64> = (0..n)
+                .map(|_| {
+                    if r.below(3) == 0 {
+                        r.range(-2.0, 2.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let lo: Vec<f64> = hi.iter().map(|h| h - r.range(0.0, 0.1)).collect();
+            let e = Enclosure::try_new(d, lo, hi).unwrap();
+            let share = r.unit();
+            let kept: Vec<u32> = (0..n as u32).filter(|_| r.unit() < share).collect();
+            let p = WaveletParams {
+                kept,
+                coeff_step: 10f64.powi(-(r.below(6) as i32)),
+                block_shift: r.below(5) as u8,
+                offset_bits: 10,
+                rice: None,
+            };
+            let env = if r.below(2) == 0 {
+                Envelope::TwoSided
+            } else {
+                Envelope::UpperOnly
+            };
+            let f = HaarFunction::build(&e, env, &p).unwrap();
+            assert!(f.coarse.len() <= f.kept().max(1));
+            coarse_seen += usize::from(f.coarse_levels > 2);
+            for j in 0..f.levels {
+                let holds = undelta(&f.wire.kept, n)
+                    .unwrap()
+                    .iter()
+                    .any(|&t| t >> j == 1);
+                let listed = f.fine & (1 << j) != 0;
+                assert_eq!(
+                    listed,
+                    holds && j >= u32::from(f.coarse_levels),
+                    "level {j}"
+                );
+            }
+            for c in 0..n {
+                assert_eq!(
+                    f.base(c).to_bits(),
+                    f.base_walk(c).to_bits(),
+                    "n {n}, {} kept, cell {c}",
+                    f.kept()
+                );
+            }
+        }
+        assert!(coarse_seen > 20, "{coarse_seen}");
+    }
+
+    #[test]
+    fn coarse_levels_stay_within_the_kept_count() {
+        assert_eq!(coarse_levels_for(8, 0), 0);
+        assert_eq!(coarse_levels_for(8, 1), 0);
+        assert_eq!(coarse_levels_for(8, 7), 2);
+        assert_eq!(coarse_levels_for(8, 8), 3);
+        assert_eq!(coarse_levels_for(8, 256), 8);
+        assert_eq!(coarse_levels_for(3, 100), 3);
     }
 
     #[test]
