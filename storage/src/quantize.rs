@@ -173,6 +173,16 @@ impl PackedCodes {
         if bits == 0 {
             return 0;
         }
+        // Byte-aligned widths: one (or two) loads, no shift or mask.
+        if bits == 8 {
+            return self.bytes.get(i).map_or(0, |&b| u32::from(b));
+        }
+        if bits == 16 {
+            return self
+                .bytes
+                .get(2 * i..2 * i + 2)
+                .map_or(0, |w| u32::from(u16::from_le_bytes([w[0], w[1]])));
+        }
         let bit = i * bits;
         let byte = bit / 8;
         let shift = bit % 8;
@@ -577,6 +587,9 @@ mod tests {
             p.validate().unwrap();
             for (i, &c) in codes.iter().enumerate() {
                 assert_eq!(p.get(i), c, "bits {bits} code {i}");
+            }
+            for i in [codes.len(), codes.len() + 3, usize::MAX / 32] {
+                assert_eq!(p.get(i), 0, "bits {bits}: out of range {i}");
             }
         }
         assert!(PackedCodes::pack(3, &[8]).is_err());
