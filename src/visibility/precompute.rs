@@ -677,6 +677,36 @@ fn node_geometry(h: &Hierarchy) -> (Vec<NodeGeom>, Vec<(DVec2, DVec2)>) {
     (geom, points)
 }
 
+/// Runs `cell(ws, c)` for every cell `c < n` in parallel batches (bounded
+/// memory: one batch of results at a time), reports `progress(done, n)`
+/// after each cell, and hands each batch to `sink(first, results)` in order.
+fn for_cell_batches<T: Send>(
+    n: usize,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    cell: impl Fn(&mut Workspace, usize) -> T + Sync + Send,
+    mut sink: impl FnMut(usize, &[T]),
+) {
+    let done = AtomicUsize::new(0);
+    let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
+    let mut first = 0usize;
+    while first < n {
+        let last = (first + batch).min(n);
+        let rows: Vec<T> = (first..last)
+            .into_par_iter()
+            .map_init(Workspace::default, |ws, c| {
+                let r = cell(ws, c);
+                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(p) = progress {
+                    p(k, n);
+                }
+                r
+            })
+            .collect();
+        sink(first, &rows);
+        first = last;
+    }
+}
+
 /// The base enclosures `(τ̄, R2, D, |P|)` of the nodes `keep` over the cells
 /// of `domain`, from the same affine passes as [`precompute`] (no R1 ladder):
 /// `out[k]` holds, for `keep[k]`, the per-cell rows
@@ -705,39 +735,31 @@ pub(crate) fn base_rows(
         .iter()
         .map(|_| std::array::from_fn(|_| vec![0.0; n]))
         .collect();
-    let done = AtomicUsize::new(0);
-    let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
-    let mut first = 0usize;
-    while first < n {
-        let last = (first + batch).min(n);
-        let rows: Vec<Vec<f64>> = (first..last)
-            .into_par_iter()
-            .map_init(Workspace::default, |ws, c| {
-                let mut all = vec![0.0; geom.len() * row];
-                compute_cell(&geom, &points, domain, c, parts, Some(&mask), &mut all, ws);
-                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(p) = progress {
-                    p(k, n);
-                }
-                keep.iter()
-                    .flat_map(|&id| {
-                        let o = &all[id as usize * row..(id as usize + 1) * row];
-                        [
-                            o[TAU_LO], o[TAU_HI], o[R2_LO], o[R2_HI], o[D_HI], o[P_LO], o[P_HI],
-                        ]
-                    })
-                    .collect()
-            })
-            .collect();
-        for (ci, r) in rows.iter().enumerate() {
-            for (k, dst) in out.iter_mut().enumerate() {
-                for (slot, v) in dst.iter_mut().enumerate() {
-                    v[first + ci] = r[k * 7 + slot];
+    for_cell_batches(
+        n,
+        progress,
+        |ws, c| {
+            let mut all = vec![0.0; geom.len() * row];
+            compute_cell(&geom, &points, domain, c, parts, Some(&mask), &mut all, ws);
+            keep.iter()
+                .flat_map(|&id| {
+                    let o = &all[id as usize * row..(id as usize + 1) * row];
+                    [
+                        o[TAU_LO], o[TAU_HI], o[R2_LO], o[R2_HI], o[D_HI], o[P_LO], o[P_HI],
+                    ]
+                })
+                .collect::<Vec<f64>>()
+        },
+        |first, rows| {
+            for (ci, r) in rows.iter().enumerate() {
+                for (k, dst) in out.iter_mut().enumerate() {
+                    for (slot, v) in dst.iter_mut().enumerate() {
+                        v[first + ci] = r[k * 7 + slot];
+                    }
                 }
             }
-        }
-        first = last;
-    }
+        },
+    );
     out
 }
 
@@ -801,45 +823,37 @@ pub fn precompute(
     } else {
         Vec::new()
     };
-    let done = AtomicUsize::new(0);
-    let batch = (4 * rayon::current_num_threads()).clamp(8, 64);
-    let mut first = 0usize;
-    while first < n {
-        let last = (first + batch).min(n);
-        let rows: Vec<Vec<f64>> = (first..last)
-            .into_par_iter()
-            .map_init(Workspace::default, |ws, c| {
-                let mut out = vec![0.0; nn * row];
-                compute_cell(&geom, &points, &domain, c, parts, None, &mut out, ws);
-                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(p) = progress {
-                    p(k, n);
-                }
-                out
-            })
-            .collect();
-        // Node-major scatter: each destination vector is written contiguously.
-        for id in 0..nn {
-            let (l, u) = (&mut lo[id], &mut hi[id]);
-            for (ci, out) in rows.iter().enumerate() {
-                let c = first + ci;
-                let o = &out[id * row..(id + 1) * row];
-                l[0][c] = o[TAU_LO];
-                u[0][c] = o[TAU_HI];
-                l[1][c] = o[R2_LO];
-                u[1][c] = o[R2_HI];
-                u[2][c] = o[D_HI];
-                l[3][c] = o[P_LO];
-                u[3][c] = o[P_HI];
-                if levels > 0 {
-                    chains[id][c * parts..(c + 1) * parts].copy_from_slice(&o[H_BASE..]);
-                    bo_max[id][c] = o[BO_MAX];
-                    bi_min[id][c] = o[BI_MIN];
+    for_cell_batches(
+        n,
+        progress,
+        |ws, c| {
+            let mut out = vec![0.0; nn * row];
+            compute_cell(&geom, &points, &domain, c, parts, None, &mut out, ws);
+            out
+        },
+        |first, rows| {
+            // Node-major scatter: each destination vector is written contiguously.
+            for id in 0..nn {
+                let (l, u) = (&mut lo[id], &mut hi[id]);
+                for (ci, out) in rows.iter().enumerate() {
+                    let c = first + ci;
+                    let o = &out[id * row..(id + 1) * row];
+                    l[0][c] = o[TAU_LO];
+                    u[0][c] = o[TAU_HI];
+                    l[1][c] = o[R2_LO];
+                    u[1][c] = o[R2_HI];
+                    u[2][c] = o[D_HI];
+                    l[3][c] = o[P_LO];
+                    u[3][c] = o[P_HI];
+                    if levels > 0 {
+                        chains[id][c * parts..(c + 1) * parts].copy_from_slice(&o[H_BASE..]);
+                        bo_max[id][c] = o[BO_MAX];
+                        bi_min[id][c] = o[BI_MIN];
+                    }
                 }
             }
-        }
-        first = last;
-    }
+        },
+    );
     if levels > 0 {
         hi.par_iter_mut()
             .zip(chains.par_iter())

@@ -737,6 +737,16 @@ fn finish(
     Ok((plan, slack))
 }
 
+/// Keeps `p` in `best` if it is the first plan or predicts fewer bytes.
+fn keep_smaller(best: &mut Option<Plan>, p: Plan) {
+    if best
+        .as_ref()
+        .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
+    {
+        *best = Some(p);
+    }
+}
+
 fn meets(slack: &[f64], allowed: &[f64]) -> bool {
     slack.iter().zip(allowed).all(|(s, a)| s <= a)
 }
@@ -866,12 +876,7 @@ fn plan_dense_for(
             let f = build(&choice, enc, envelope)?;
             let (p, slack) = finish(choice, &f, enc, envelope)?;
             if meets(&slack, &allowed) {
-                if best
-                    .as_ref()
-                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
-                {
-                    best = Some(p);
-                }
+                keep_smaller(&mut best, p);
                 break;
             }
         }
@@ -889,12 +894,7 @@ fn plan_dense_for(
                     };
                     let (p, slack) = finish(choice, &AnyFunction::Dense(f), enc, envelope)?;
                     if meets(&slack, &allowed) {
-                        if best
-                            .as_ref()
-                            .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
-                        {
-                            best = Some(p);
-                        }
+                        keep_smaller(&mut best, p);
                         break;
                     }
                 }
@@ -934,12 +934,8 @@ fn plan_dense_rice(
             first_ok.get_or_insert(bits);
             let f = AnyFunction::Dense(f);
             let (p, slack) = finish(choice, &f, enc, envelope)?;
-            if meets(&slack, &allowed)
-                && best
-                    .as_ref()
-                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
-            {
-                best = Some(p);
+            if meets(&slack, &allowed) {
+                keep_smaller(&mut best, p);
             }
         }
         ds *= 2;
@@ -996,12 +992,8 @@ fn plan_dense_arith(
                 precision,
             };
             let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
-            if meets(&slack, &allowed)
-                && best
-                    .as_ref()
-                    .is_none_or(|b| p.predicted_bytes < b.predicted_bytes)
-            {
-                best = Some(p);
+            if meets(&slack, &allowed) {
+                keep_smaller(&mut best, p);
             }
         }
         ds *= 2;
