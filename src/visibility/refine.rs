@@ -57,8 +57,9 @@ pub struct RefineParams {
 pub const MAX_FINE_VALUES: usize = 1 << 29;
 
 impl RefineParams {
-    /// Checks the parameters against a coarse cell count `cells`: `factor`
-    /// a power of two ≥ 2 and `factor × cells ≤ 2^20`.
+    /// Checks the parameters against a coarse cell count `cells` (`factor`
+    /// a power of two ≥ 2, `factor × cells ≤ 2^20`) and returns the fine
+    /// cell count `factor × cells`.
     ///
     /// # Errors
     /// [`MrvisError::BadParameter`] naming the parameter.
