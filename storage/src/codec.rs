@@ -747,6 +747,29 @@ fn keep_smaller(best: &mut Option<Plan>, p: Plan) {
     }
 }
 
+/// The dense planners' search: `per_merge(ds, &mut best)` for every merge
+/// factor `ds = 1, 2, 4, … ≤ max_downsample` (and ≤ the cell count); the
+/// smallest plan kept, or an error saying that `what` cannot reach
+/// `precision`.
+fn over_merge_factors(
+    enc: &Enclosure<Circle>,
+    precision: Precision,
+    max_downsample: u32,
+    what: &str,
+    mut per_merge: impl FnMut(u32, &mut Option<Plan>) -> Result<(), StorageError>,
+) -> Result<Plan, StorageError> {
+    let mut best: Option<Plan> = None;
+    let mut ds = 1u32;
+    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
+        per_merge(ds, &mut best)?;
+        ds *= 2;
+    }
+    best.ok_or_else(|| StorageError::BadParameter {
+        name: "precision",
+        reason: format!("{what} cannot reach {precision:?} on this enclosure"),
+    })
+}
+
 fn meets(slack: &[f64], allowed: &[f64]) -> bool {
     slack.iter().zip(allowed).all(|(s, a)| s <= a)
 }
@@ -865,47 +888,47 @@ fn plan_dense_for(
     max_downsample: u32,
 ) -> Result<Plan, StorageError> {
     let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
-    let mut best: Option<Plan> = None;
-    let mut ds = 1u32;
-    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
-        for bits in (1..=16u8).chain([0]) {
-            let choice = PlanChoice::Dense {
-                bits,
-                downsample: ds,
-            };
-            let f = build(&choice, enc, envelope)?;
-            let (p, slack) = finish(choice, &f, enc, envelope)?;
-            if meets(&slack, &allowed) {
-                keep_smaller(&mut best, p);
-                break;
+    over_merge_factors(
+        enc,
+        precision,
+        max_downsample,
+        "dense (even with f32)",
+        |ds, best| {
+            for bits in (1..=16u8).chain([0]) {
+                let choice = PlanChoice::Dense {
+                    bits,
+                    downsample: ds,
+                };
+                let f = build(&choice, enc, envelope)?;
+                let (p, slack) = finish(choice, &f, enc, envelope)?;
+                if meets(&slack, &allowed) {
+                    keep_smaller(best, p);
+                    break;
+                }
             }
-        }
-        // Relative precision on an upper envelope: a log-scale grid.
-        if let (Precision::Relative(r), Envelope::UpperOnly) = (precision, envelope) {
-            if (1e-6..=1.0).contains(&r) {
-                for bits in 1..=16u8 {
-                    let Some(f) = DenseFunction::build_log(enc, envelope, r, bits, ds)? else {
-                        continue;
-                    };
-                    let choice = PlanChoice::DenseLog {
-                        bits,
-                        downsample: ds,
-                        relative: r,
-                    };
-                    let (p, slack) = finish(choice, &AnyFunction::Dense(f), enc, envelope)?;
-                    if meets(&slack, &allowed) {
-                        keep_smaller(&mut best, p);
-                        break;
+            // Relative precision on an upper envelope: a log-scale grid.
+            if let (Precision::Relative(r), Envelope::UpperOnly) = (precision, envelope) {
+                if (1e-6..=1.0).contains(&r) {
+                    for bits in 1..=16u8 {
+                        let Some(f) = DenseFunction::build_log(enc, envelope, r, bits, ds)? else {
+                            continue;
+                        };
+                        let choice = PlanChoice::DenseLog {
+                            bits,
+                            downsample: ds,
+                            relative: r,
+                        };
+                        let (p, slack) = finish(choice, &AnyFunction::Dense(f), enc, envelope)?;
+                        if meets(&slack, &allowed) {
+                            keep_smaller(best, p);
+                            break;
+                        }
                     }
                 }
             }
-        }
-        ds *= 2;
-    }
-    best.ok_or_else(|| StorageError::BadParameter {
-        name: "precision",
-        reason: format!("dense cannot reach {precision:?} on this enclosure even with f32"),
-    })
+            Ok(())
+        },
+    )
 }
 
 fn plan_dense_rice(
@@ -915,35 +938,35 @@ fn plan_dense_rice(
     max_downsample: u32,
 ) -> Result<Plan, StorageError> {
     let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
-    let mut best: Option<Plan> = None;
-    let mut ds = 1u32;
-    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
-        let mut first_ok: Option<u8> = None;
-        for bits in 1..=16u8 {
-            if first_ok.is_some_and(|b| bits > b + 3) {
-                break;
+    over_merge_factors(
+        enc,
+        precision,
+        max_downsample,
+        "rice-coded dense",
+        |ds, best| {
+            let mut first_ok: Option<u8> = None;
+            for bits in 1..=16u8 {
+                if first_ok.is_some_and(|b| bits > b + 3) {
+                    break;
+                }
+                let choice = PlanChoice::DenseRice {
+                    bits,
+                    downsample: ds,
+                    precision,
+                };
+                let Some(f) = DenseFunction::build_rice(enc, envelope, bits, ds, &allowed)? else {
+                    continue;
+                };
+                first_ok.get_or_insert(bits);
+                let f = AnyFunction::Dense(f);
+                let (p, slack) = finish(choice, &f, enc, envelope)?;
+                if meets(&slack, &allowed) {
+                    keep_smaller(best, p);
+                }
             }
-            let choice = PlanChoice::DenseRice {
-                bits,
-                downsample: ds,
-                precision,
-            };
-            let Some(f) = DenseFunction::build_rice(enc, envelope, bits, ds, &allowed)? else {
-                continue;
-            };
-            first_ok.get_or_insert(bits);
-            let f = AnyFunction::Dense(f);
-            let (p, slack) = finish(choice, &f, enc, envelope)?;
-            if meets(&slack, &allowed) {
-                keep_smaller(&mut best, p);
-            }
-        }
-        ds *= 2;
-    }
-    best.ok_or_else(|| StorageError::BadParameter {
-        name: "precision",
-        reason: format!("rice-coded dense cannot reach {precision:?} on this enclosure"),
-    })
+            Ok(())
+        },
+    )
 }
 
 /// Steps tried by [`CodecSpec::DenseArith`], as fractions of the smallest
@@ -963,45 +986,45 @@ fn plan_dense_arith(
     max_downsample: u32,
 ) -> Result<Plan, StorageError> {
     let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
-    let mut best: Option<Plan> = None;
     let smallest = allowed.iter().fold(f64::INFINITY, |a, &b| a.min(b));
-    let mut ds = 1u32;
     let max_downsample = max_downsample.min(crate::arith::MAX_DOWNSAMPLE);
-    while ds <= max_downsample && ds as usize <= enc.len().max(1) {
-        let mut first_ok: Option<u8> = None;
-        let grids = (1..=16u8).map(ArithGrid::Bits).chain(
-            ARITH_STEP_FRACTIONS
-                .iter()
-                .map(|f| ArithGrid::Step(f * smallest)),
-        );
-        for grid in grids {
-            if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
-                if bits > b + 3 {
+    over_merge_factors(
+        enc,
+        precision,
+        max_downsample,
+        "range-coded dense",
+        |ds, best| {
+            let mut first_ok: Option<u8> = None;
+            let grids = (1..=16u8).map(ArithGrid::Bits).chain(
+                ARITH_STEP_FRACTIONS
+                    .iter()
+                    .map(|f| ArithGrid::Step(f * smallest)),
+            );
+            for grid in grids {
+                if let (ArithGrid::Bits(bits), Some(b)) = (grid, first_ok) {
+                    if bits > b + 3 {
+                        continue;
+                    }
+                }
+                let Some(f) = ArithFunction::build(enc, envelope, grid, ds, &allowed)? else {
                     continue;
+                };
+                if let ArithGrid::Bits(bits) = grid {
+                    first_ok.get_or_insert(bits);
+                }
+                let choice = PlanChoice::DenseArith {
+                    grid,
+                    downsample: ds,
+                    precision,
+                };
+                let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
+                if meets(&slack, &allowed) {
+                    keep_smaller(best, p);
                 }
             }
-            let Some(f) = ArithFunction::build(enc, envelope, grid, ds, &allowed)? else {
-                continue;
-            };
-            if let ArithGrid::Bits(bits) = grid {
-                first_ok.get_or_insert(bits);
-            }
-            let choice = PlanChoice::DenseArith {
-                grid,
-                downsample: ds,
-                precision,
-            };
-            let (p, slack) = finish(choice, &AnyFunction::Arith(f), enc, envelope)?;
-            if meets(&slack, &allowed) {
-                keep_smaller(&mut best, p);
-            }
-        }
-        ds *= 2;
-    }
-    best.ok_or_else(|| StorageError::BadParameter {
-        name: "precision",
-        reason: format!("range-coded dense cannot reach {precision:?} on this enclosure"),
-    })
+            Ok(())
+        },
+    )
 }
 
 /// The compressed backends' planning models.
