@@ -154,6 +154,7 @@ fn validate_catches_a_file_whose_functions_are_not_conservative() {
         codec_json: "\"Exact\"".into(),
         codec_fallbacks: 0,
         refine: None,
+        profile: None,
     };
     // Every stored upper envelope lowered by 1e-3 below the true enclosure.
     let stored: StoredHierarchy<AnyFunction> = encode_enclosures(

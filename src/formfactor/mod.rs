@@ -8,6 +8,7 @@ pub mod bound;
 pub mod bound_correlation;
 pub mod bound_paper;
 pub mod bound_product;
+pub mod bound_profile;
 pub mod hform;
 pub mod query;
 pub mod recursive;

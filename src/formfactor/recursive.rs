@@ -48,6 +48,7 @@ use serde::{Deserialize, Serialize};
 use super::beam::{Beam, BoxPlacement, split_pair};
 use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use super::bound_correlation::correlation_piece;
+use super::bound_profile::profile_form;
 use super::bound_paper::{
     PaperInputs, excess_on_piece, half_width, paper_form, r1_fallback, r1_level,
 };
@@ -151,6 +152,9 @@ pub struct EvalStats {
     pub exact_leaves: u64,
     /// Clusters accepted by the BVE test.
     pub accepted: u64,
+    /// Profile forms computed ([`super::bound_profile`]; tight form only).
+    #[serde(default)]
+    pub profile_bounds: u64,
     /// With the paper form: accepted clusters that do not cover the beam
     /// (`W ⊄ P` somewhere on Θ), where the generalised paper form of
     /// [`super::bound_paper`] was used (it stays valid; see its docs).
@@ -301,6 +305,7 @@ where
         s.h_exact += ctx.stats.h_exact;
         s.exact_leaves += ctx.stats.exact_leaves;
         s.accepted += ctx.stats.accepted;
+        s.profile_bounds += ctx.stats.profile_bounds;
         s.paper_partial_coverage += ctx.stats.paper_partial_coverage;
     }
     out.stats.elapsed = start.elapsed();
@@ -384,6 +389,22 @@ where
             }
             BoundForm::Paper => self.paper_bound(node, &geom, total_in),
         };
+        let bound = match stored.profile_slot(id) {
+            Some(slot) if self.params.bound == BoundForm::Tight && placement == BoxPlacement::Inside => {
+                self.stats.profile_bounds += 1;
+                let p = self.profile_bound(slot, &node.bbox)?;
+                if p.error < bound.error {
+                    ClusterBound {
+                        estimate: p.estimate,
+                        error: p.error,
+                        coverage: bound.coverage,
+                    }
+                } else {
+                    bound
+                }
+            }
+            _ => bound,
+        };
         Ok(NodeData {
             id,
             placement,
@@ -393,6 +414,20 @@ where
             bound,
             covers,
         })
+    }
+
+    /// The profile form of a profiled node ([`super::bound_profile`]).
+    fn profile_bound(&mut self, slot: usize, bbox: &crate::Aabb) -> Result<ClusterBound, MrvisError> {
+        let stored = self.stored;
+        let fine = *stored
+            .profile_domain()
+            .ok_or_else(|| MrvisError::Unsupported("profile slot without profiles".into()))?;
+        let (b, pieces) = profile_form(&self.beam, self.pieces.theta, bbox, &fine, self.f0, |j| {
+            stored.profile_row(slot, j)
+        })?;
+        // One exact integration per piece (2 weights) and a sum of 2 terms per piece.
+        self.charge(2.0, 2.0 * pieces as f64);
+        Ok(b)
     }
 
     /// The paper form for one node (DESIGN.md §2.5; [`super::bound_paper`]).

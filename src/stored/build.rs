@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredHierarchy, StoredMeta, StoredNode};
 use crate::hierarchy::{BuildParams, Hierarchy};
 use crate::visibility::precompute::{ClusterEnclosures, PrecomputeParams, Precomputed, precompute};
+use crate::visibility::profile::{NodeProfile, ProfileParams, profile_top};
 use crate::visibility::refine::{RefineParams, refine_top};
 use crate::{MrvisError, Scene};
 
@@ -59,6 +60,10 @@ pub struct StoreParams {
     /// ([`crate::visibility::refine`]); `None` (the default) skips it.
     #[serde(default)]
     pub refine: Option<RefineParams>,
+    /// Cumulative blocked profiles of the top clusters
+    /// ([`crate::visibility::profile`]); `None` (the default) skips them.
+    #[serde(default)]
+    pub profile: Option<ProfileParams>,
 }
 
 impl StoreParams {
@@ -73,6 +78,7 @@ impl StoreParams {
             upper_codec: None,
             frame_nodes: DEFAULT_FRAME_NODES,
             refine: None,
+            profile: None,
         }
     }
 
@@ -250,6 +256,8 @@ pub struct Prepared {
     pub precomputed: Precomputed,
     /// The refinement applied to `precomputed` (recorded in the file's meta).
     pub refine: Option<RefineParams>,
+    /// The profiles of the top clusters and their parameters, if asked for.
+    pub profiles: Option<(ProfileParams, Vec<NodeProfile>)>,
 }
 
 /// Builds the hierarchy of `scene` and precomputes its exact enclosures
@@ -265,6 +273,10 @@ pub fn prepare(
 ) -> Result<Prepared, MrvisError> {
     if let Some(r) = params.refine {
         r.validate(params.cells)?;
+    }
+    if let Some(p) = params.profile {
+        // The cluster count is not known yet; the root alone is the minimum.
+        p.validate(params.cells, 1)?;
     }
     let hierarchy = Hierarchy::build(
         scene,
@@ -294,10 +306,24 @@ pub fn prepare(
                 .map(|f| f as &(dyn Fn(usize, usize) + Sync)),
         )?;
     }
+    let profiles = match params.profile {
+        Some(pp) => {
+            let prog = progress.map(|p| move |d: usize, t: usize| p("profile", d, t));
+            let v = profile_top(
+                &hierarchy,
+                params.cells,
+                pp,
+                prog.as_ref().map(|f| f as &(dyn Fn(usize, usize) + Sync)),
+            )?;
+            Some((pp, v))
+        }
+        None => None,
+    };
     Ok(Prepared {
         hierarchy,
         precomputed,
         refine: params.refine,
+        profiles,
     })
 }
 
@@ -314,6 +340,7 @@ fn meta_for(p: &Prepared, params: &StoreParams, backend: &str, codec_json: Strin
         codec_fallbacks: 0,
         // What the enclosures were built with, not what `params` asks now.
         refine: p.refine,
+        profile: None,
     }
 }
 
@@ -355,7 +382,7 @@ pub fn encode_prepared(
         },
     )?;
     stored.set_codec_fallbacks(fallbacks);
-    Ok(stored)
+    attach_profiles(stored, p)
 }
 
 /// The exact-values baseline (`F = Enclosure<Circle>`: the precomputed
@@ -369,13 +396,25 @@ pub fn exact_prepared(
     params: &StoreParams,
 ) -> Result<StoredHierarchy<Enclosure<Circle>>, MrvisError> {
     let meta = meta_for(p, params, "exact", "\"Exact\"".into());
-    encode_enclosures(
+    let stored = encode_enclosures(
         &p.hierarchy,
         &p.precomputed,
         meta,
         |enc, _| Ok(enc.clone()),
         |_, _| {},
-    )
+    )?;
+    attach_profiles(stored, p)
+}
+
+/// `stored` with the profiles of `p`, if it has any.
+fn attach_profiles<F: DirectionalFunction<Domain = Circle>>(
+    stored: StoredHierarchy<F>,
+    p: &Prepared,
+) -> Result<StoredHierarchy<F>, MrvisError> {
+    match &p.profiles {
+        Some((params, v)) => stored.with_profiles(*params, v.clone()),
+        None => Ok(stored),
+    }
 }
 
 /// [`prepare`] then [`encode_prepared`].

@@ -31,6 +31,9 @@
 //! wrong answer.
 
 mod build;
+mod profiles;
+
+pub use profiles::{ProfileChunk, ProfileMeta};
 
 pub use build::{
     DEFAULT_UPPER_RELATIVE, FunctionKind, Prepared, Progress, StoreParams, backend_name,
@@ -118,6 +121,10 @@ pub struct StoredMeta {
     /// encoded from ([`crate::visibility::refine`]), `None` if none.
     #[serde(default)]
     pub refine: Option<crate::visibility::refine::RefineParams>,
+    /// The cumulative blocked profiles of the top clusters
+    /// ([`crate::visibility::profile`]), `None` if none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<ProfileMeta>,
 }
 
 /// A cluster hierarchy with stored directional functions (module docs).
@@ -125,6 +132,7 @@ pub struct StoredHierarchy<F> {
     meta: StoredMeta,
     domain: Circle,
     frames: Vec<OnceLock<Vec<StoredNode<F>>>>,
+    profiles: profiles::Profiles,
     reader: Option<ContainerReader>,
 }
 
@@ -247,12 +255,79 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             let _ = slot.set(chunk);
             frames.push(slot);
         }
+        meta.profile = None;
         Ok(Self {
             meta,
             domain,
             frames,
+            profiles: profiles::Profiles::default(),
             reader: None,
         })
+    }
+
+    /// Attaches the cumulative blocked profiles `profiles` (one per profiled
+    /// node, increasing ids, all with the same cells and bins) computed with
+    /// `params` ([`crate::visibility::profile::profile_top`]) to an in-memory
+    /// hierarchy; the evaluator's tight form then also tries the profile
+    /// form ([`crate::formfactor::bound_profile`]) on those nodes.
+    ///
+    /// # Errors
+    /// [`MrvisError::BadParameter`] if the profiles are empty, inconsistent,
+    /// or name nodes outside the hierarchy.
+    pub fn with_profiles(
+        mut self,
+        params: crate::visibility::profile::ProfileParams,
+        profiles: Vec<crate::visibility::profile::NodeProfile>,
+    ) -> Result<Self, MrvisError> {
+        let p = profiles::Profiles::resident(params, profiles, self.meta.node_count)?;
+        self.meta.profile = p.meta.clone();
+        self.profiles = p;
+        Ok(self)
+    }
+
+    /// The fine domain of the profiles, if any.
+    #[must_use]
+    pub fn profile_domain(&self) -> Option<&Circle> {
+        self.profiles.domain.as_ref()
+    }
+
+    /// The profile slot of node `id`, if it is profiled.
+    #[must_use]
+    pub(crate) fn profile_slot(&self, id: u32) -> Option<usize> {
+        self.profiles.slot_of(id)
+    }
+
+    /// Fine cell `cell`'s profile row of slot `slot`, decoding its chunk on
+    /// first use.
+    ///
+    /// # Errors
+    /// [`MrvisError::Storage`] for a damaged or missing chunk.
+    pub(crate) fn profile_row(
+        &self,
+        slot: usize,
+        cell: usize,
+    ) -> Result<crate::formfactor::bound_profile::ProfileRow<'_>, MrvisError> {
+        let node_frames = self.frames.len();
+        self.profiles.row(slot, cell, |k| {
+            let reader = self
+                .reader
+                .as_ref()
+                .ok_or_else(|| corrupt(format!("profile chunk {k} missing from memory")))?;
+            let mut v: Vec<ProfileChunk> = reader.read_frame((node_frames + k) as u32)?;
+            if v.len() != 1 {
+                return Err(corrupt(format!(
+                    "profile frame {k} holds {} chunks, expected 1",
+                    v.len()
+                )));
+            }
+            Ok(v.remove(0))
+        })
+    }
+
+    /// Serialised bytes of the profile values held in memory (decoded chunks).
+    #[must_use]
+    pub fn profile_bytes(&self) -> usize {
+        self.profiles.value_bytes()
     }
 
     /// Records how many functions fell back to a looser encoding.
@@ -429,6 +504,18 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
                 .ok_or_else(|| corrupt(format!("frame {f} not decoded")))?;
             writer.push_frame(nodes)?;
         }
+        if let Some(pm) = &self.meta.profile {
+            for slot in 0..pm.nodes.len() {
+                for k in 0..pm.chunks() {
+                    // Decode lazily-loaded chunks before writing them back.
+                    self.profile_row(slot, k * pm.chunk_cells)?;
+                    let chunk = self.profiles.slots[slot][k]
+                        .get()
+                        .ok_or_else(|| corrupt(format!("profile chunk {k} not decoded")))?;
+                    writer.push_frame(std::slice::from_ref(chunk))?;
+                }
+            }
+        }
         Ok(writer)
     }
 
@@ -461,14 +548,19 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             )));
         }
         let frames = meta.node_count.div_ceil(meta.frame_nodes);
-        if frames != reader.frame_count() as usize {
+        let profile_frames = meta.profile.as_ref().map_or(0, ProfileMeta::frames);
+        if frames + profile_frames != reader.frame_count() as usize {
             return Err(corrupt(format!(
-                "{} nodes in frames of {} need {frames} frames, the file has {}",
+                "{} nodes in frames of {} and {profile_frames} profile chunks need {} frames, \
+                 the file has {}",
                 meta.node_count,
                 meta.frame_nodes,
+                frames + profile_frames,
                 reader.frame_count()
             )));
         }
+        let profiles = profiles::Profiles::lazy(meta.profile.clone(), meta.node_count)
+            .map_err(corrupt)?;
         let domain = Circle::half_turn(meta.cells)?;
         if let Some(reason) = ladder_mismatch(&meta, &domain) {
             return Err(corrupt(reason));
@@ -477,6 +569,7 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             meta,
             domain,
             frames: (0..frames).map(|_| OnceLock::new()).collect(),
+            profiles,
             reader: Some(reader),
         })
     }

@@ -13,7 +13,10 @@
 //!   the angle over a cell, with rigorous errors — what the precomputation
 //!   propagates bottom-up;
 //! - [`precompute`]: per-cell angular enclosures of every cluster, parallel
-//!   over cells, including the R1 ladder by chains.
+//!   over cells, including the R1 ladder by chains;
+//! - [`refine`]: tighter enclosures of the top clusters on finer cells;
+//! - [`profile`]: cumulative blocked profiles of the top clusters across
+//!   their projection, on fine cells.
 //!
 //! Conventions (INTERFACES.md): lines `L(θ, ρ) = {x : x·n(θ) = ρ}`,
 //! `n(θ) = (cos θ, sin θ)`; per-cluster functions in the frame centred at
@@ -26,5 +29,6 @@ pub mod affine;
 pub mod enclosure;
 pub mod functions;
 pub mod precompute;
+pub mod profile;
 pub mod refine;
 pub mod slice;

@@ -71,6 +71,7 @@ use super::affine::{
 use super::enclosure::{
     AngleRange, ROUNDING, down, fmax, fmin, r2_bounds, transmittance_bounds, up,
 };
+use super::profile::{HalfWidth, ProfileScratch, edge_bounds};
 use crate::hierarchy::Hierarchy;
 use crate::{DVec2, MrvisError};
 
@@ -304,6 +305,7 @@ fn compute_cell(
     keep: Option<&[bool]>,
     out: &mut [f64],
     ws: &mut Workspace,
+    mut prof: Option<&mut ProfileSink<'_>>,
 ) {
     let (a, b) = domain.cell_range(c);
     let step = (b - a) / SUBRANGES as f64;
@@ -329,6 +331,7 @@ fn compute_cell(
             keep,
             out,
             ws,
+            prof.as_deref_mut(),
         );
     }
 }
@@ -348,6 +351,7 @@ fn compute_subrange(
     keep: Option<&[bool]>,
     out: &mut [f64],
     ws: &mut Workspace,
+    mut prof: Option<&mut ProfileSink<'_>>,
 ) {
     let row = H_BASE + parts;
     let h = frame.h;
@@ -508,6 +512,25 @@ fn compute_subrange(
             d = fmax(d, max_window_at(outer, e, None, 1.0 - fbar_lo, -fbar_lo));
         }
         let d = up(fmin(d, r2.1 * r2.1) + slack);
+        if let Some(ps) = prof.as_deref_mut() {
+            let r = match half_width_affine(frame, range, g.extent) {
+                Some((l0, l1, h0, h1)) => HalfWidth {
+                    l0: l0 - m,
+                    l1,
+                    h0: h0 + m,
+                    h1,
+                },
+                None => HalfWidth {
+                    l0: rmin - m,
+                    l1: 0.0,
+                    h0: rmax + m,
+                    h1: 0.0,
+                },
+            };
+            ps.record(id, first, |lo, hi, scratch| {
+                edge_bounds(outer, inner, r, h, slack, g.radius, scratch, lo, hi);
+            });
+        }
         let o = &mut out[id * row..(id + 1) * row];
         if first {
             o[TAU_LO] = tau_lo;
@@ -740,7 +763,17 @@ pub(crate) fn base_rows(
         progress,
         |ws, c| {
             let mut all = vec![0.0; geom.len() * row];
-            compute_cell(&geom, &points, domain, c, parts, Some(&mask), &mut all, ws);
+            compute_cell(
+                &geom,
+                &points,
+                domain,
+                c,
+                parts,
+                Some(&mask),
+                &mut all,
+                ws,
+                None,
+            );
             keep.iter()
                 .flat_map(|&id| {
                     let o = &all[id as usize * row..(id as usize + 1) * row];
@@ -756,6 +789,118 @@ pub(crate) fn base_rows(
                     for (slot, v) in dst.iter_mut().enumerate() {
                         v[first + ci] = r[k * 7 + slot];
                     }
+                }
+            }
+        },
+    );
+    out
+}
+
+/// The per-cell profile enclosures of the kept nodes of one cell
+/// ([`super::profile`]), combined over the cell's sub-ranges.
+pub(crate) struct ProfileSink<'a> {
+    /// Node id → slot in `lo`/`hi`, `usize::MAX` if not profiled.
+    slot: &'a [usize],
+    edges: usize,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    tmp_lo: Vec<f64>,
+    tmp_hi: Vec<f64>,
+    scratch: ProfileScratch,
+}
+
+impl ProfileSink<'_> {
+    /// Computes node `id`'s bounds on one sub-range with `f(lo, hi, scratch)`
+    /// and writes (`first`) or hulls them into the cell's.
+    fn record(
+        &mut self,
+        id: usize,
+        first: bool,
+        f: impl FnOnce(&mut [f64], &mut [f64], &mut ProfileScratch),
+    ) {
+        let s = self.slot[id];
+        if s == usize::MAX {
+            return;
+        }
+        let e = self.edges;
+        self.tmp_lo.resize(e, 0.0);
+        self.tmp_hi.resize(e, 0.0);
+        f(&mut self.tmp_lo, &mut self.tmp_hi, &mut self.scratch);
+        let (lo, hi) = (&mut self.lo[s * e..(s + 1) * e], &mut self.hi[s * e..(s + 1) * e]);
+        if first {
+            lo.copy_from_slice(&self.tmp_lo);
+            hi.copy_from_slice(&self.tmp_hi);
+        } else {
+            for (d, &v) in lo.iter_mut().zip(&self.tmp_lo) {
+                *d = fmin(*d, v);
+            }
+            for (d, &v) in hi.iter_mut().zip(&self.tmp_hi) {
+                *d = fmax(*d, v);
+            }
+        }
+    }
+}
+
+/// The cumulative blocked profiles ([`super::profile`]) of the nodes `keep`
+/// with `bins` bins over the cells of `domain`, from the same affine passes
+/// as [`precompute`]: per kept node, `(lo, hi)` with `cells × (bins + 1)`
+/// values, row-major by cell. Values that are not finite are kept (the
+/// caller checks).
+pub(crate) fn profile_rows(
+    h: &Hierarchy,
+    domain: &Circle,
+    keep: &[u32],
+    bins: usize,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let n = domain.cells();
+    let (geom, points) = node_geometry(h);
+    let parts = SUBRANGES;
+    let row = H_BASE + parts;
+    let edges = bins + 1;
+    let mut mask = vec![false; geom.len()];
+    let mut slot = vec![usize::MAX; geom.len()];
+    for (s, &id) in keep.iter().enumerate() {
+        mask[id as usize] = true;
+        slot[id as usize] = s;
+    }
+    let mut out: Vec<(Vec<f64>, Vec<f64>)> = keep
+        .iter()
+        .map(|_| (vec![0.0; n * edges], vec![0.0; n * edges]))
+        .collect();
+    for_cell_batches(
+        n,
+        progress,
+        |ws, c| {
+            let mut all = vec![0.0; geom.len() * row];
+            let mut sink = ProfileSink {
+                slot: &slot,
+                edges,
+                lo: vec![0.0; keep.len() * edges],
+                hi: vec![0.0; keep.len() * edges],
+                tmp_lo: Vec::new(),
+                tmp_hi: Vec::new(),
+                scratch: ProfileScratch::default(),
+            };
+            compute_cell(
+                &geom,
+                &points,
+                domain,
+                c,
+                parts,
+                Some(&mask),
+                &mut all,
+                ws,
+                Some(&mut sink),
+            );
+            (sink.lo, sink.hi)
+        },
+        |first, rows| {
+            for (ci, (lo, hi)) in rows.iter().enumerate() {
+                let c = first + ci;
+                for (s, (dl, dh)) in out.iter_mut().enumerate() {
+                    dl[c * edges..(c + 1) * edges].copy_from_slice(&lo[s * edges..(s + 1) * edges]);
+                    dh[c * edges..(c + 1) * edges].copy_from_slice(&hi[s * edges..(s + 1) * edges]);
                 }
             }
         },
@@ -828,7 +973,7 @@ pub fn precompute(
         progress,
         |ws, c| {
             let mut out = vec![0.0; nn * row];
-            compute_cell(&geom, &points, &domain, c, parts, None, &mut out, ws);
+            compute_cell(&geom, &points, &domain, c, parts, None, &mut out, ws, None);
             out
         },
         |first, rows| {

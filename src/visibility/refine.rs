@@ -41,6 +41,7 @@
 use mrvis_storage::{Circle, Enclosure};
 
 use super::precompute::{Precomputed, base_rows};
+use super::profile::top_nodes;
 use crate::MrvisError;
 use crate::hierarchy::Hierarchy;
 
@@ -89,23 +90,6 @@ impl Default for RefineParams {
             factor: 16,
         }
     }
-}
-
-/// The ids of the nodes at depth ≤ `depth`, in preorder.
-fn top_nodes(h: &Hierarchy, depth: usize) -> Vec<u32> {
-    let mut out = Vec::new();
-    let mut stack = vec![(h.root(), 0usize)];
-    while let Some((id, d)) = stack.pop() {
-        out.push(id);
-        if d < depth {
-            if let Some([a, b]) = h.node(id).children {
-                stack.push((b, d + 1));
-                stack.push((a, d + 1));
-            }
-        }
-    }
-    out.sort_unstable();
-    out
 }
 
 /// `(min, max)` of `lo`/`hi` over each run of `factor` fine cells, or

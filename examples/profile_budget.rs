@@ -1,0 +1,84 @@
+//! The root's profile form ([`mrvis::formfactor::bound_profile`]) against
+//! its parameters: a reproducible measurement behind README.md's "Speed at
+//! tight ε" (issue 4).
+//!
+//! `cargo run --release --example profile_budget [-- BINS:FACTOR ...]`
+//! (default `256:8 512:16 1024:16`). Scene and pair as
+//! `examples/root_budget.rs`: the 10⁴-leaf canopy of the README's repro,
+//! ground `(-1,0)–(1,0)`, sky `(-1,3)–(1,3)`. For each setting it prints the
+//! build time, the profile's bytes, the root's proven bound and the
+//! evaluator at ε = 10, 1 and 0.5 % of F0 beside the exact reference.
+#![allow(missing_docs)]
+
+use std::time::Instant;
+
+use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
+use mrvis::scene::generate::{CanopyParams, canopy};
+use mrvis::stored::{StoreParams, build_stored};
+use mrvis::visibility::profile::ProfileParams;
+use mrvis::{Aabb, DVec2, Segment};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut settings: Vec<(usize, usize)> = Vec::new();
+    for a in std::env::args().skip(1) {
+        let (b, f) = a.split_once(':').ok_or("expected BINS:FACTOR")?;
+        settings.push((b.parse()?, f.parse()?));
+    }
+    if settings.is_empty() {
+        settings = vec![(256, 8), (512, 16), (1024, 16)];
+    }
+    let scene = canopy(&CanopyParams {
+        seed: 11,
+        count: 10_000,
+        region: Aabb::new(DVec2::new(-4.0, 1.0), DVec2::new(4.0, 1.6)),
+        leaf_length: 0.0012,
+        ..CanopyParams::default()
+    })?;
+    let s1 = Segment::new(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0));
+    let s2 = Segment::new(DVec2::new(-1.0, 3.0), DVec2::new(1.0, 3.0));
+    let t = Instant::now();
+    let exact = exact_form_factor(s1, s2, &scene.occluders)?;
+    let exact_time = t.elapsed();
+    let f0 = exact.unoccluded;
+    println!(
+        "exact reference: F = {:.6}, F0 = {f0:.6}, {exact_time:.2?}",
+        exact.form_factor
+    );
+    for (bins, factor) in settings {
+        let mut params = StoreParams::new("dense".parse()?);
+        params.profile = Some(ProfileParams {
+            depth: 0,
+            bins,
+            factor,
+        });
+        let t = Instant::now();
+        let stored = build_stored(&scene, &params, None)?;
+        let built = t.elapsed();
+        let root = cluster_bound(&stored, s1, s2, stored.root(), BoundForm::Tight)?
+            .ok_or("the root is not between the supporting lines")?;
+        println!(
+            "K = {bins}, factor {factor}: built in {built:.1?}, profile {:.1} MB raw; root estimate {:.6} \
+             (error {:.3} % F0), proven bound {:.3} % F0",
+            stored.profile_bytes() as f64 / 1e6,
+            root.estimate,
+            100.0 * (root.estimate - exact.form_factor).abs() / f0,
+            100.0 * root.error / f0
+        );
+        for eps in [0.1, 0.01, 0.005] {
+            let r = evaluate(&stored, s1, s2, &EvalParams::new(eps * f0, BoundForm::Tight))?;
+            let err = (r.form_factor - exact.form_factor).abs();
+            assert!(err <= r.bound, "bound violated: {err} > {}", r.bound);
+            println!(
+                "  ε = {:>4.1} % F0: bound {:.2e}, error {:.2e}, {:.2?} ({:.0}× the exact reference), {} exact sweeps",
+                100.0 * eps,
+                r.bound,
+                err,
+                r.stats.elapsed,
+                exact_time.as_secs_f64() / r.stats.elapsed.as_secs_f64(),
+                r.stats.h_exact + r.stats.exact_leaves
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,141 @@
+//! Cumulative blocked profiles (`mrvis::visibility::profile`): every stored
+//! `[lo, hi]` contains the exact `C_k(θ) = |B(θ) ∩ (−∞, α_k r(θ)]|` at the
+//! probed angles (cell edges, their float neighbours, inside the 1e-12
+//! widening, random interior angles), the rows are monotone in `k`, and the
+//! enclosures are tight on a many-leaf cluster.
+
+use std::f64::consts::PI;
+
+use mrvis::hierarchy::{BuildParams, Hierarchy};
+use mrvis::scene::rng::Rng;
+use mrvis::visibility::functions::projection_half_width;
+use mrvis::visibility::profile::{NodeProfile, ProfileParams, profile_top};
+use mrvis::visibility::slice::node_blocked_set;
+use mrvis::{DVec2, Scene, Segment};
+use mrvis_storage::{Circle, Domain};
+use proptest::prelude::*;
+
+/// `n` leaves of length `len·[0.5, 1]` in `[-w/2, w/2] × [1, 1 + h]`.
+fn canopy(n: usize, w: f64, h: f64, len: f64, seed: u64) -> Scene {
+    let mut r = Rng::new(seed);
+    let occluders = (0..n)
+        .map(|_| {
+            let c = DVec2::new(r.uniform(-0.5 * w, 0.5 * w), r.uniform(1.0, 1.0 + h));
+            let a = r.uniform(0.0, PI);
+            let d = DVec2::new(a.cos(), a.sin()) * (0.5 * len * r.uniform(0.5, 1.0));
+            Segment::new(c - d, c + d)
+        })
+        .collect();
+    Scene { occluders }
+}
+
+/// The exact `C_k(θ)` of node `p.node`.
+fn exact_edges(h: &Hierarchy, p: &NodeProfile, theta: f64) -> Vec<f64> {
+    let blocked = node_blocked_set(h, p.node, theta);
+    let r = projection_half_width(h.node(p.node).bbox.extent(), theta);
+    (0..=p.bins)
+        .map(|k| {
+            let e = (2.0 * k as f64 / p.bins as f64 - 1.0) * r;
+            blocked.iter().map(|iv| (iv.hi.min(e) - iv.lo).max(0.0)).sum()
+        })
+        .collect()
+}
+
+fn check_profile(h: &Hierarchy, p: &NodeProfile, rng: &mut Rng, cells: &[usize]) {
+    p.check().unwrap();
+    let d = Circle::half_turn(p.cells).unwrap();
+    for &c in cells {
+        let (a, b) = d.cell_range(c);
+        let mut angles = vec![
+            a,
+            b,
+            a.next_up(),
+            b.next_down(),
+            a - 1e-13,
+            b + 1e-13,
+            0.5 * (a + b),
+        ];
+        angles.extend((0..3).map(|_| rng.uniform(a, b)));
+        for theta in angles {
+            for (k, v) in exact_edges(h, p, theta).into_iter().enumerate() {
+                let (lo, hi) = p.at(c, k);
+                assert!(
+                    lo <= v && v <= hi,
+                    "node {} cell {c} θ {theta} edge {k}: C = {v} ∉ [{lo}, {hi}]",
+                    p.node
+                );
+            }
+        }
+        for k in 1..=p.bins {
+            assert!(p.at(c, k - 1).0 <= p.at(c, k).0 && p.at(c, k - 1).1 <= p.at(c, k).1);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn profiles_contain_the_exact_cumulative_blocked_measure(
+        seed in 0u64..1000,
+        n in 1usize..300,
+        depth in 0usize..3,
+        bins_log in 1u32..7,
+        factor_log in 0u32..3,
+        len in 0.005f64..0.3,
+    ) {
+        let scene = canopy(n, 3.0, 0.5, len, seed);
+        let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
+        let params = ProfileParams { depth, bins: 1 << bins_log, factor: 1 << factor_log };
+        let profiles = profile_top(&h, 16, params, None).unwrap();
+        let mut rng = Rng::new(seed ^ 99);
+        let cells: Vec<usize> = (0..16 << factor_log).collect();
+        for p in &profiles {
+            check_profile(&h, p, &mut rng, &cells);
+        }
+    }
+}
+
+#[test]
+fn opaque_wall_and_axis_aligned_boxes_are_contained() {
+    // One horizontal segment (a flat box: r = 0 at θ = 0) and a vertical one.
+    for s in [
+        Segment::new(DVec2::new(-1.0, 1.0), DVec2::new(1.0, 1.0)),
+        Segment::new(DVec2::new(0.3, 0.5), DVec2::new(0.3, 2.0)),
+    ] {
+        let scene = Scene { occluders: vec![s] };
+        let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
+        let params = ProfileParams { depth: 0, bins: 8, factor: 2 };
+        let profiles = profile_top(&h, 8, params, None).unwrap();
+        let cells: Vec<usize> = (0..16).collect();
+        check_profile(&h, &profiles[0], &mut Rng::new(3), &cells);
+    }
+}
+
+#[test]
+fn profiles_of_a_dense_canopy_are_tight() {
+    // 3000 leaves of length 0.004 in 4 × 0.6, 64 bins on 512 fine cells.
+    let scene = canopy(3000, 4.0, 0.6, 0.004, 5);
+    let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
+    let params = ProfileParams { depth: 0, bins: 64, factor: 8 };
+    let p = &profile_top(&h, 64, params, None).unwrap()[0];
+    let mut rng = Rng::new(8);
+    let cells: Vec<usize> = (0..p.cells).step_by(7).collect();
+    check_profile(&h, p, &mut rng, &cells);
+    // Mean width of the interior edges relative to the bin length 2r/K:
+    // 1.37 bins when written (the outer/inner gap of the affine lists
+    // accumulates across the projection: 2.1 % of |P|); a regression guard.
+    let d = Circle::half_turn(p.cells).unwrap();
+    let mut rel = Vec::new();
+    for c in 0..p.cells {
+        let (a, b) = d.cell_range(c);
+        let bin = 2.0 * projection_half_width(h.node(p.node).bbox.extent(), 0.5 * (a + b)) / 64.0;
+        for k in 1..64 {
+            let (lo, hi) = p.at(c, k);
+            rel.push((hi - lo) / bin);
+        }
+    }
+    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+    eprintln!("mean profile width: {mean:.4} bins");
+    assert!(mean < 1.6, "mean enclosure width {mean} bins");
+}
