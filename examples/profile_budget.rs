@@ -66,7 +66,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             100.0 * root.error / f0
         );
         for eps in [0.1, 0.01, 0.005] {
-            let r = evaluate(&stored, s1, s2, &EvalParams::new(eps * f0, BoundForm::Tight))?;
+            let r = evaluate(
+                &stored,
+                s1,
+                s2,
+                &EvalParams::new(eps * f0, BoundForm::Tight),
+            )?;
             let err = (r.form_factor - exact.form_factor).abs();
             assert!(err <= r.bound, "bound violated: {err} > {}", r.bound);
             println!(

@@ -36,7 +36,10 @@ fn exact_edges(h: &Hierarchy, p: &NodeProfile, theta: f64) -> Vec<f64> {
     (0..=p.bins)
         .map(|k| {
             let e = (2.0 * k as f64 / p.bins as f64 - 1.0) * r;
-            blocked.iter().map(|iv| (iv.hi.min(e) - iv.lo).max(0.0)).sum()
+            blocked
+                .iter()
+                .map(|iv| (iv.hi.min(e) - iv.lo).max(0.0))
+                .sum()
         })
         .collect()
 }
@@ -105,7 +108,11 @@ fn opaque_wall_and_axis_aligned_boxes_are_contained() {
     ] {
         let scene = Scene { occluders: vec![s] };
         let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
-        let params = ProfileParams { depth: 0, bins: 8, factor: 2 };
+        let params = ProfileParams {
+            depth: 0,
+            bins: 8,
+            factor: 2,
+        };
         let profiles = profile_top(&h, 8, params, None).unwrap();
         let cells: Vec<usize> = (0..16).collect();
         check_profile(&h, &profiles[0], &mut Rng::new(3), &cells);
@@ -117,7 +124,11 @@ fn profiles_of_a_dense_canopy_are_tight() {
     // 3000 leaves of length 0.004 in 4 × 0.6, 64 bins on 512 fine cells.
     let scene = canopy(3000, 4.0, 0.6, 0.004, 5);
     let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
-    let params = ProfileParams { depth: 0, bins: 64, factor: 8 };
+    let params = ProfileParams {
+        depth: 0,
+        bins: 64,
+        factor: 8,
+    };
     let p = &profile_top(&h, 64, params, None).unwrap()[0];
     let mut rng = Rng::new(8);
     let cells: Vec<usize> = (0..p.cells).step_by(7).collect();

@@ -190,9 +190,15 @@ mod tests {
         let row = ProfileRow { lo: &lo, hi: &lo };
         // At s = 2.5, C ∈ [0.5, 0.75] and the bin-length terms tighten it.
         let (l, u) = cumulative_bounds(&row, 2.5, 2.5, 0.5);
-        assert!((l - 0.5).abs() < 1e-12 && (u - 0.75).abs() < 1e-12, "{l} {u}");
+        assert!(
+            (l - 0.5).abs() < 1e-12 && (u - 0.75).abs() < 1e-12,
+            "{l} {u}"
+        );
         let (l, u) = cumulative_bounds(&row, 2.9, 2.9, 0.5);
-        assert!((l - 0.7).abs() < 1e-12 && (u - 0.75).abs() < 1e-12, "{l} {u}");
+        assert!(
+            (l - 0.7).abs() < 1e-12 && (u - 0.75).abs() < 1e-12,
+            "{l} {u}"
+        );
         assert_eq!(cumulative_bounds(&row, -1.0, -0.5, 0.5), (0.0, 0.0));
         assert_eq!(cumulative_bounds(&row, 5.0, 6.0, 0.5), (1.0, 1.0));
         assert_eq!(cumulative_bounds(&row, f64::NAN, f64::NAN, 0.5), (0.0, 1.0));

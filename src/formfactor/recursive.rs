@@ -48,10 +48,10 @@ use serde::{Deserialize, Serialize};
 use super::beam::{Beam, BoxPlacement, split_pair};
 use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use super::bound_correlation::correlation_piece;
-use super::bound_profile::profile_form;
 use super::bound_paper::{
     PaperInputs, excess_on_piece, half_width, paper_form, r1_fallback, r1_level,
 };
+use super::bound_profile::profile_form;
 use super::exact::visible_measure;
 use super::hform;
 use super::query::{Pieces, between_supporting_lines};
@@ -390,7 +390,9 @@ where
             BoundForm::Paper => self.paper_bound(node, &geom, total_in),
         };
         let bound = match stored.profile_slot(id) {
-            Some(slot) if self.params.bound == BoundForm::Tight && placement == BoxPlacement::Inside => {
+            Some(slot)
+                if self.params.bound == BoundForm::Tight && placement == BoxPlacement::Inside =>
+            {
                 self.stats.profile_bounds += 1;
                 let p = self.profile_bound(slot, &node.bbox)?;
                 if p.error < bound.error {
@@ -417,7 +419,11 @@ where
     }
 
     /// The profile form of a profiled node ([`super::bound_profile`]).
-    fn profile_bound(&mut self, slot: usize, bbox: &crate::Aabb) -> Result<ClusterBound, MrvisError> {
+    fn profile_bound(
+        &mut self,
+        slot: usize,
+        bbox: &crate::Aabb,
+    ) -> Result<ClusterBound, MrvisError> {
         let stored = self.stored;
         let fine = *stored
             .profile_domain()
@@ -635,6 +641,55 @@ where
             ..d.bound
         }),
     )
+}
+
+/// The profile form alone ([`super::bound_profile`]) of a profiled node for
+/// one pair, as the evaluator computes it (with its rounding allowance):
+/// `None` if the node has no profile or its box is not between the
+/// supporting lines. For validation and tightness reports; the pair must be
+/// supported by [`Beam::new`].
+///
+/// # Errors
+/// As [`cluster_bound`].
+pub fn profile_bound<F>(
+    stored: &StoredHierarchy<F>,
+    s1: Segment,
+    s2: Segment,
+    node: u32,
+) -> Result<Option<ClusterBound>, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let beam = Beam::new(s1, s2)?;
+    let Some(theta) = beam.theta_range() else {
+        return Ok(None);
+    };
+    let Some(slot) = stored.profile_slot(node) else {
+        return Ok(None);
+    };
+    let bbox = stored.node(node)?.bbox;
+    if !between_supporting_lines(&beam, &bbox) {
+        return Ok(None);
+    }
+    let f0 = beam.unoccluded();
+    let mut ctx = Ctx {
+        stored,
+        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
+        scale: 1.0 / (2.0 * beam.length1()),
+        beam,
+        params: EvalParams::new(1.0, BoundForm::Tight),
+        stats: EvalStats::default(),
+        f0,
+        rounding: 0.0,
+        round_unit: 0.0,
+    };
+    ctx.round_unit = ctx.rounding_unit();
+    let b = ctx.profile_bound(slot, &bbox)?;
+    let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
+    Ok(Some(ClusterBound {
+        error: b.error + allowance,
+        ..b
+    }))
 }
 
 /// The correlation interval `[ε̲12, ε̂12]` of the children of internal node

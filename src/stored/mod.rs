@@ -559,8 +559,8 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
                 reader.frame_count()
             )));
         }
-        let profiles = profiles::Profiles::lazy(meta.profile.clone(), meta.node_count)
-            .map_err(corrupt)?;
+        let profiles =
+            profiles::Profiles::lazy(meta.profile.clone(), meta.node_count).map_err(corrupt)?;
         let domain = Circle::half_turn(meta.cells)?;
         if let Some(reason) = ladder_mismatch(&meta, &domain) {
             return Err(corrupt(reason));

@@ -180,22 +180,21 @@ impl Profiles {
                 )));
             }
             let per = chunk_cells * edges;
-            let chunks = p
-                .lo
-                .chunks(per)
-                .zip(p.hi.chunks(per))
-                .enumerate()
-                .map(|(k, (lo, hi))| {
-                    let slot = OnceLock::new();
-                    let _ = slot.set(ProfileChunk {
-                        node: p.node,
-                        first_cell: (k * chunk_cells) as u32,
-                        lo: lo.to_vec(),
-                        hi: hi.to_vec(),
-                    });
-                    slot
-                })
-                .collect();
+            let chunks =
+                p.lo.chunks(per)
+                    .zip(p.hi.chunks(per))
+                    .enumerate()
+                    .map(|(k, (lo, hi))| {
+                        let slot = OnceLock::new();
+                        let _ = slot.set(ProfileChunk {
+                            node: p.node,
+                            first_cell: (k * chunk_cells) as u32,
+                            lo: lo.to_vec(),
+                            hi: hi.to_vec(),
+                        });
+                        slot
+                    })
+                    .collect();
             slots.push(chunks);
         }
         Ok(Self {

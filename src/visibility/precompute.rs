@@ -826,7 +826,10 @@ impl ProfileSink<'_> {
         self.tmp_lo.resize(e, 0.0);
         self.tmp_hi.resize(e, 0.0);
         f(&mut self.tmp_lo, &mut self.tmp_hi, &mut self.scratch);
-        let (lo, hi) = (&mut self.lo[s * e..(s + 1) * e], &mut self.hi[s * e..(s + 1) * e]);
+        let (lo, hi) = (
+            &mut self.lo[s * e..(s + 1) * e],
+            &mut self.hi[s * e..(s + 1) * e],
+        );
         if first {
             lo.copy_from_slice(&self.tmp_lo);
             hi.copy_from_slice(&self.tmp_hi);

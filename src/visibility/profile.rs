@@ -264,15 +264,17 @@ pub(crate) fn edge_bounds(
     for k in 0..=bins {
         // e_k = α_k r(Δ), α_k = 2k/K − 1 (module docs).
         let a = 2.0 * k as f64 / bins as f64 - 1.0;
-        let (rl, rh) = ([r.l0 - r.l1 * h, r.l0 + r.l1 * h], [r.h0 - r.h1 * h, r.h0 + r.h1 * h]);
+        let (rl, rh) = (
+            [r.l0 - r.l1 * h, r.l0 + r.l1 * h],
+            [r.h0 - r.h1 * h, r.h0 + r.h1 * h],
+        );
         let (e_hi, e_lo) = if a >= 0.0 {
             ([a * rh[0], a * rh[1]], [a * rl[0], a * rl[1]])
         } else {
             ([a * rl[0], a * rl[1]], [a * rh[0], a * rh[1]])
         };
         // Upper: prefix fully below e_hi, then the crossing ones with A = e_hi.
-        let below = outer
-            .partition_point(|iv| iv.hi(-h) <= e_hi[0] && iv.hi(h) <= e_hi[1]);
+        let below = outer.partition_point(|iv| iv.hi(-h) <= e_hi[0] && iv.hi(h) <= e_hi[1]);
         let above = outer.partition_point(|iv| iv.lo(-h) < e_hi[0] || iv.lo(h) < e_hi[1]);
         let mut up_ends = scratch.outer[below];
         for iv in &outer[below..above.max(below)] {
@@ -393,7 +395,10 @@ mod tests {
             ProfileParams { bins: 1, ..ok },
             ProfileParams { factor: 3, ..ok },
             ProfileParams { factor: 0, ..ok },
-            ProfileParams { factor: 1 << 10, ..ok },
+            ProfileParams {
+                factor: 1 << 10,
+                ..ok
+            },
         ] {
             assert!(bad.validate(256, 1).is_err(), "{bad:?}");
         }

@@ -1,0 +1,210 @@
+//! The profile form (`mrvis::formfactor::bound_profile`) in the evaluator:
+//! the cluster bound it reports holds against the exact form factor of the
+//! cluster alone on many random pairs; the evaluator's contract
+//! `|F̂ − F| ≤ bound ≤ ε` holds on profiled stores for several backends,
+//! random scenes and random ε; the profile really answers where the tight
+//! form cannot; and profiled files round-trip and fail cleanly when damaged.
+
+#[path = "support/eval.rs"]
+mod eval_support;
+
+use eval_support::{KINDS, canopy, case, seg};
+use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate, profile_bound};
+use mrvis::scene::rng::Rng;
+use mrvis::stored::{StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare};
+use mrvis::visibility::profile::ProfileParams;
+use mrvis::{DVec2, Scene};
+use proptest::prelude::*;
+
+/// The exact reference's documented accuracy.
+const REFERENCE_ACCURACY: f64 = 1e-12;
+
+fn profiled(depth: usize, bins: usize, factor: usize) -> StoreParams {
+    let mut p = StoreParams::new("dense".parse().unwrap());
+    p.cells = 64;
+    p.leaf_size = 4;
+    p.profile = Some(ProfileParams {
+        depth,
+        bins,
+        factor,
+    });
+    p
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(8))]
+
+    #[test]
+    fn profiled_evaluation_keeps_the_contract(
+        kind in 0usize..5,
+        seed in any::<u64>(),
+        n in 10usize..120,
+        depth in 0usize..3,
+        bins_log in 2u32..7,
+        factor_log in 0u32..3,
+        a in -3.0f64..-0.5,
+    ) {
+        let (scene, s1, s2) = case(KINDS[kind], seed, n);
+        let reference = exact_form_factor(s1, s2, &scene.occluders).unwrap();
+        let f0 = reference.unoccluded;
+        prop_assume!(f0 > 1e-3);
+        let params = profiled(depth, 1 << bins_log, 1 << factor_log);
+        let prepared = prepare(&scene, &params, None).unwrap();
+        let eps = 10f64.powf(a) * f0;
+        let exact = exact_prepared(&prepared, &params).unwrap();
+        let mut results = vec![("exact", evaluate(&exact, s1, s2, &EvalParams::new(eps, BoundForm::Tight)).unwrap())];
+        for name in ["dense", "haar", "harmonic"] {
+            let mut p = params.clone();
+            p.codec = name.parse().unwrap();
+            let stored = encode_prepared(&prepared, &p, None).unwrap();
+            results.push((name, evaluate(&stored, s1, s2, &EvalParams::new(eps, BoundForm::Tight)).unwrap()));
+        }
+        for (name, r) in results {
+            let err = (r.form_factor - reference.form_factor).abs();
+            prop_assert!(
+                err <= r.bound + REFERENCE_ACCURACY,
+                "{name}: |F̂ − F| = {err:e} > bound {:e} ({:?})", r.bound, r.stats
+            );
+            prop_assert!(r.bound <= eps, "{name}: bound {:e} > ε {eps:e}", r.bound);
+        }
+    }
+}
+
+#[test]
+fn profile_bounds_hold_for_the_cluster_alone() {
+    // A canopy band; random ground/sky pairs, tilted and offset, some
+    // covering only part of the band; every profiled node's reported bound
+    // is checked against the exact form factor of its own occluders.
+    let occ = canopy(7, 400, DVec2::new(-2.0, 0.8), DVec2::new(2.0, 1.4), 0.02);
+    let scene = Scene { occluders: occ };
+    let params = profiled(2, 64, 4);
+    let prepared = prepare(&scene, &params, None).unwrap();
+    let stored = exact_prepared(&prepared, &params).unwrap();
+    let h = &prepared.hierarchy;
+    let nodes = &stored.meta().profile.as_ref().unwrap().nodes;
+    assert_eq!(nodes.len(), 7);
+    let mut rng = Rng::new(5);
+    let mut checked = 0;
+    for _ in 0..40 {
+        let (x1, x2) = (rng.uniform(-2.5, 2.5), rng.uniform(-2.5, 2.5));
+        let (w1, w2) = (rng.uniform(0.05, 2.0), rng.uniform(0.05, 2.0));
+        let (y1, y2) = (rng.uniform(-0.5, 0.7), rng.uniform(1.5, 3.0));
+        let (s1, s2) = (
+            seg(x1 - w1, y1 + rng.uniform(-0.2, 0.2), x1 + w1, y1),
+            seg(x2 + w2, y2, x2 - w2, y2 + rng.uniform(-0.3, 0.3)),
+        );
+        for &id in nodes {
+            // Pairs the beam does not support directly (one segment cut by
+            // the other's supporting line) are skipped: cluster_bound does
+            // not split.
+            let Ok(Some(b)) = cluster_bound(&stored, s1, s2, id, BoundForm::Tight) else {
+                continue;
+            };
+            let f = exact_form_factor(s1, s2, h.occluders_of(id))
+                .unwrap()
+                .form_factor;
+            // The evaluator's choice, and the profile form alone.
+            let p = profile_bound(&stored, s1, s2, id)
+                .unwrap()
+                .expect("profiled, inside");
+            for (what, b) in [("chosen", b), ("profile", p)] {
+                assert!(
+                    (b.estimate - f).abs() <= b.error + REFERENCE_ACCURACY,
+                    "node {id} {what}: |{} − {f}| > {}",
+                    b.estimate,
+                    b.error
+                );
+            }
+            // The chosen form is never looser (up to the two rounding allowances).
+            assert!(b.error <= p.error + 1e-12, "{} > {}", b.error, p.error);
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "only {checked} cluster bounds checked");
+}
+
+#[test]
+fn the_profile_answers_where_the_tight_form_cannot() {
+    // 2000 leaves in a wide band; at ε = 3 % of F0 the plain tight form of
+    // the root does not fit, the profiled store answers from the root alone.
+    let occ = canopy(3, 2000, DVec2::new(-3.0, 1.0), DVec2::new(3.0, 1.5), 0.01);
+    let scene = Scene { occluders: occ };
+    let (s1, s2) = (seg(-1.0, 0.0, 1.0, 0.0), seg(1.0, 3.0, -1.0, 3.0));
+    let reference = exact_form_factor(s1, s2, &scene.occluders).unwrap();
+    let eps = 0.03 * reference.unoccluded;
+    let mut plain = profiled(0, 128, 16);
+    plain.profile = None;
+    let a = encode_prepared(&prepare(&scene, &plain, None).unwrap(), &plain, None).unwrap();
+    let with = profiled(0, 128, 16);
+    let b = encode_prepared(&prepare(&scene, &with, None).unwrap(), &with, None).unwrap();
+    let ra = evaluate(&a, s1, s2, &EvalParams::new(eps, BoundForm::Tight)).unwrap();
+    let rb = evaluate(&b, s1, s2, &EvalParams::new(eps, BoundForm::Tight)).unwrap();
+    for r in [&ra, &rb] {
+        assert!((r.form_factor - reference.form_factor).abs() <= r.bound + REFERENCE_ACCURACY);
+        assert!(r.bound <= eps);
+    }
+    assert_eq!(ra.stats.profile_bounds, 0);
+    assert!(ra.stats.clusters_visited > 1, "{:?}", ra.stats);
+    assert_eq!(
+        rb.stats.clusters_visited, 1,
+        "answered from the root: {:?}",
+        rb.stats
+    );
+    assert_eq!(rb.stats.profile_bounds, 1);
+}
+
+#[test]
+fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
+    let occ = canopy(9, 300, DVec2::new(-1.5, 0.8), DVec2::new(1.5, 1.2), 0.03);
+    let scene = Scene { occluders: occ };
+    let (s1, s2) = (seg(-0.7, 0.0, 0.7, 0.0), seg(0.7, 2.0, -0.7, 2.0));
+    let params = profiled(1, 32, 2);
+    let stored = encode_prepared(&prepare(&scene, &params, None).unwrap(), &params, None).unwrap();
+    let bytes = stored.to_bytes().unwrap();
+    let loaded =
+        StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(bytes.clone()).unwrap();
+    assert_eq!(loaded.meta(), stored.meta());
+    assert_eq!(
+        loaded.profile_bytes(),
+        0,
+        "profile chunks are decoded lazily"
+    );
+    for eps in [0.2, 0.02, 0.002] {
+        let p = EvalParams::new(eps, BoundForm::Tight);
+        let (x, y) = (
+            evaluate(&stored, s1, s2, &p).unwrap(),
+            evaluate(&loaded, s1, s2, &p).unwrap(),
+        );
+        assert_eq!((x.form_factor, x.bound), (y.form_factor, y.bound));
+        assert!(y.stats.profile_bounds > 0);
+    }
+    assert!(loaded.profile_bytes() > 0);
+    // Saved again after loading: the same bytes.
+    assert_eq!(loaded.to_bytes().unwrap(), bytes);
+    // Damage in the last bytes (a profile chunk): an error at load or at
+    // the query that reads it, or the same answer if the query never reads
+    // that chunk; never a panic or a different answer.
+    let good = evaluate(&stored, s1, s2, &EvalParams::new(0.02, BoundForm::Tight)).unwrap();
+    let mut rng = Rng::new(1);
+    for _ in 0..40 {
+        let mut b = bytes.clone();
+        let i = b.len() - 1 - rng.below(2000.min(b.len() as u64 - 1)) as usize;
+        b[i] ^= 1 << rng.below(8);
+        let Ok(h) = StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(b) else {
+            continue;
+        };
+        if let Ok(r) = evaluate(&h, s1, s2, &EvalParams::new(0.02, BoundForm::Tight)) {
+            assert_eq!((r.form_factor, r.bound), (good.form_factor, good.bound));
+        }
+    }
+    // Truncated files never load.
+    for cut in [1, 17, 500] {
+        assert!(
+            StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(
+                bytes[..bytes.len() - cut].to_vec()
+            )
+            .is_err()
+        );
+    }
+}
