@@ -90,10 +90,30 @@ fn profile_bounds_hold_for_the_cluster_alone() {
         let (x1, x2) = (rng.uniform(-2.5, 2.5), rng.uniform(-2.5, 2.5));
         let (w1, w2) = (rng.uniform(0.05, 2.0), rng.uniform(0.05, 2.0));
         let (y1, y2) = (rng.uniform(-0.5, 0.7), rng.uniform(1.5, 3.0));
-        let (s1, s2) = (
-            seg(x1 - w1, y1 + rng.uniform(-0.2, 0.2), x1 + w1, y1),
-            seg(x2 + w2, y2, x2 - w2, y2 + rng.uniform(-0.3, 0.3)),
-        );
+        // Ground/sky pairs (Θ around θ = 0, passing beyond π) and, every
+        // other draw, left/right pairs looking along the band (Θ around π/2).
+        let (s1, s2) = if rng.below(2) == 0 {
+            (
+                seg(x1 - w1, y1 + rng.uniform(-0.2, 0.2), x1 + w1, y1),
+                seg(x2 + w2, y2, x2 - w2, y2 + rng.uniform(-0.3, 0.3)),
+            )
+        } else {
+            let (ya, yb) = (rng.uniform(0.6, 1.6), rng.uniform(0.6, 1.6));
+            (
+                seg(
+                    -2.6 + rng.uniform(-0.3, 0.3),
+                    ya - 0.3 * w1,
+                    -2.6,
+                    ya + 0.3 * w1,
+                ),
+                seg(
+                    2.6,
+                    yb + 0.3 * w2,
+                    2.6 + rng.uniform(-0.3, 0.3),
+                    yb - 0.3 * w2,
+                ),
+            )
+        };
         for &id in nodes {
             // Pairs the beam does not support directly (one segment cut by
             // the other's supporting line) are skipped: cluster_bound does

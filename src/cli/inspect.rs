@@ -199,6 +199,20 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
                 None => "no".into(),
             }
         ));
+        lines.push(format!(
+            "profiles        {}",
+            match &meta.profile {
+                Some(p) => format!(
+                    "{} clusters (depth ≤ {}): {} bins on {} fine cells, {} bytes of values",
+                    p.nodes.len(),
+                    p.params.depth,
+                    p.params.bins,
+                    p.cells,
+                    8 * p.nodes.len() * p.cells * (p.params.bins + 1)
+                ),
+                None => "no".into(),
+            }
+        ));
         lines.push(String::new());
         lines.push(t.render());
         out["hierarchy"] = json!({
@@ -212,6 +226,7 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             "r1_levels": meta.r1_deltas.len(),
             "codec_fallbacks": meta.codec_fallbacks,
             "refine": meta.refine,
+            "profile": meta.profile,
         });
         out["function_bytes"] = json!({
             "transmittance": kb.transmittance,

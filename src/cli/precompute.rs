@@ -7,6 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mrvis::MrvisError;
 use mrvis::stored::{StoreParams, build_stored};
+use mrvis::visibility::profile::ProfileParams;
 use mrvis::visibility::refine::RefineParams;
 use mrvis_storage::codec::{CodecSpec, Precision, Target};
 
@@ -56,6 +57,21 @@ pub struct CodecArgs {
     /// Fine cells per cell for `--refine-top` (a power of two ≥ 2).
     #[arg(long, default_value_t = 16, requires = "refine_top")]
     pub refine_factor: usize,
+    /// Cumulative blocked profiles for the clusters at depth ≤ this (the
+    /// root is depth 0): the blocked measure up to `--profile-bins + 1`
+    /// positions across each cluster's projection, on `--profile-factor`
+    /// fine cells per cell. Lets the root answer tight ε on big canopies
+    /// (README "Speed at tight ε"); costs about `profile-factor` base passes
+    /// and `8 (bins + 1) × cells × factor` bytes per profiled cluster.
+    /// Default: off.
+    #[arg(long)]
+    pub profile_top: Option<usize>,
+    /// Bins across the projection for `--profile-top` (2 to 4096).
+    #[arg(long, default_value_t = ProfileParams::default().bins, requires = "profile_top")]
+    pub profile_bins: usize,
+    /// Fine cells per cell for `--profile-top` (a power of two).
+    #[arg(long, default_value_t = ProfileParams::default().factor, requires = "profile_top")]
+    pub profile_factor: usize,
 }
 
 impl CodecArgs {
@@ -82,6 +98,11 @@ impl CodecArgs {
         params.refine = self.refine_top.map(|depth| RefineParams {
             depth,
             factor: self.refine_factor,
+        });
+        params.profile = self.profile_top.map(|depth| ProfileParams {
+            depth,
+            bins: self.profile_bins,
+            factor: self.profile_factor,
         });
         if let Some(r) = self.upper_relative {
             if !(r.is_finite() && r > 0.0) {

@@ -9,6 +9,9 @@
 //!    `lower` at every cell centre, both cell edges and their floating-point
 //!    neighbours, the wrap-around and seeded random angles; `max_over`,
 //!    `min_over` on every one- and two-cell window and seeded random windows.
+//!    A profiled file's profiles ([`mrvis::visibility::profile`]) must
+//!    contain the recomputed ones at every fine cell and edge, and the exact
+//!    cumulative blocked measure at `--angles` seeded random angles each.
 //! 3. Evaluate seeded random configurations (pairs around the scene, random ε,
 //!    both bound forms) and check |F̃ − F| ≤ bound ≤ ε against the exact
 //!    reference (accurate to about 1e-12, the tolerance of the first test).
@@ -122,8 +125,10 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     params.cells = meta.cells;
     params.leaf_size = meta.leaf_size;
     params.r1_levels = meta.r1_deltas.len();
-    // A refined file is checked against the same (rigorous) refinement.
+    // A refined file is checked against the same (rigorous) refinement,
+    // a profiled one against profiles recomputed with the same parameters.
     params.refine = meta.refine;
+    params.profile = meta.profile.as_ref().map(|p| p.params);
     let prepared = prepare(&scene, &params, None)?;
     if prepared.hierarchy.len() != stored.len() {
         return Err(mismatch(format!(
@@ -173,6 +178,85 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
             let seed = args.seed ^ (u64::from(id) << 8) ^ checked as u64;
             for v in check_function(g, e, args.angles, args.windows, seed) {
                 violations.push((format!("cluster {id} {name}"), v));
+            }
+            checked += 1;
+        }
+    }
+    // 1b. Every stored profile against the recomputed one (containment) and
+    // against the exact cumulative blocked measure at seeded random angles.
+    if let Some((_, recomputed)) = &prepared.profiles {
+        let mut rng = SplitMix64::new(args.seed ^ 0x9F0);
+        for p in recomputed {
+            let s = stored
+                .profile(p.node)?
+                .ok_or_else(|| mismatch(format!("cluster {} has no stored profile", p.node)))?;
+            if (s.cells, s.bins) != (p.cells, p.bins) {
+                return Err(mismatch(format!(
+                    "cluster {} has another profile shape",
+                    p.node
+                )));
+            }
+            let edges = s.bins + 1;
+            for i in 0..p.lo.len() {
+                let at = format!("fine cell {}, edge {} (recomputed)", i / edges, i % edges);
+                if s.lo[i] > p.lo[i] {
+                    violations.push((
+                        format!("cluster {} profile", p.node),
+                        Violation {
+                            law: "lower (profile)",
+                            at: at.clone(),
+                            stored: f64::from(s.lo[i]),
+                            required: f64::from(p.lo[i]),
+                        },
+                    ));
+                }
+                if s.hi[i] < p.hi[i] {
+                    violations.push((
+                        format!("cluster {} profile", p.node),
+                        Violation {
+                            law: "upper (profile)",
+                            at,
+                            stored: f64::from(s.hi[i]),
+                            required: f64::from(p.hi[i]),
+                        },
+                    ));
+                }
+            }
+            let d = mrvis_storage::Circle::half_turn(s.cells)?;
+            let (node, h) = (p.node, &prepared.hierarchy);
+            for _ in 0..args.angles.max(1) {
+                let c = (rng.next_f64() * s.cells as f64) as usize % s.cells;
+                let (a, b) = d.cell_range(c);
+                let theta = a + (b - a) * rng.next_f64();
+                let blocked = mrvis::visibility::slice::node_blocked_set(h, node, theta);
+                let r = mrvis::visibility::functions::projection_half_width(
+                    h.node(node).bbox.extent(),
+                    theta,
+                );
+                for k in 0..=s.bins {
+                    let e = (2.0 * k as f64 / s.bins as f64 - 1.0) * r;
+                    let v: f64 = blocked
+                        .iter()
+                        .map(|iv| (iv.hi.min(e) - iv.lo).max(0.0))
+                        .sum();
+                    let (lo, hi) = s.at(c, k);
+                    for (law, stored, ok) in [
+                        ("lower (profile)", lo, lo <= v),
+                        ("upper (profile)", hi, v <= hi),
+                    ] {
+                        if !ok {
+                            violations.push((
+                                format!("cluster {node} profile"),
+                                Violation {
+                                    law,
+                                    at: format!("θ = {theta}, edge {k} (exact)"),
+                                    stored,
+                                    required: v,
+                                },
+                            ));
+                        }
+                    }
+                }
             }
             checked += 1;
         }

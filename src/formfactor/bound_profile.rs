@@ -48,7 +48,7 @@ use mrvis_storage::{ArcWindow, Circle};
 use super::beam::Beam;
 use super::bound::ClusterBound;
 use super::query::Pieces;
-use crate::visibility::enclosure::{AngleRange, down, up};
+use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};
 
 /// One fine cell's profile row: `lo` and `hi` of `C_0 ..= C_K`.
@@ -66,7 +66,8 @@ fn cumulative_bounds(row: &ProfileRow<'_>, s_min: f64, s_max: f64, bin_hi: f64) 
     } else if s_min >= kf {
         f64::from(row.lo[k_max])
     } else {
-        let k = s_min.floor() as usize;
+        // s_min > 0: truncation is the floor.
+        let k = s_min as usize;
         let a = f64::from(row.lo[k]);
         let b = f64::from(row.lo[k + 1]) - (k as f64 + 1.0 - s_min) * bin_hi;
         a.max(b)
@@ -76,7 +77,8 @@ fn cumulative_bounds(row: &ProfileRow<'_>, s_min: f64, s_max: f64, bin_hi: f64) 
     } else if s_max < 0.0 {
         0.0
     } else {
-        let k = s_max.floor() as usize;
+        // s_max ≥ 0: truncation is the floor.
+        let k = s_max as usize;
         let a = f64::from(row.hi[k + 1]);
         let b = f64::from(row.hi[k]) + (s_max - k as f64) * bin_hi;
         a.min(b)
@@ -105,9 +107,9 @@ fn bin_range(x_lo: f64, x_hi: f64, r_lo: f64, r_hi: f64, bins: f64) -> (f64, f64
     (down(s_min), up(s_max))
 }
 
-/// The range of `w0` and `w1` (centred at `c`) over `range`.
-fn window_ranges(range: &AngleRange, ends: &[DVec2; 4]) -> ((f64, f64), (f64, f64)) {
-    let p = ends.map(|v| range.sinusoid_range(v));
+/// The ranges of `w0` and `w1` from the ranges `p` of the four end points'
+/// projections (S1's two, then S2's).
+fn window_ranges(p: [(f64, f64); 4]) -> ((f64, f64), (f64, f64)) {
     let min_of = |a: (f64, f64), b: (f64, f64)| (a.0.min(b.0), a.1.min(b.1));
     let max_of = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
     // w0 = max(min proj S1, min proj S2), w1 = min(max proj S1, max proj S2).
@@ -118,44 +120,76 @@ fn window_ranges(range: &AngleRange, ends: &[DVec2; 4]) -> ((f64, f64), (f64, f6
 
 /// The profile form of a cluster with box `bbox` (module docs), over the
 /// pieces of `Θ` cut at the profile's fine cells; `row(j)` gives fine cell
-/// `j`'s row. Returns the bound and the number of pieces (for the rounding
-/// allowance).
+/// `j`'s row, `coverage` is passed through. Returns the bound and the
+/// number of pieces (for the rounding allowance).
+///
+/// Per piece the ranges are exact extremes of sinusoids: the piece lies in
+/// one fine cell, hence (cells being a power of two ≥ 2) in one quadrant,
+/// where `r(θ) = v_r·n(θ)` with `v_r = (±e_x/2, ±e_y/2)`. They are widened
+/// by `8 ε` times the largest vector length involved (rounding of the dot
+/// products and of `sin`/`cos`). `|B ∩ W| ≤ |W ∩ P| ≤
+/// (min(w1, r) − max(w0, −r))⁺` caps the upper end.
 ///
 /// # Errors
-/// The integrator's errors, and `row`'s (a damaged profile frame).
+/// `row`'s (a damaged profile chunk).
 pub(crate) fn profile_form<'a>(
     beam: &Beam,
     theta: ArcWindow,
     bbox: &Aabb,
     fine: &Circle,
     f0: f64,
+    coverage: f64,
     mut row: impl FnMut(usize) -> Result<ProfileRow<'a>, MrvisError>,
 ) -> Result<(ClusterBound, usize), MrvisError> {
     let c = bbox.center();
     let pieces = Pieces::new(theta, fine, c);
-    let geom = pieces.cluster_geometry(beam, bbox)?;
     let (s1, s2) = (beam.s1(), beam.s2());
     let ends = [s1.a - c, s1.b - c, s2.a - c, s2.b - c];
-    let extent = bbox.extent();
+    let half = 0.5 * bbox.extent();
+    let reach = ends
+        .iter()
+        .map(|v| v.length())
+        .fold(half.length(), f64::max);
+    let tol = 8.0 * f64::EPSILON * reach;
     let w = fine.cell_width();
     let cells = fine.cells();
-    let (mut lo_sum, mut hi_sum, mut inside) = (0.0, 0.0, 0.0);
-    for (i, g) in geom.iter().enumerate() {
-        let width = g.width();
-        inside += g.beam_in_box;
-        if width <= 0.0 || g.beam_in_box <= 0.0 {
+    let (mut lo_sum, mut hi_sum) = (0.0, 0.0);
+    let mut prev = pieces.edges[0].sin_cos();
+    for i in 0..pieces.len() {
+        let (t0, t1) = (pieces.edges[i], pieces.edges[i + 1]);
+        let next = t1.sin_cos();
+        let (a, b) = ((prev.1, prev.0), (next.1, next.0));
+        prev = next;
+        let width = t1 - t0;
+        if width <= 0.0 {
             continue;
         }
-        // The piece's cell and its angles reduced to [0, π) (n(θ + π) = −n(θ):
-        // the same lines, ρ mirrored; the profile is defined on [0, π)).
+        // The piece's fine cell (Θ may pass beyond π: n(θ + π) = −n(θ) is
+        // the same line with ρ mirrored, so the cell is taken modulo N and
+        // every projection is negated on odd half-turns).
         let unwrapped = (pieces.middle(i) / w).floor();
         let turns = (unwrapped / cells as f64).floor();
         let j = (unwrapped - turns * cells as f64) as usize % cells;
-        let shift = turns * std::f64::consts::PI;
-        let range = AngleRange::new(g.theta0 - shift, g.theta1 - shift);
-        let (w0, w1) = window_ranges(&range, &ends);
-        let (r_lo, r_hi) = range.half_width_range(extent);
-        let (r_lo, r_hi) = (down(r_lo).max(0.0), up(r_hi));
+        let flip = turns.rem_euclid(2.0) != 0.0;
+        let range = |v: DVec2| {
+            let (l, h) = sinusoid_range_between(v, a, b);
+            if flip {
+                (-h - tol, -l + tol)
+            } else {
+                (l - tol, h + tol)
+            }
+        };
+        let (w0, w1) = window_ranges(ends.map(range));
+        if w1.1 <= w0.0 {
+            continue;
+        }
+        // r(θ) on the piece's quadrant (of the reduced angle, where r is the same).
+        // For cells ≥ 2, π/2 is a cell edge: the quadrant is cell j's half.
+        let cos_sign = if 2 * j < cells { 1.0 } else { -1.0 };
+        let vr = DVec2::new(cos_sign * half.x, half.y);
+        // On odd half-turns `range` gives −v_r·n(θ) = v_r·n(θ − π) = r.
+        let (r_lo, r_hi) = range(vr);
+        let (r_lo, r_hi) = (down(r_lo - tol).max(0.0), up(r_hi + tol));
         let r = row(j)?;
         let bins = (r.lo.len() - 1) as f64;
         let bin_hi = up(2.0 * r_hi / bins);
@@ -163,8 +197,9 @@ pub(crate) fn profile_form<'a>(
         let (s1_min, s1_max) = bin_range(w1.0, w1.1, r_lo, r_hi, bins);
         let (l0, u0) = cumulative_bounds(&r, s0_min, s0_max, bin_hi);
         let (l1, u1) = cumulative_bounds(&r, s1_min, s1_max, bin_hi);
+        let cap = (w1.1.min(r_hi) - w0.0.max(-r_hi)).max(0.0);
         let lower = down((l1 - u0).max(0.0) * width);
-        let upper = up((u1 - l0) * width).min(g.beam_in_box).max(lower);
+        let upper = up((u1 - l0).min(cap) * width).max(lower);
         lo_sum += lower;
         hi_sum += upper;
     }
@@ -173,9 +208,9 @@ pub(crate) fn profile_form<'a>(
         ClusterBound {
             estimate: f0 - 0.5 * (lo_sum + hi_sum) * scale,
             error: 0.5 * (hi_sum - lo_sum) * scale,
-            coverage: inside * scale,
+            coverage,
         },
-        geom.len(),
+        pieces.len(),
     ))
 }
 

@@ -394,7 +394,7 @@ where
                 if self.params.bound == BoundForm::Tight && placement == BoxPlacement::Inside =>
             {
                 self.stats.profile_bounds += 1;
-                let p = self.profile_bound(slot, &node.bbox)?;
+                let p = self.profile_bound(slot, &node.bbox, bound.coverage)?;
                 if p.error < bound.error {
                     ClusterBound {
                         estimate: p.estimate,
@@ -423,16 +423,23 @@ where
         &mut self,
         slot: usize,
         bbox: &crate::Aabb,
+        coverage: f64,
     ) -> Result<ClusterBound, MrvisError> {
         let stored = self.stored;
         let fine = *stored
             .profile_domain()
             .ok_or_else(|| MrvisError::Unsupported("profile slot without profiles".into()))?;
-        let (b, pieces) = profile_form(&self.beam, self.pieces.theta, bbox, &fine, self.f0, |j| {
-            stored.profile_row(slot, j)
-        })?;
-        // One exact integration per piece (2 weights) and a sum of 2 terms per piece.
-        self.charge(2.0, 2.0 * pieces as f64);
+        let (b, pieces) = profile_form(
+            &self.beam,
+            self.pieces.theta,
+            bbox,
+            &fine,
+            self.f0,
+            coverage,
+            |j| stored.profile_row(slot, j),
+        )?;
+        // Sums of 2 terms per piece (the ranges are widened in profile_form).
+        self.charge(0.0, 2.0 * pieces as f64);
         Ok(b)
     }
 
@@ -684,7 +691,14 @@ where
         round_unit: 0.0,
     };
     ctx.round_unit = ctx.rounding_unit();
-    let b = ctx.profile_bound(slot, &bbox)?;
+    let coverage: f64 = ctx
+        .pieces
+        .cluster_geometry(&ctx.beam, &bbox)?
+        .iter()
+        .map(|g| g.beam_in_box)
+        .sum::<f64>()
+        * ctx.scale;
+    let b = ctx.profile_bound(slot, &bbox, coverage)?;
     let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
     Ok(Some(ClusterBound {
         error: b.error + allowance,

@@ -307,21 +307,52 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
         slot: usize,
         cell: usize,
     ) -> Result<crate::formfactor::bound_profile::ProfileRow<'_>, MrvisError> {
-        let node_frames = self.frames.len();
-        self.profiles.row(slot, cell, |k| {
-            let reader = self
-                .reader
-                .as_ref()
-                .ok_or_else(|| corrupt(format!("profile chunk {k} missing from memory")))?;
-            let mut v: Vec<ProfileChunk> = reader.read_frame((node_frames + k) as u32)?;
-            if v.len() != 1 {
-                return Err(corrupt(format!(
-                    "profile frame {k} holds {} chunks, expected 1",
-                    v.len()
-                )));
-            }
-            Ok(v.remove(0))
-        })
+        self.profiles
+            .row(slot, cell, |k| self.read_profile_frame(k))
+    }
+
+    /// Profile frame `k` (counted after the node frames) of a loaded file.
+    fn read_profile_frame(&self, k: usize) -> Result<ProfileChunk, MrvisError> {
+        let reader = self
+            .reader
+            .as_ref()
+            .ok_or_else(|| corrupt(format!("profile chunk {k} missing from memory")))?;
+        let mut v: Vec<ProfileChunk> = reader.read_frame((self.frames.len() + k) as u32)?;
+        if v.len() != 1 {
+            return Err(corrupt(format!(
+                "profile frame {k} holds {} chunks, expected 1",
+                v.len()
+            )));
+        }
+        Ok(v.remove(0))
+    }
+
+    /// The whole profile of node `id` (every chunk decoded), `None` if it
+    /// has none. For validation and reports.
+    ///
+    /// # Errors
+    /// [`MrvisError::Storage`] for a damaged chunk.
+    pub fn profile(
+        &self,
+        id: u32,
+    ) -> Result<Option<crate::visibility::profile::NodeProfile>, MrvisError> {
+        let (Some(slot), Some(pm)) = (self.profile_slot(id), self.meta.profile.as_ref()) else {
+            return Ok(None);
+        };
+        let edges = pm.params.bins + 1;
+        let mut p = crate::visibility::profile::NodeProfile {
+            node: id,
+            cells: pm.cells,
+            bins: pm.params.bins,
+            lo: Vec::with_capacity(pm.cells * edges),
+            hi: Vec::with_capacity(pm.cells * edges),
+        };
+        for c in 0..pm.cells {
+            let r = self.profile_row(slot, c)?;
+            p.lo.extend_from_slice(r.lo);
+            p.hi.extend_from_slice(r.hi);
+        }
+        Ok(Some(p))
     }
 
     /// Serialised bytes of the profile values held in memory (decoded chunks).
@@ -507,12 +538,12 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
         if let Some(pm) = &self.meta.profile {
             for slot in 0..pm.nodes.len() {
                 for k in 0..pm.chunks() {
-                    // Decode lazily-loaded chunks before writing them back.
+                    // The record as held or as read (checked by decoding it).
+                    let chunk = self
+                        .profiles
+                        .record(slot, k, |f| self.read_profile_frame(f))?;
                     self.profile_row(slot, k * pm.chunk_cells)?;
-                    let chunk = self.profiles.slots[slot][k]
-                        .get()
-                        .ok_or_else(|| corrupt(format!("profile chunk {k} not decoded")))?;
-                    writer.push_frame(std::slice::from_ref(chunk))?;
+                    writer.push_frame(std::slice::from_ref(&chunk))?;
                 }
             }
         }

@@ -49,6 +49,7 @@ impl ProfileMeta {
     pub(crate) fn check(&self, node_count: usize) -> Result<(), String> {
         let p = &self.params;
         let ok = self.cells.is_power_of_two()
+            && self.cells >= 2
             && self.chunk_cells.is_power_of_two()
             && self.chunk_cells <= self.cells
             && (2..=4096).contains(&p.bins)
@@ -73,56 +74,172 @@ impl ProfileMeta {
     }
 }
 
-/// One chunk of one node's profile: rows `first_cell .. first_cell + rows`.
+/// Largest code of [`ProfileChunk`] (16-bit codes).
+const MAX_CODE: u32 = u16::MAX as u32;
+
+/// One chunk of one node's profile on file: rows `first_cell .. first_cell
+/// + chunk_cells`, each row quantised on its own grid.
+///
+/// Row `j` has step `q_j = steps[j]`; edge `k` has codes
+/// `a_k = Σ_{i ≤ k} lo_steps[i]` and `b_k = a_k + widths[k]`, and stands
+/// for `[a_k q_j, b_k q_j]` rounded outward to f32. The encoder picks
+/// `q_j ≥ hi_K / 65535`, `a_k = ⌊lo_k / q_j⌋` and `b_k = ⌈hi_k / q_j⌉`,
+/// each corrected until the decoded value is outward of the input, so the
+/// decoded enclosure contains the computed one. Codes are non-decreasing in
+/// `k` (the profile is), so the deltas are small and bincode's
+/// variable-length integers store most of them in one byte.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProfileChunk {
     /// The node id.
     pub node: u32,
     /// The first fine cell of the chunk.
     pub first_cell: u32,
-    /// Lower ends, `rows × (K + 1)`.
-    pub lo: Vec<f32>,
-    /// Upper ends.
-    pub hi: Vec<f32>,
+    /// Per row, the quantisation step.
+    pub steps: Vec<f64>,
+    /// Per row and edge, the increase of the lower code over the previous edge.
+    pub lo_steps: Vec<u16>,
+    /// Per row and edge, upper code minus lower code.
+    pub widths: Vec<u16>,
+}
+
+/// `code · q` rounded down (`up = false`) or up to f32.
+fn dequantise(code: u32, q: f64, up: bool) -> f32 {
+    let x = f64::from(code) * q;
+    let x = if up {
+        crate::visibility::enclosure::up(x)
+    } else {
+        crate::visibility::enclosure::down(x).max(0.0)
+    };
+    crate::visibility::profile::to_f32(x, up)
 }
 
 impl ProfileChunk {
-    /// Checks a decoded chunk against the meta (node, position, size,
-    /// `0 ≤ lo ≤ hi`, finite).
-    fn check(&self, meta: &ProfileMeta, node: u32, first_cell: usize) -> Result<(), String> {
-        let n = meta.chunk_cells * (meta.params.bins + 1);
+    /// Encodes rows of `edges` values (`lo`, `hi`: `rows × edges`, with
+    /// `0 ≤ lo ≤ hi`, both non-decreasing along a row; what
+    /// [`NodeProfile::check`] and the profile's construction guarantee).
+    fn encode(node: u32, first_cell: u32, edges: usize, lo: &[f32], hi: &[f32]) -> Self {
+        let rows = lo.len() / edges;
+        let mut c = Self {
+            node,
+            first_cell,
+            steps: Vec::with_capacity(rows),
+            lo_steps: Vec::with_capacity(lo.len()),
+            widths: Vec::with_capacity(lo.len()),
+        };
+        for r in 0..rows {
+            let (l, h) = (
+                &lo[r * edges..(r + 1) * edges],
+                &hi[r * edges..(r + 1) * edges],
+            );
+            let top = f64::from(h[edges - 1]);
+            let mut q = crate::visibility::enclosure::up(top / f64::from(MAX_CODE));
+            while f64::from(dequantise(MAX_CODE, q, true)) < top {
+                q = crate::visibility::enclosure::up(q);
+            }
+            let mut prev = 0u32;
+            for k in 0..edges {
+                let (lv, hv) = (f64::from(l[k]), f64::from(h[k]));
+                let mut a = if q > 0.0 {
+                    ((lv / q).floor() as u32).min(MAX_CODE)
+                } else {
+                    0
+                };
+                while a > 0 && f64::from(dequantise(a, q, false)) > lv {
+                    a -= 1;
+                }
+                // Codes must not decrease along the row.
+                a = a.max(prev);
+                while a > prev && f64::from(dequantise(a, q, false)) > lv {
+                    a -= 1;
+                }
+                let mut b = if q > 0.0 {
+                    ((hv / q).ceil() as u32).clamp(a, MAX_CODE)
+                } else {
+                    a
+                };
+                while b < MAX_CODE && f64::from(dequantise(b, q, true)) < hv {
+                    b += 1;
+                }
+                c.lo_steps.push((a - prev) as u16);
+                c.widths.push((b - a) as u16);
+                prev = a;
+            }
+            c.steps.push(q);
+        }
+        c
+    }
+
+    /// Decodes and checks against the meta (node, position, sizes, codes in
+    /// range, finite steps); returns `(lo, hi)`, `rows × edges`.
+    fn decode(
+        &self,
+        meta: &ProfileMeta,
+        node: u32,
+        first_cell: usize,
+    ) -> Result<(Vec<f32>, Vec<f32>), String> {
+        let edges = meta.params.bins + 1;
+        let rows = meta.chunk_cells;
+        let n = rows * edges;
         if self.node != node || self.first_cell as usize != first_cell {
             return Err(format!(
                 "profile chunk of node {} at cell {}, expected node {node} at cell {first_cell}",
                 self.node, self.first_cell
             ));
         }
-        if self.lo.len() != n || self.hi.len() != n {
+        if self.steps.len() != rows || self.lo_steps.len() != n || self.widths.len() != n {
             return Err(format!(
-                "profile chunk of node {node} at cell {first_cell} holds {} / {} values, expected {n}",
-                self.lo.len(),
-                self.hi.len()
+                "profile chunk of node {node} at cell {first_cell} holds {} steps and {} / {} codes, \
+                 expected {rows} and {n}",
+                self.steps.len(),
+                self.lo_steps.len(),
+                self.widths.len()
             ));
         }
-        if let Some(i) = (0..n).find(|&i| {
-            let (l, h) = (self.lo[i], self.hi[i]);
-            !(l.is_finite() && h.is_finite() && l >= 0.0 && l <= h)
-        }) {
-            return Err(format!(
-                "profile chunk of node {node} at cell {first_cell}: bad enclosure [{}, {}] at value {i}",
-                self.lo[i], self.hi[i]
-            ));
+        let (mut lo, mut hi) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for (r, &q) in self.steps.iter().enumerate() {
+            if !(q.is_finite() && q >= 0.0) {
+                return Err(format!(
+                    "profile chunk of node {node} at cell {first_cell}: bad step {q} in row {r}"
+                ));
+            }
+            let mut a = 0u32;
+            for k in r * edges..(r + 1) * edges {
+                a += u32::from(self.lo_steps[k]);
+                let b = a + u32::from(self.widths[k]);
+                if b > MAX_CODE {
+                    return Err(format!(
+                        "profile chunk of node {node} at cell {first_cell}: code {b} out of range"
+                    ));
+                }
+                lo.push(dequantise(a, q, false));
+                hi.push(dequantise(b, q, true));
+            }
         }
-        Ok(())
+        Ok((lo, hi))
     }
 }
 
-/// The decoded (or in-memory) chunks: `slots[s][k]` is chunk `k` of node `meta.nodes[s]`.
+/// A decoded chunk.
+#[derive(Debug)]
+pub(crate) struct Decoded {
+    lo: Vec<f32>,
+    hi: Vec<f32>,
+}
+
+/// One chunk slot: the record (kept for writing an in-memory hierarchy) and
+/// its decoded values.
+#[derive(Debug, Default)]
+pub(crate) struct ChunkSlot {
+    record: Option<ProfileChunk>,
+    decoded: OnceLock<Decoded>,
+}
+
+/// The chunks: `slots[s][k]` is chunk `k` of node `meta.nodes[s]`.
 #[derive(Debug, Default)]
 pub(crate) struct Profiles {
     pub meta: Option<ProfileMeta>,
     pub domain: Option<Circle>,
-    pub slots: Vec<Vec<OnceLock<ProfileChunk>>>,
+    slots: Vec<Vec<ChunkSlot>>,
 }
 
 impl Profiles {
@@ -136,7 +253,7 @@ impl Profiles {
         let slots = m
             .nodes
             .iter()
-            .map(|_| (0..m.chunks()).map(|_| OnceLock::new()).collect())
+            .map(|_| (0..m.chunks()).map(|_| ChunkSlot::default()).collect())
             .collect();
         Ok(Self {
             meta: Some(m),
@@ -184,15 +301,15 @@ impl Profiles {
                 p.lo.chunks(per)
                     .zip(p.hi.chunks(per))
                     .enumerate()
-                    .map(|(k, (lo, hi))| {
-                        let slot = OnceLock::new();
-                        let _ = slot.set(ProfileChunk {
-                            node: p.node,
-                            first_cell: (k * chunk_cells) as u32,
-                            lo: lo.to_vec(),
-                            hi: hi.to_vec(),
-                        });
-                        slot
+                    .map(|(k, (lo, hi))| ChunkSlot {
+                        record: Some(ProfileChunk::encode(
+                            p.node,
+                            (k * chunk_cells) as u32,
+                            edges,
+                            lo,
+                            hi,
+                        )),
+                        decoded: OnceLock::new(),
                     })
                     .collect();
             slots.push(chunks);
@@ -209,52 +326,80 @@ impl Profiles {
         self.meta.as_ref()?.nodes.binary_search(&id).ok()
     }
 
-    /// Fine cell `cell`'s row of slot `slot`, decoding its chunk with
-    /// `decode(frame_within_profiles)` on first use.
+    /// Fine cell `cell`'s row of slot `slot`, decoding its chunk on first
+    /// use (reading the record with `read(frame_within_profiles)` if it is
+    /// not in memory).
     pub fn row(
         &self,
         slot: usize,
         cell: usize,
-        decode: impl FnOnce(usize) -> Result<ProfileChunk, MrvisError>,
+        read: impl FnOnce(usize) -> Result<ProfileChunk, MrvisError>,
     ) -> Result<ProfileRow<'_>, MrvisError> {
-        let corrupt = |reason: String| {
-            MrvisError::Storage(mrvis_storage::StorageError::Corrupt { offset: 0, reason })
-        };
         let meta = self
             .meta
             .as_ref()
             .ok_or_else(|| corrupt("no profiles".into()))?;
         let k = cell / meta.chunk_cells;
-        let chunk_slot = self
+        let cs = self
             .slots
             .get(slot)
             .and_then(|s| s.get(k))
             .ok_or_else(|| corrupt(format!("profile slot {slot}, cell {cell} out of range")))?;
-        if chunk_slot.get().is_none() {
-            let chunk = decode(slot * meta.chunks() + k)?;
-            chunk
-                .check(meta, meta.nodes[slot], k * meta.chunk_cells)
-                .map_err(corrupt)?;
-            let _ = chunk_slot.set(chunk);
+        if cs.decoded.get().is_none() {
+            let first = k * meta.chunk_cells;
+            let (lo, hi) = match &cs.record {
+                Some(r) => r.decode(meta, meta.nodes[slot], first),
+                None => read(slot * meta.chunks() + k)?.decode(meta, meta.nodes[slot], first),
+            }
+            .map_err(corrupt)?;
+            let _ = cs.decoded.set(Decoded { lo, hi });
         }
-        let chunk = chunk_slot
+        let d = cs
+            .decoded
             .get()
             .ok_or_else(|| corrupt("profile chunk could not be kept".into()))?;
         let edges = meta.params.bins + 1;
         let r = (cell % meta.chunk_cells) * edges;
         Ok(ProfileRow {
-            lo: &chunk.lo[r..r + edges],
-            hi: &chunk.hi[r..r + edges],
+            lo: &d.lo[r..r + edges],
+            hi: &d.hi[r..r + edges],
         })
     }
 
-    /// Serialised bytes of the profile values held (decoded chunks).
+    /// The record of chunk `k` of slot `slot` for writing: the in-memory one,
+    /// or `read(frame_within_profiles)`'s.
+    pub fn record(
+        &self,
+        slot: usize,
+        k: usize,
+        read: impl FnOnce(usize) -> Result<ProfileChunk, MrvisError>,
+    ) -> Result<ProfileChunk, MrvisError> {
+        let meta = self
+            .meta
+            .as_ref()
+            .ok_or_else(|| corrupt("no profiles".into()))?;
+        match self.slots.get(slot).and_then(|s| s.get(k)) {
+            Some(ChunkSlot {
+                record: Some(r), ..
+            }) => Ok(r.clone()),
+            Some(_) => read(slot * meta.chunks() + k),
+            None => Err(corrupt(format!(
+                "profile slot {slot}, chunk {k} out of range"
+            ))),
+        }
+    }
+
+    /// Bytes of the decoded profile values held in memory (f32 lo and hi).
     pub fn value_bytes(&self) -> usize {
         self.slots
             .iter()
             .flatten()
-            .filter_map(OnceLock::get)
-            .map(|c| 4 * (c.lo.len() + c.hi.len()))
+            .filter_map(|c| c.decoded.get())
+            .map(|d| 4 * (d.lo.len() + d.hi.len()))
             .sum()
     }
+}
+
+fn corrupt(reason: String) -> MrvisError {
+    MrvisError::Storage(mrvis_storage::StorageError::Corrupt { offset: 0, reason })
 }

@@ -115,19 +115,28 @@ impl Piece {
     /// Exact range of `v·n(θ)` over the piece (see the module documentation).
     #[inline]
     fn range(&self, v: DVec2) -> (f64, f64) {
-        let fa = v.x * self.cs + v.y * self.ss;
-        let fb = v.x * self.ce + v.y * self.se;
-        let da = -v.x * self.ss + v.y * self.cs;
-        let db = -v.x * self.se + v.y * self.ce;
-        let mut lo = fmin(fa, fb);
-        let mut hi = fmax(fa, fb);
-        if da > 0.0 && db < 0.0 {
-            hi = v.length();
-        } else if da < 0.0 && db > 0.0 {
-            lo = -v.length();
-        }
-        (lo, hi)
+        sinusoid_range_between(v, (self.cs, self.ss), (self.ce, self.se))
     }
+}
+
+/// Exact range (up to rounding) of `v·n(θ)` for θ between two angles less
+/// than π/2 apart, given `(cos, sin)` of each: the values at the ends, and
+/// `±|v|` where the derivative `v·n′` changes sign inside (module docs).
+#[must_use]
+#[inline]
+pub fn sinusoid_range_between(v: DVec2, (cs, ss): (f64, f64), (ce, se): (f64, f64)) -> (f64, f64) {
+    let fa = v.x * cs + v.y * ss;
+    let fb = v.x * ce + v.y * se;
+    let da = -v.x * ss + v.y * cs;
+    let db = -v.x * se + v.y * ce;
+    let mut lo = fmin(fa, fb);
+    let mut hi = fmax(fa, fb);
+    if da > 0.0 && db < 0.0 {
+        hi = v.length();
+    } else if da < 0.0 && db > 0.0 {
+        lo = -v.length();
+    }
+    (lo, hi)
 }
 
 /// A closed angle range `[start, end]` prepared for exact extremes of

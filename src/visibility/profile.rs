@@ -72,17 +72,21 @@ pub struct ProfileParams {
     pub depth: usize,
     /// Bins `K` across the projection (`2 ≤ K ≤ 4096`).
     pub bins: usize,
-    /// Fine cells per coarse cell (a power of two ≥ 1; `factor × N ≤ 2^16`).
+    /// Fine cells per coarse cell (a power of two ≥ 1; `2 ≤ factor × N ≤ 2^16`,
+    /// so that π/2 is a fine cell edge).
     pub factor: usize,
 }
 
 impl Default for ProfileParams {
-    /// The root only, 512 bins, 16 fine cells per coarse cell (4096 at N = 256).
+    /// The root only, 512 bins, 32 fine cells per coarse cell (8192 at
+    /// N = 256): on the 10⁴-leaf canopy of README's "Speed at tight ε" the
+    /// root's bound is then 0.8 % of F0 (256 bins: 0.85 % at factor 64;
+    /// 1024 bins: 1.5 % at factor 16; `examples/profile_budget.rs`).
     fn default() -> Self {
         Self {
             depth: 0,
             bins: 512,
-            factor: 16,
+            factor: 32,
         }
     }
 }
@@ -112,10 +116,10 @@ impl ProfileParams {
         }
         let fine = cells
             .checked_mul(f)
-            .filter(|&n| n <= 1 << 16)
+            .filter(|&n| (2..=1 << 16).contains(&n))
             .ok_or_else(|| MrvisError::BadParameter {
                 name: "profile factor",
-                reason: format!("{cells} cells × {f} exceeds 2^16 fine cells"),
+                reason: format!("{cells} cells × {f} must be 2 to 2^16 fine cells"),
             })?;
         let values = clusters
             .checked_mul(fine)
@@ -176,7 +180,7 @@ impl NodeProfile {
             .cells
             .checked_mul(self.bins + 1)
             .ok_or_else(|| "profile size overflows".to_string())?;
-        if !self.cells.is_power_of_two() || self.bins < 2 {
+        if !self.cells.is_power_of_two() || self.cells < 2 || self.bins < 2 {
             return Err(format!(
                 "profile of node {} has {} cells and {} bins",
                 self.node, self.cells, self.bins
@@ -311,7 +315,7 @@ pub(crate) fn edge_bounds(
 }
 
 /// `x` as f32, rounded down (`up = false`) or up.
-fn to_f32(x: f64, up: bool) -> f32 {
+pub(crate) fn to_f32(x: f64, up: bool) -> f32 {
     let y = x as f32;
     let yd = f64::from(y);
     match (up, yd < x, yd > x) {
@@ -390,7 +394,7 @@ mod tests {
     #[test]
     fn parameters_are_checked() {
         let ok = ProfileParams::default();
-        assert_eq!(ok.validate(256, 1).unwrap(), 4096);
+        assert_eq!(ok.validate(256, 1).unwrap(), 8192);
         for bad in [
             ProfileParams { bins: 1, ..ok },
             ProfileParams { factor: 3, ..ok },
