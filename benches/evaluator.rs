@@ -6,7 +6,9 @@
 //! `cargo bench --bench evaluator`; groups `evaluator/<size>` with ids
 //! `exact-reference` and `<backend>-<form>-eps<pct>`; `dense-refined` is
 //! dense with the top four levels' enclosures refined
-//! ([`mrvis::visibility::refine`]).
+//! ([`mrvis::visibility::refine`]), `dense-profiled` dense with the root's
+//! cumulative blocked profile ([`mrvis::visibility::profile`], default
+//! parameters; tight form only).
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -14,6 +16,7 @@ use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, encode_prepared, prepare};
+use mrvis::visibility::profile::ProfileParams;
 use mrvis::visibility::refine::RefineParams;
 use mrvis::{DVec2, Scene, Segment};
 use std::hint::black_box;
@@ -86,15 +89,29 @@ fn bench(c: &mut Criterion) {
         let mut refined_params = params.clone();
         refined_params.refine = Some(RefineParams::default());
         let refined = prepare(&scene, &refined_params, None).expect("prepare refined");
-        for &codec in codecs.iter().chain(&["dense-refined"]) {
+        // The profiled store (README "Speed at tight ε"): the root's
+        // cumulative blocked profile with the default parameters.
+        let mut profiled_params = params.clone();
+        profiled_params.profile = Some(ProfileParams::default());
+        let profiled = prepare(&scene, &profiled_params, None).expect("prepare profiled");
+        for &codec in codecs.iter().chain(&["dense-refined", "dense-profiled"]) {
             let mut p = params.clone();
-            let (name, source) = match codec.strip_suffix("-refined") {
-                Some(base) => (base, &refined),
-                None => (codec, &prepared),
+            let (name, source) = if let Some(base) = codec.strip_suffix("-refined") {
+                (base, &refined)
+            } else if let Some(base) = codec.strip_suffix("-profiled") {
+                (base, &profiled)
+            } else {
+                (codec, &prepared)
             };
             p.codec = name.parse().expect("codec");
             let stored = encode_prepared(source, &p, None).expect("encode");
-            for form in [BoundForm::Tight, BoundForm::Paper] {
+            // Profiles serve the tight form only.
+            let forms: &[BoundForm] = if codec.ends_with("-profiled") {
+                &[BoundForm::Tight]
+            } else {
+                &[BoundForm::Tight, BoundForm::Paper]
+            };
+            for &form in forms {
                 for pct in [30.0, 10.0, 1.0, 0.1] {
                     let id = format!("{codec}-{form}-eps{pct}%");
                     group.bench_function(BenchmarkId::new(id, n), |b| {

@@ -6,7 +6,7 @@
 //! (default `256:8 512:16 1024:16`). Scene and pair as
 //! `examples/root_budget.rs`: the 10⁴-leaf canopy of the README's repro,
 //! ground `(-1,0)–(1,0)`, sky `(-1,3)–(1,3)`. For each setting it prints the
-//! build time, the profile's bytes, the root's proven bound and the
+//! build time, the file's size, the root's proven bound and the
 //! evaluator at ε = 10, 1 and 0.5 % of F0 beside the exact reference.
 #![allow(missing_docs)]
 
@@ -57,10 +57,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let built = t.elapsed();
         let root = cluster_bound(&stored, s1, s2, stored.root(), BoundForm::Tight)?
             .ok_or("the root is not between the supporting lines")?;
+        let file = stored.to_bytes()?.len();
         println!(
-            "K = {bins}, factor {factor}: built in {built:.1?}, profile {:.1} MB raw; root estimate {:.6} \
+            "K = {bins}, factor {factor}: built in {built:.1?}, file {:.1} MB; root estimate {:.6} \
              (error {:.3} % F0), proven bound {:.3} % F0",
-            stored.profile_bytes() as f64 / 1e6,
+            file as f64 / 1e6,
             root.estimate,
             100.0 * (root.estimate - exact.form_factor).abs() / f0,
             100.0 * root.error / f0

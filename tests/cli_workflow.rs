@@ -258,3 +258,64 @@ fn a_refined_file_says_so_and_validates_against_the_same_refinement() {
     assert!(!d.join("x.mrvis").exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_profiled_file_says_so_answers_and_validates() {
+    let d = scratch("profile");
+    let scene = tiny_scene(&d);
+    let vis = d.join("p.mrvis");
+    let o = mrvis(&[
+        "precompute",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--cells",
+        "32",
+        "--leaf-size",
+        "2",
+        "--profile-top",
+        "1",
+        "--profile-bins",
+        "16",
+        "--profile-factor",
+        "2",
+        "--out",
+        vis.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = mrvis(&["inspect", vis.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    let p = &v["hierarchy"]["profile"];
+    assert_eq!(p["params"]["bins"], 16);
+    assert_eq!(p["params"]["depth"], 1);
+    assert_eq!(p["cells"], 64);
+    assert_eq!(p["nodes"].as_array().map(Vec::len), Some(3));
+    let o = mrvis(&["inspect", vis.to_str().unwrap()]);
+    assert!(stdout(&o).contains("16 bins on 64 fine cells"), "{}", stdout(&o));
+    let o = mrvis(&[
+        "validate",
+        "--vis",
+        vis.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+        "--queries",
+        "4",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    // The bins alone are a usage error (they need --profile-top); bad bins
+    // are an error naming them; nothing is written either way.
+    for (args, code, needle) in [
+        (vec!["--profile-bins", "8"], 2, "--profile-top"),
+        (vec!["--profile-top", "0", "--profile-bins", "1"], 1, "profile bins"),
+        (vec!["--profile-top", "0", "--profile-factor", "3"], 1, "profile factor"),
+    ] {
+        let out = d.join("x.mrvis");
+        let mut a = vec!["precompute", "--scene", scene.to_str().unwrap()];
+        a.extend(args);
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = mrvis(&a);
+        assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
