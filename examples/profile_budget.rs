@@ -15,6 +15,7 @@ use std::time::Instant;
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::scene::generate::{CanopyParams, canopy};
+use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::profile::ProfileParams;
 use mrvis::{Aabb, DVec2, Segment};
@@ -65,6 +66,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             root.estimate,
             100.0 * (root.estimate - exact.form_factor).abs() / f0,
             100.0 * root.error / f0
+        );
+        // The evaluator bench's query mix (narrower grounds and skies,
+        // offsets): the root's proven bound over the eight pairs.
+        let mut worst = 0.0f64;
+        let mut rng = Rng::new(99);
+        for _ in 0..8 {
+            let x = rng.uniform(-1.5, 1.5);
+            let g = rng.uniform(0.2, 0.6);
+            let s = rng.uniform(0.5, 1.5);
+            let xs = x + rng.uniform(-0.5, 0.5);
+            let a = Segment::new(DVec2::new(x - g, 0.0), DVec2::new(x + g, 0.0));
+            let b = Segment::new(DVec2::new(xs + s, 3.0), DVec2::new(xs - s, 3.0));
+            let f0 = exact_form_factor(a, b, &[])?.unoccluded;
+            if let Some(r) = cluster_bound(&stored, a, b, stored.root(), BoundForm::Tight)? {
+                worst = worst.max(r.error / f0);
+            }
+        }
+        println!(
+            "  bench query mix: worst root bound {:.3} % F0",
+            100.0 * worst
         );
         for eps in [0.1, 0.01, 0.005] {
             let r = evaluate(

@@ -290,7 +290,11 @@ fn a_profiled_file_says_so_answers_and_validates() {
     assert_eq!(p["cells"], 64);
     assert_eq!(p["nodes"].as_array().map(Vec::len), Some(3));
     let o = mrvis(&["inspect", vis.to_str().unwrap()]);
-    assert!(stdout(&o).contains("16 bins on 64 fine cells"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("16 bins on 64 fine cells"),
+        "{}",
+        stdout(&o)
+    );
     let o = mrvis(&[
         "validate",
         "--vis",
@@ -305,8 +309,16 @@ fn a_profiled_file_says_so_answers_and_validates() {
     // are an error naming them; nothing is written either way.
     for (args, code, needle) in [
         (vec!["--profile-bins", "8"], 2, "--profile-top"),
-        (vec!["--profile-top", "0", "--profile-bins", "1"], 1, "profile bins"),
-        (vec!["--profile-top", "0", "--profile-factor", "3"], 1, "profile factor"),
+        (
+            vec!["--profile-top", "0", "--profile-bins", "1"],
+            1,
+            "profile bins",
+        ),
+        (
+            vec!["--profile-top", "0", "--profile-factor", "3"],
+            1,
+            "profile factor",
+        ),
     ] {
         let out = d.join("x.mrvis");
         let mut a = vec!["precompute", "--scene", scene.to_str().unwrap()];

@@ -10,7 +10,6 @@ use mrvis::hierarchy::{BuildParams, Hierarchy};
 use mrvis::scene::rng::Rng;
 use mrvis::visibility::functions::projection_half_width;
 use mrvis::visibility::profile::{NodeProfile, ProfileParams, profile_top};
-use mrvis::visibility::slice::node_blocked_set;
 use mrvis::{DVec2, Scene, Segment};
 use mrvis_storage::{Circle, Domain};
 use proptest::prelude::*;
@@ -29,21 +28,6 @@ fn canopy(n: usize, w: f64, h: f64, len: f64, seed: u64) -> Scene {
     Scene { occluders }
 }
 
-/// The exact `C_k(θ)` of node `p.node`.
-fn exact_edges(h: &Hierarchy, p: &NodeProfile, theta: f64) -> Vec<f64> {
-    let blocked = node_blocked_set(h, p.node, theta);
-    let r = projection_half_width(h.node(p.node).bbox.extent(), theta);
-    (0..=p.bins)
-        .map(|k| {
-            let e = (2.0 * k as f64 / p.bins as f64 - 1.0) * r;
-            blocked
-                .iter()
-                .map(|iv| (iv.hi.min(e) - iv.lo).max(0.0))
-                .sum()
-        })
-        .collect()
-}
-
 fn check_profile(h: &Hierarchy, p: &NodeProfile, rng: &mut Rng, cells: &[usize]) {
     p.check().unwrap();
     let d = Circle::half_turn(p.cells).unwrap();
@@ -60,17 +44,21 @@ fn check_profile(h: &Hierarchy, p: &NodeProfile, rng: &mut Rng, cells: &[usize])
         ];
         angles.extend((0..3).map(|_| rng.uniform(a, b)));
         for theta in angles {
-            for (k, v) in exact_edges(h, p, theta).into_iter().enumerate() {
-                let (lo, hi) = p.at(c, k);
-                assert!(
-                    lo <= v && v <= hi,
-                    "node {} cell {c} θ {theta} edge {k}: C = {v} ∉ [{lo}, {hi}]",
-                    p.node
-                );
-            }
+            let pairs: Vec<(usize, usize)> = (0..4)
+                .map(|_| {
+                    let k0 = rng.below(p.bins as u64) as usize;
+                    (k0, k0 + 1 + rng.below((p.bins - k0) as u64) as usize)
+                })
+                .collect();
+            let bad = p.violations_at(h, c, theta, &pairs);
+            assert!(bad.is_empty(), "{}", bad.join("\n"));
         }
         for k in 1..=p.bins {
-            assert!(p.at(c, k - 1).0 <= p.at(c, k).0 && p.at(c, k - 1).1 <= p.at(c, k).1);
+            let (x, y) = (p.at(c, k - 1), p.at(c, k));
+            assert!(
+                (0..4).all(|i| x[i] <= y[i]),
+                "not monotone at cell {c} edge {k}"
+            );
         }
     }
 }
@@ -133,20 +121,24 @@ fn profiles_of_a_dense_canopy_are_tight() {
     let mut rng = Rng::new(8);
     let cells: Vec<usize> = (0..p.cells).step_by(7).collect();
     check_profile(&h, p, &mut rng, &cells);
-    // Mean width of the interior edges relative to the bin length 2r/K:
-    // 1.37 bins when written (the outer/inner gap of the affine lists
-    // accumulates across the projection: 2.1 % of |P|); a regression guard.
+    // The outer/inner gap inside one bin, and the motion of O within a
+    // cell, relative to the bin length 2r/K: what a window pays per bin it
+    // covers, and per end.
     let d = Circle::half_turn(p.cells).unwrap();
-    let mut rel = Vec::new();
+    let (mut gap, mut motion) = (Vec::new(), Vec::new());
     for c in 0..p.cells {
         let (a, b) = d.cell_range(c);
         let bin = 2.0 * projection_half_width(h.node(p.node).bbox.extent(), 0.5 * (a + b)) / 64.0;
         for k in 1..64 {
-            let (lo, hi) = p.at(c, k);
-            rel.push((hi - lo) / bin);
+            let (x, y) = (p.at(c, k), p.at(c, k + 1));
+            gap.push(((y[1] - x[0]) - (y[2] - x[3])) / bin);
+            motion.push((y[1] - y[0]) / bin);
         }
     }
-    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
-    eprintln!("mean profile width: {mean:.4} bins");
-    assert!(mean < 1.6, "mean enclosure width {mean} bins");
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (g, m) = (mean(&gap), mean(&motion));
+    eprintln!("mean window-law width of one bin: {g:.4} bins; mean O motion: {m:.4} bins");
+    // 0.72 and 0.33 when written (the old per-edge C enclosure: 1.37 bins
+    // each end); a regression guard.
+    assert!(g < 0.9 && m < 0.4, "gap {g}, motion {m}");
 }

@@ -184,6 +184,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     }
     // 1b. Every stored profile against the recomputed one (containment) and
     // against the exact cumulative blocked measure at seeded random angles.
+    let mut profile_bad: Vec<String> = Vec::new();
     if let Some((_, recomputed)) = &prepared.profiles {
         let mut rng = SplitMix64::new(args.seed ^ 0x9F0);
         for p in recomputed {
@@ -228,40 +229,14 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
                 let c = (rng.next_f64() * s.cells as f64) as usize % s.cells;
                 let (a, b) = d.cell_range(c);
                 let theta = a + (b - a) * rng.next_f64();
-                let blocked = mrvis::visibility::slice::node_blocked_set(h, node, theta);
-                let r = mrvis::visibility::functions::projection_half_width(
-                    h.node(node).bbox.extent(),
-                    theta,
-                );
-                for k in 0..=s.bins {
-                    let e = (2.0 * k as f64 / s.bins as f64 - 1.0) * r;
-                    let v: f64 = blocked
-                        .iter()
-                        .map(|iv| (iv.hi.min(e) - iv.lo).max(0.0))
-                        .sum();
-                    let (lo, hi) = s.at(c, k);
-                    for (law, stored, ok) in [
-                        ("lower (profile)", lo, lo <= v),
-                        ("upper (profile)", hi, v <= hi),
-                    ] {
-                        if !ok {
-                            violations.push((
-                                format!("cluster {node} profile"),
-                                Violation {
-                                    law,
-                                    at: format!("θ = {theta}, edge {k} (exact)"),
-                                    stored,
-                                    required: v,
-                                },
-                            ));
-                        }
-                    }
-                }
+                let k0 = (rng.next_f64() * s.bins as f64) as usize % s.bins;
+                let k1 = k0 + 1 + (rng.next_f64() * (s.bins - k0) as f64) as usize % (s.bins - k0);
+                profile_bad.extend(s.violations_at(h, c, theta, &[(k0, k1)]));
             }
             checked += 1;
         }
     }
-    let function_violations = violations.len();
+    let function_violations = violations.len() + profile_bad.len();
     println!(
         "stored functions: {checked} ({} clusters) checked against their exact enclosures: {} violations",
         stored.len(),
@@ -322,6 +297,9 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     println!("\nViolations (first {} of each kind):", args.max_report);
     for (where_, v) in violations.iter().take(args.max_report) {
         println!("  {where_}: {v}");
+    }
+    for line in profile_bad.iter().take(args.max_report) {
+        println!("  profile law: {line}");
     }
     for line in eval_bad.iter().take(args.max_report) {
         println!("  {line}");

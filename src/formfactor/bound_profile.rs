@@ -12,27 +12,36 @@
 //!
 //! (DESIGN.md §2.2 with `τ = 1 − 1_B` for opaque occluders; `B ⊂ P`).
 //!
-//! # Bounds of `C(θ, x)` from the profile (derivation)
-//! The profile stores, per fine cell `j` and edge `k = 0..=K`, an enclosure
-//! `[lo_k, hi_k]` of `C_k(θ) = C(θ, e_k(θ))`, `e_k = α_k r(θ)`,
-//! `α_k = 2k/K − 1`, valid for every θ of the (widened) cell. In bin units
-//! `s(θ, x) = (K/2)(1 + x/r(θ))` (so `x = e_s`), with `x ∈ [x_lo, x_hi]` and
-//! `r ∈ [r_lo, r_hi]` over a piece of the cell:
+//! # Bounds from the profile (derivation)
+//! The profile stores, per fine cell `j` and edge `k = 0..=K`, enclosures
+//! of `O_k` and `I_k`, the measures below `e_k(θ) = α_k r(θ)`
+//! (`α_k = 2k/K − 1`) of an outer set `Out(θ) ⊇ B(θ)` and an inner set
+//! `In(θ) ⊆ B(θ)`, valid for every θ of the (widened) cell. For one θ,
+//! `B ∩ W ⊂ Out ∩ (w0, w1]` and `In ∩ (w0, w1] ⊂ B ∩ W`, so
+//!
+//! `I(w1) − I(w0) ≤ |B ∩ W| ≤ O(w1) − O(w0)`
+//!
+//! with `X(x) = |X-set ∩ (−∞, x]|` — the uncertainty is the outer/inner gap
+//! inside the window only. Between edges, in bin units
+//! `s(θ, x) = (K/2)(1 + x/r(θ))` (so `x = e_s`), with `x ∈ [x_lo, x_hi]`
+//! and `r ∈ [r_lo, r_hi]` over a piece of the cell, and since `X` is
+//! non-decreasing with density at most 1 (disjoint intervals):
 //! - `s ≤ s_max = (K/2)(1 + x_hi/r_lo)` if `x_hi ≥ 0`, else `(K/2)(1 + x_hi/r_hi)`.
-//!   With `k = ⌊s_max⌋`: `x < e_{k+1}` so `C ≤ hi_{k+1}`; and since the
-//!   blocked density is at most 1, `C(x) ≤ C(e_k) + (x − e_k)⁺ ≤
-//!   hi_k + (s_max − k)·2 r_hi/K`. Beyond the box (`s_max ≥ K`) `C ≤ hi_K`;
-//!   below it (`s_max < 0`) `C = 0`.
+//!   With `k = ⌊s_max⌋`: `x < e_{k+1}` so `X ≤ hi_{k+1}`, and
+//!   `X(x) ≤ X(e_k) + (x − e_k)⁺ ≤ hi_k + (s_max − k)·2 r_hi/K`. Beyond
+//!   the box (`s_max ≥ K`) `X ≤ hi_K`; below it (`s_max < 0`) `X = 0`
+//!   (`Out`, `In` lie in `[−r, r]` up to the margins, and `X ≥ 0` anyway is
+//!   all the lower side uses).
 //! - `s ≥ s_min = (K/2)(1 + x_lo/r_hi)` if `x_lo ≥ 0`, else `(K/2)(1 + x_lo/r_lo)`.
-//!   With `k = ⌊s_min⌋`: `x ≥ e_k` so `C ≥ lo_k`; and
-//!   `C(x) ≥ C(e_{k+1}) − (e_{k+1} − x)⁺ ≥ lo_{k+1} − (k + 1 − s_min)·2 r_hi/K`.
-//!   `s_min ≥ K` gives `C = |B| ≥ lo_K`; `s_min ≤ 0` gives `C ≥ 0`.
+//!   With `k = ⌊s_min⌋`: `x ≥ e_k` so `X ≥ lo_k`, and
+//!   `X(x) ≥ X(e_{k+1}) − (e_{k+1} − x)⁺ ≥ lo_{k+1} − (k + 1 − s_min)·2 r_hi/K`;
+//!   `s_min ≥ K` gives `X ≥ lo_K`, `s_min ≤ 0` gives `X ≥ 0`.
 //!
 //! `w0`, `w1` are a max of minima and a min of maxima of end-point
 //! projections, so their ranges over a piece follow from the exact ranges of
-//! each end point's sinusoid ([`AngleRange::sinusoid_range`]), and `r`'s
-//! from [`AngleRange::half_width_range`]. Hence on each piece `π`
-//! `|B ∩ W| ∈ [max(0, L(w1) − U(w0)), U(w1) − L(w0)]`, and its integral lies
+//! each end point's sinusoid ([`sinusoid_range_between`]), and `r`'s
+//! from the quadrant's sinusoid. Hence on each piece `π`
+//! `|B ∩ W| ∈ [max(0, I_low(w1) − I_up(w0)), O_up(w1) − O_low(w0)]`, and its integral lies
 //! in `[|π|·lower, min(|π|·upper, ∫_π |W ∩ P|)]` (the last term exact from
 //! the integrator, and `|B ∩ W| ≤ |W ∩ P|`). The estimate is the midpoint of
 //! the summed interval and the error its half-width.
@@ -51,39 +60,46 @@ use super::query::Pieces;
 use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};
 
-/// One fine cell's profile row: `lo` and `hi` of `C_0 ..= C_K`.
+/// One fine cell's profile row ([`crate::visibility::profile`]):
+/// `O_0..=O_K` and `I_0..=I_K`, lower and upper ends.
 pub(crate) struct ProfileRow<'a> {
-    pub lo: &'a [f32],
-    pub hi: &'a [f32],
+    pub o_lo: &'a [f32],
+    pub o_hi: &'a [f32],
+    pub i_lo: &'a [f32],
+    pub i_hi: &'a [f32],
 }
 
-/// `(lower of C at s ≥ s_min, upper of C at s ≤ s_max)` in bin units (module docs).
-fn cumulative_bounds(row: &ProfileRow<'_>, s_min: f64, s_max: f64, bin_hi: f64) -> (f64, f64) {
-    let k_max = row.lo.len() - 1;
-    let kf = k_max as f64;
-    let lower = if s_min.is_nan() || s_min <= 0.0 {
+/// A lower bound of `X(x)` for `s(x) ≥ s_min` (bin units) from the lower
+/// ends `lo` of a cumulative measure of density ≤ 1 (module docs).
+fn lower_at(lo: &[f32], s_min: f64, bin_hi: f64) -> f64 {
+    let k_max = lo.len() - 1;
+    if s_min.is_nan() || s_min <= 0.0 {
         0.0
-    } else if s_min >= kf {
-        f64::from(row.lo[k_max])
+    } else if s_min >= k_max as f64 {
+        f64::from(lo[k_max])
     } else {
         // s_min > 0: truncation is the floor.
         let k = s_min as usize;
-        let a = f64::from(row.lo[k]);
-        let b = f64::from(row.lo[k + 1]) - (k as f64 + 1.0 - s_min) * bin_hi;
-        a.max(b)
-    };
-    let upper = if s_max.is_nan() || s_max >= kf {
-        f64::from(row.hi[k_max])
+        let a = f64::from(lo[k]);
+        let b = f64::from(lo[k + 1]) - (k as f64 + 1.0 - s_min) * bin_hi;
+        a.max(b).max(0.0)
+    }
+}
+
+/// An upper bound of `X(x)` for `s(x) ≤ s_max` from the upper ends `hi`.
+fn upper_at(hi: &[f32], s_max: f64, bin_hi: f64) -> f64 {
+    let k_max = hi.len() - 1;
+    if s_max.is_nan() || s_max >= k_max as f64 {
+        f64::from(hi[k_max])
     } else if s_max < 0.0 {
         0.0
     } else {
         // s_max ≥ 0: truncation is the floor.
         let k = s_max as usize;
-        let a = f64::from(row.hi[k + 1]);
-        let b = f64::from(row.hi[k]) + (s_max - k as f64) * bin_hi;
+        let a = f64::from(hi[k + 1]);
+        let b = f64::from(hi[k]) + (s_max - k as f64) * bin_hi;
         a.min(b)
-    };
-    (lower.max(0.0), upper)
+    }
 }
 
 /// `(s_min, s_max)` of `x ∈ [x_lo, x_hi]` with `r ∈ [r_lo, r_hi]` (module docs),
@@ -191,15 +207,16 @@ pub(crate) fn profile_form<'a>(
         let (r_lo, r_hi) = range(vr);
         let (r_lo, r_hi) = (down(r_lo - tol).max(0.0), up(r_hi + tol));
         let r = row(j)?;
-        let bins = (r.lo.len() - 1) as f64;
+        let bins = (r.o_lo.len() - 1) as f64;
         let bin_hi = up(2.0 * r_hi / bins);
         let (s0_min, s0_max) = bin_range(w0.0, w0.1, r_lo, r_hi, bins);
         let (s1_min, s1_max) = bin_range(w1.0, w1.1, r_lo, r_hi, bins);
-        let (l0, u0) = cumulative_bounds(&r, s0_min, s0_max, bin_hi);
-        let (l1, u1) = cumulative_bounds(&r, s1_min, s1_max, bin_hi);
+        // The window law: I(w1) − I(w0) ≤ |B ∩ W| ≤ O(w1) − O(w0) at each θ.
+        let lower = lower_at(r.i_lo, s1_min, bin_hi) - upper_at(r.i_hi, s0_max, bin_hi);
+        let upper = upper_at(r.o_hi, s1_max, bin_hi) - lower_at(r.o_lo, s0_min, bin_hi);
         let cap = (w1.1.min(r_hi) - w0.0.max(-r_hi)).max(0.0);
-        let lower = down((l1 - u0).max(0.0) * width);
-        let upper = up((u1 - l0).min(cap) * width).max(lower);
+        let lower = down(lower.max(0.0) * width);
+        let upper = up(upper.min(cap) * width).max(lower);
         lo_sum += lower;
         hi_sum += upper;
     }
@@ -219,24 +236,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn cumulative_bounds_interpolate_inside_a_bin() {
-        // C_k = k/4 exactly (density 1/2 over bins of length 1/2).
-        let lo: Vec<f32> = (0..=4).map(|k| k as f32 * 0.25).collect();
-        let row = ProfileRow { lo: &lo, hi: &lo };
-        // At s = 2.5, C ∈ [0.5, 0.75] and the bin-length terms tighten it.
-        let (l, u) = cumulative_bounds(&row, 2.5, 2.5, 0.5);
-        assert!(
-            (l - 0.5).abs() < 1e-12 && (u - 0.75).abs() < 1e-12,
-            "{l} {u}"
+    fn bounds_interpolate_inside_a_bin() {
+        // X_k = k/4 exactly (density 1/2 over bins of length 1/2).
+        let x: Vec<f32> = (0..=4).map(|k| k as f32 * 0.25).collect();
+        // At s = 2.5, X ∈ [0.5, 0.75], tightened by the bin-length terms.
+        assert!((lower_at(&x, 2.5, 0.5) - 0.5).abs() < 1e-12);
+        assert!((upper_at(&x, 2.5, 0.5) - 0.75).abs() < 1e-12);
+        assert!((lower_at(&x, 2.9, 0.5) - 0.7).abs() < 1e-12);
+        assert!((upper_at(&x, 2.1, 0.5) - 0.55).abs() < 1e-12);
+        assert_eq!(
+            (lower_at(&x, -1.0, 0.5), upper_at(&x, -0.5, 0.5)),
+            (0.0, 0.0)
         );
-        let (l, u) = cumulative_bounds(&row, 2.9, 2.9, 0.5);
-        assert!(
-            (l - 0.7).abs() < 1e-12 && (u - 0.75).abs() < 1e-12,
-            "{l} {u}"
+        assert_eq!((lower_at(&x, 5.0, 0.5), upper_at(&x, 6.0, 0.5)), (1.0, 1.0));
+        assert_eq!(
+            (lower_at(&x, f64::NAN, 0.5), upper_at(&x, f64::NAN, 0.5)),
+            (0.0, 1.0)
         );
-        assert_eq!(cumulative_bounds(&row, -1.0, -0.5, 0.5), (0.0, 0.0));
-        assert_eq!(cumulative_bounds(&row, 5.0, 6.0, 0.5), (1.0, 1.0));
-        assert_eq!(cumulative_bounds(&row, f64::NAN, f64::NAN, 0.5), (0.0, 1.0));
     }
 
     #[test]

@@ -339,18 +339,20 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
         let (Some(slot), Some(pm)) = (self.profile_slot(id), self.meta.profile.as_ref()) else {
             return Ok(None);
         };
-        let edges = pm.params.bins + 1;
+        let values = 2 * (pm.params.bins + 1);
         let mut p = crate::visibility::profile::NodeProfile {
             node: id,
             cells: pm.cells,
             bins: pm.params.bins,
-            lo: Vec::with_capacity(pm.cells * edges),
-            hi: Vec::with_capacity(pm.cells * edges),
+            lo: Vec::with_capacity(pm.cells * values),
+            hi: Vec::with_capacity(pm.cells * values),
         };
         for c in 0..pm.cells {
             let r = self.profile_row(slot, c)?;
-            p.lo.extend_from_slice(r.lo);
-            p.hi.extend_from_slice(r.hi);
+            p.lo.extend_from_slice(r.o_lo);
+            p.lo.extend_from_slice(r.i_lo);
+            p.hi.extend_from_slice(r.o_hi);
+            p.hi.extend_from_slice(r.i_hi);
         }
         Ok(Some(p))
     }

@@ -114,11 +114,15 @@ fn dequantise(code: u32, q: f64, up: bool) -> f32 {
 }
 
 impl ProfileChunk {
-    /// Encodes rows of `edges` values (`lo`, `hi`: `rows × edges`, with
-    /// `0 ≤ lo ≤ hi`, both non-decreasing along a row; what
-    /// [`NodeProfile::check`] and the profile's construction guarantee).
+    /// Encodes rows of two segments (`O`, then `I`) of `edges` values each
+    /// (`lo`, `hi`: `rows × 2·edges`, with `0 ≤ lo ≤ hi`, both
+    /// non-decreasing along a segment; what [`NodeProfile::check`] and the
+    /// profile's construction guarantee). The step is at least
+    /// `hi_max / 65535` (codes fit 16 bits) and at least the largest step
+    /// of a lower end over 250 (deltas fit one varint byte).
     fn encode(node: u32, first_cell: u32, edges: usize, lo: &[f32], hi: &[f32]) -> Self {
-        let rows = lo.len() / edges;
+        let len = 2 * edges;
+        let rows = lo.len() / len;
         let mut c = Self {
             node,
             first_cell,
@@ -127,42 +131,45 @@ impl ProfileChunk {
             widths: Vec::with_capacity(lo.len()),
         };
         for r in 0..rows {
-            let (l, h) = (
-                &lo[r * edges..(r + 1) * edges],
-                &hi[r * edges..(r + 1) * edges],
+            let (l, h) = (&lo[r * len..(r + 1) * len], &hi[r * len..(r + 1) * len]);
+            let top = h.iter().copied().fold(0.0f32, f32::max);
+            let jump = (1..len)
+                .filter(|&k| k != edges)
+                .map(|k| l[k] - l[k - 1])
+                .fold(l[0].max(l[edges]), f32::max);
+            let mut q = crate::visibility::enclosure::up(
+                (f64::from(top) / f64::from(MAX_CODE)).max(f64::from(jump) / 250.0),
             );
-            let top = f64::from(h[edges - 1]);
-            let mut q = crate::visibility::enclosure::up(top / f64::from(MAX_CODE));
-            while f64::from(dequantise(MAX_CODE, q, true)) < top {
+            while f64::from(dequantise(MAX_CODE, q, true)) < f64::from(top) {
                 q = crate::visibility::enclosure::up(q);
             }
-            let mut prev = 0u32;
-            for k in 0..edges {
-                let (lv, hv) = (f64::from(l[k]), f64::from(h[k]));
-                let mut a = if q > 0.0 {
-                    ((lv / q).floor() as u32).min(MAX_CODE)
-                } else {
-                    0
-                };
-                while a > 0 && f64::from(dequantise(a, q, false)) > lv {
-                    a -= 1;
+            for seg in [0, edges] {
+                let mut prev = 0u32;
+                for k in seg..seg + edges {
+                    let (lv, hv) = (f64::from(l[k]), f64::from(h[k]));
+                    let mut a = if q > 0.0 {
+                        ((lv / q).floor() as u32).min(MAX_CODE)
+                    } else {
+                        0
+                    };
+                    while a > 0 && f64::from(dequantise(a, q, false)) > lv {
+                        a -= 1;
+                    }
+                    // Codes must not decrease along a segment (prev decodes
+                    // below the previous lower end, hence below this one).
+                    let a = a.max(prev);
+                    let mut b = if q > 0.0 {
+                        ((hv / q).ceil() as u32).clamp(a, MAX_CODE)
+                    } else {
+                        a
+                    };
+                    while b < MAX_CODE && f64::from(dequantise(b, q, true)) < hv {
+                        b += 1;
+                    }
+                    c.lo_steps.push((a - prev) as u16);
+                    c.widths.push((b - a) as u16);
+                    prev = a;
                 }
-                // Codes must not decrease along the row.
-                a = a.max(prev);
-                while a > prev && f64::from(dequantise(a, q, false)) > lv {
-                    a -= 1;
-                }
-                let mut b = if q > 0.0 {
-                    ((hv / q).ceil() as u32).clamp(a, MAX_CODE)
-                } else {
-                    a
-                };
-                while b < MAX_CODE && f64::from(dequantise(b, q, true)) < hv {
-                    b += 1;
-                }
-                c.lo_steps.push((a - prev) as u16);
-                c.widths.push((b - a) as u16);
-                prev = a;
             }
             c.steps.push(q);
         }
@@ -170,7 +177,7 @@ impl ProfileChunk {
     }
 
     /// Decodes and checks against the meta (node, position, sizes, codes in
-    /// range, finite steps); returns `(lo, hi)`, `rows × edges`.
+    /// range, finite steps); returns `(lo, hi)`, `rows × 2 (K + 1)`.
     fn decode(
         &self,
         meta: &ProfileMeta,
@@ -179,7 +186,7 @@ impl ProfileChunk {
     ) -> Result<(Vec<f32>, Vec<f32>), String> {
         let edges = meta.params.bins + 1;
         let rows = meta.chunk_cells;
-        let n = rows * edges;
+        let n = rows * 2 * edges;
         if self.node != node || self.first_cell as usize != first_cell {
             return Err(format!(
                 "profile chunk of node {} at cell {}, expected node {node} at cell {first_cell}",
@@ -202,17 +209,20 @@ impl ProfileChunk {
                     "profile chunk of node {node} at cell {first_cell}: bad step {q} in row {r}"
                 ));
             }
-            let mut a = 0u32;
-            for k in r * edges..(r + 1) * edges {
-                a += u32::from(self.lo_steps[k]);
-                let b = a + u32::from(self.widths[k]);
-                if b > MAX_CODE {
-                    return Err(format!(
-                        "profile chunk of node {node} at cell {first_cell}: code {b} out of range"
-                    ));
+            for seg in 0..2 {
+                let start = (2 * r + seg) * edges;
+                let mut a = 0u32;
+                for k in start..start + edges {
+                    a += u32::from(self.lo_steps[k]);
+                    let b = a + u32::from(self.widths[k]);
+                    if b > MAX_CODE {
+                        return Err(format!(
+                            "profile chunk of node {node} at cell {first_cell}: code {b} out of range"
+                        ));
+                    }
+                    lo.push(dequantise(a, q, false));
+                    hi.push(dequantise(b, q, true));
                 }
-                lo.push(dequantise(a, q, false));
-                hi.push(dequantise(b, q, true));
             }
         }
         Ok((lo, hi))
@@ -278,7 +288,7 @@ impl Profiles {
         let (cells, bins) = (first.cells, first.bins);
         let edges = bins + 1;
         // The largest power of two of cells whose raw chunk fits CHUNK_BYTES.
-        let fit = (CHUNK_BYTES / (8 * edges)).max(1);
+        let fit = (CHUNK_BYTES / (16 * edges)).max(1);
         let chunk_cells = (1usize << (usize::BITS - 1 - fit.leading_zeros())).min(cells);
         let meta = ProfileMeta {
             params: ProfileParams { bins, ..params },
@@ -296,7 +306,7 @@ impl Profiles {
                     p.node, p.cells, p.bins, meta.nodes[0]
                 )));
             }
-            let per = chunk_cells * edges;
+            let per = chunk_cells * 2 * edges;
             let chunks =
                 p.lo.chunks(per)
                     .zip(p.hi.chunks(per))
@@ -359,10 +369,13 @@ impl Profiles {
             .get()
             .ok_or_else(|| corrupt("profile chunk could not be kept".into()))?;
         let edges = meta.params.bins + 1;
-        let r = (cell % meta.chunk_cells) * edges;
+        let r = (cell % meta.chunk_cells) * 2 * edges;
+        let (o, i) = (r..r + edges, r + edges..r + 2 * edges);
         Ok(ProfileRow {
-            lo: &d.lo[r..r + edges],
-            hi: &d.hi[r..r + edges],
+            o_lo: &d.lo[o.clone()],
+            o_hi: &d.hi[o],
+            i_lo: &d.lo[i.clone()],
+            i_hi: &d.hi[i],
         })
     }
 

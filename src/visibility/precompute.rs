@@ -846,8 +846,8 @@ impl ProfileSink<'_> {
 
 /// The cumulative blocked profiles ([`super::profile`]) of the nodes `keep`
 /// with `bins` bins over the cells of `domain`, from the same affine passes
-/// as [`precompute`]: per kept node, `(lo, hi)` with `cells × (bins + 1)`
-/// values, row-major by cell. Values that are not finite are kept (the
+/// as [`precompute`]: per kept node, `(lo, hi)` with `cells × 2 (bins + 1)`
+/// values, row-major by cell (each row: `O_0..=O_K`, then `I_0..=I_K`). Values that are not finite are kept (the
 /// caller checks).
 pub(crate) fn profile_rows(
     h: &Hierarchy,
@@ -860,7 +860,8 @@ pub(crate) fn profile_rows(
     let (geom, points) = node_geometry(h);
     let parts = SUBRANGES;
     let row = H_BASE + parts;
-    let edges = bins + 1;
+    // Per edge: O and I ([`super::profile::edge_bounds`]).
+    let edges = 2 * (bins + 1);
     let mut mask = vec![false; geom.len()];
     let mut slot = vec![usize::MAX; geom.len()];
     for (s, &id) in keep.iter().enumerate() {

@@ -14,48 +14,66 @@
 //! # What
 //! For a cluster with centred projection `[−r(θ), r(θ)]`, blocked set
 //! `B(θ) ⊂ [−r, r]` (centred frame, DESIGN.md §2.3) and `K` bins, the
-//! profile is
+//! edges are `e_k(θ) = α_k r(θ)`, `α_k = 2k/K − 1`, `k = 0..=K`, and the
+//! quantity of interest is `C_k(θ) = |B(θ) ∩ (−∞, e_k(θ)]|`. A window
+//! `[w0, w1]` needs `C(w1) − C(w0)`; bounding each end separately would pay
+//! twice for everything uncertain below `w0`. So the profile keeps, per
+//! fine cell `j` of `Circle::half_turn(factor · N)` (widened by 1e-12 rad),
+//! two cumulative measures of sets that sandwich `B`:
 //!
-//! `C_k(θ) = |B(θ) ∩ (−∞, e_k(θ)]|`, with `e_k(θ) = α_k r(θ)`, `α_k = 2k/K − 1`,
+//! - `O_k = |Out(θ) ∩ (−∞, e_k]|` with `Out(θ) ⊇ B(θ)` a disjoint union of
+//!   intervals, and `I_k = |In(θ) ∩ (−∞, e_k]|` with `In(θ) ⊆ B(θ)` likewise,
+//!   where `Out`, `In` are the precompute's outer and inner lists of the
+//!   sub-range of the cell that holds θ;
+//! - enclosures `[O_k^lo, O_k^hi]`, `[I_k^lo, I_k^hi]` valid for every θ of
+//!   the cell.
 //!
-//! for `k = 0..=K` (`C_0 = 0`, `C_K = |B|`). It is stored as an enclosure
-//! `[lo_jk, hi_jk]` of `C_k` over each fine cell `j` of
-//! `Circle::half_turn(factor · N)` (widened by 1e-12 rad like every cell).
+//! **The window law** (what the evaluator uses): for every θ of the cell
+//! and edges `k0 ≤ k1`,
+//! `I_{k1}^lo − I_{k0}^hi ≤ |B(θ) ∩ (e_{k0}, e_{k1}]| ≤ O_{k1}^hi − O_{k0}^lo`,
+//! because `B ∩ (x, y] ⊂ Out ∩ (x, y]` and `In ∩ (x, y] ⊂ B ∩ (x, y]` for
+//! the same θ, whose measures are `O(y) − O(x)` and `I(y) − I(x)`. The
+//! uncertainty of a window is then only the outer/inner gap *inside* it.
+//! In particular `C_k ∈ [I_k^lo, O_k^hi]`. `O` and `I` have density at
+//! most 1 in `x` (disjoint intervals), which the evaluator uses between
+//! edges.
 //!
-//! # Enclosures over a cell (derivation)
-//! On each sub-range of a cell the precompute's affine passes give an
-//! *outer* ordered list (`B ⊂ ∪ [l_i, u_i]`, disjoint at every Δ) and an
-//! *inner* one (`∪ [l_i, u_i] ⊂ B`), every end affine in `Δ = θ − θ_m`
-//! (module docs of [`super::affine`]); and affine bounds
+//! # Enclosures over a sub-range (derivation)
+//! On each sub-range of a cell the precompute's affine passes give the
+//! *outer* ordered list and the *inner* one (every end affine in
+//! `Δ = θ − θ_m`, module docs of [`super::affine`]) and affine bounds
 //! `r_lo(Δ) ≤ r(Δ) ≤ r_hi(Δ)` of the half-width (`half_width_affine`, with
 //! the node's position margin). Hence `e_lo ≤ e_k ≤ e_hi` with
-//! `e_hi = α r_hi`, `e_lo = α r_lo` for `α ≥ 0` (swapped for `α < 0`).
+//! `e_hi = α r_hi`, `e_lo = α r_lo` for `α ≥ 0` (swapped for `α < 0`). For
+//! either list `X(Δ) = Σ_i [min(u_i, e_k) − l_i]⁺` (disjoint intervals):
 //!
-//! - **Upper.** `C_k ≤ Σ_i |[l_i, u_i] ∩ (−∞, e_hi]| = Σ_i [min(u_i, e_hi) − l_i]⁺`
-//!   (outer list, disjoint). For each `i` pick `A_i = u_i` if `u_i ≤ e_hi`
-//!   at both ends of the sub-range (then everywhere: both affine), else
-//!   `A_i = e_hi`; either way `min(u_i, e_hi) ≤ A_i`, so
-//!   `C_k ≤ Σ_i [A_i − l_i]⁺`. Each term is the positive part of an affine
-//!   function, hence convex; so is the sum, and its maximum over the
-//!   sub-range is at `Δ = ±h`, where it is evaluated.
-//! - **Lower.** `C_k ≥ Σ_i [min(u_i, e_lo) − l_i]⁺` (inner list, disjoint,
-//!   inside `B`). `min(u_i, e_lo)` is concave, so it lies above its chord
-//!   `m_i` through `Δ = ±h`; and `[x]⁺ ≥ x`, `[x]⁺ ≥ 0`, so for the set `S`
-//!   of intervals whose `m_i − l_i` is ≥ 0 at both ends,
-//!   `C_k ≥ Σ_{i∈S} (m_i − l_i)`, affine: its minimum is at `±h`.
+//! - **Upper.** `X ≤ Σ_i [min(u_i, e_hi) − l_i]⁺`. For each `i` pick
+//!   `A_i = u_i` if `u_i ≤ e_hi` at both ends of the sub-range (then
+//!   everywhere: both affine), else `A_i = e_hi`; either way
+//!   `min(u_i, e_hi) ≤ A_i`, so `X ≤ Σ_i [A_i − l_i]⁺`. Each term is the
+//!   positive part of an affine function, hence convex; so is the sum, and
+//!   its maximum over the sub-range is at `Δ = ±h`, where it is evaluated.
+//! - **Lower.** `X ≥ Σ_i [min(u_i, e_lo) − l_i]⁺`. `min(u_i, e_lo)` is
+//!   concave, so it lies above its chord `m_i` through `Δ = ±h`; and
+//!   `[x]⁺ ≥ x`, `[x]⁺ ≥ 0`, so for the set `S` of intervals whose
+//!   `m_i − l_i` is ≥ 0 at both ends, `X ≥ Σ_{i∈S} (m_i − l_i)`, affine:
+//!   its minimum is at `±h`.
 //!
 //! The lists are ordered (`l_i` and `u_i` increase with `i` at every Δ), so
 //! the intervals with `u_i ≤ e` at both ends form a prefix and those with
 //! `l_i ≥ e` at both ends a suffix; the prefix sums of `u − l` at `±h` give
-//! each edge in `O(log n)` plus the few intervals the edge crosses. Rounding:
-//! the precompute's allowance `ROUNDING · R · (count + lists + 2)` on
-//! blocked lengths, plus `ROUNDING · R` for the edge, is added outward.
-//! A cell's enclosure is the hull over its sub-ranges.
+//! each edge in `O(log n)` plus the few intervals the edge crosses.
+//! Pointwise `I ≤ O` and both grow with `k`, which tightens the bounds
+//! (`O^lo ≥ I^lo`, `I^hi ≤ O^hi`, monotone in `k`). Rounding: the
+//! precompute's allowance `ROUNDING · R · (count + lists + 2)` on blocked
+//! lengths, plus `ROUNDING · R` for the edge, is added outward. A cell's
+//! enclosure is the hull over its sub-ranges (θ lies in one of them, whose
+//! lists are `Out`, `In` for that θ).
 //!
 //! # Cost
 //! One fine pass builds every node's lists (like [`super::refine`]); the
 //! profile adds `O((K + n) log n)` per kept node and sub-range. Memory:
-//! `2 (K + 1)` f32 per fine cell per profiled cluster.
+//! `4 (K + 1)` f32 per fine cell per profiled cluster.
 
 use mrvis_storage::Circle;
 use serde::{Deserialize, Serialize};
@@ -123,7 +141,7 @@ impl ProfileParams {
             })?;
         let values = clusters
             .checked_mul(fine)
-            .and_then(|v| v.checked_mul(2 * (self.bins + 1)));
+            .and_then(|v| v.checked_mul(4 * (self.bins + 1)));
         if values.is_none_or(|v| v > MAX_PROFILE_VALUES) {
             return Err(MrvisError::BadParameter {
                 name: "profile bins",
@@ -140,16 +158,17 @@ impl ProfileParams {
 }
 
 /// The cumulative blocked profile of one cluster (module docs): row `j`
-/// (fine cell `j`) holds `lo` and `hi` of `C_0 ..= C_K`.
+/// (fine cell `j`) of `lo` and of `hi` holds `O_0 ..= O_K`, then
+/// `I_0 ..= I_K` (`2 (K + 1)` values).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NodeProfile {
     /// The node id.
     pub node: u32,
     /// Fine cells (`Circle::half_turn(cells)`).
     pub cells: usize,
-    /// Bins `K` (`K + 1` edges per row).
+    /// Bins `K` (`K + 1` edges, `2 (K + 1)` values per row).
     pub bins: usize,
-    /// Lower ends, `cells × (K + 1)`, row-major, rounded down to f32.
+    /// Lower ends, `cells × 2 (K + 1)`, row-major, rounded down to f32.
     pub lo: Vec<f32>,
     /// Upper ends, same layout, rounded up to f32.
     pub hi: Vec<f32>,
@@ -162,12 +181,75 @@ impl NodeProfile {
         self.bins + 1
     }
 
-    /// `(lo, hi)` of `C_k` over fine cell `cell`.
+    /// `[O^lo, O^hi, I^lo, I^hi]` of edge `k` over fine cell `cell`.
     #[must_use]
     #[inline]
-    pub fn at(&self, cell: usize, k: usize) -> (f64, f64) {
-        let i = cell * (self.bins + 1) + k;
-        (f64::from(self.lo[i]), f64::from(self.hi[i]))
+    pub fn at(&self, cell: usize, k: usize) -> [f64; 4] {
+        let e = self.bins + 1;
+        let (o, i) = (cell * 2 * e + k, cell * 2 * e + e + k);
+        [
+            f64::from(self.lo[o]),
+            f64::from(self.hi[o]),
+            f64::from(self.lo[i]),
+            f64::from(self.hi[i]),
+        ]
+    }
+
+    /// The laws of the module docs at angle `theta` of fine cell `cell`,
+    /// judged with the exact blocked set of `h`'s node: `C_k ∈ [I_k^lo,
+    /// O_k^hi]` at every edge, and the window law on every pair of
+    /// consecutive edges, on `(0, K)` and on `pairs`. Returns a description
+    /// of each broken law (empty if none). For tests and `mrvis validate`.
+    ///
+    /// # Panics
+    /// If the node is not in `h`, or `cell`/`pairs` are out of range.
+    #[must_use]
+    pub fn violations_at(
+        &self,
+        h: &Hierarchy,
+        cell: usize,
+        theta: f64,
+        pairs: &[(usize, usize)],
+    ) -> Vec<String> {
+        let blocked = super::slice::node_blocked_set(h, self.node, theta);
+        let r = super::functions::projection_half_width(h.node(self.node).bbox.extent(), theta);
+        let c: Vec<f64> = (0..=self.bins)
+            .map(|k| {
+                let e = (2.0 * k as f64 / self.bins as f64 - 1.0) * r;
+                blocked
+                    .iter()
+                    .map(|iv| (iv.hi.min(e) - iv.lo).max(0.0))
+                    .sum()
+            })
+            .collect();
+        let mut bad = Vec::new();
+        for (k, &v) in c.iter().enumerate() {
+            let [_, o_hi, i_lo, _] = self.at(cell, k);
+            if !(i_lo <= v && v <= o_hi) {
+                bad.push(format!(
+                    "node {} cell {cell} θ {theta} edge {k}: C = {v} ∉ [{i_lo}, {o_hi}]",
+                    self.node
+                ));
+            }
+        }
+        let consecutive = (0..self.bins).map(|k| (k, k + 1));
+        for (k0, k1) in consecutive
+            .chain([(0, self.bins)])
+            .chain(pairs.iter().copied())
+        {
+            let (a, b) = (self.at(cell, k0), self.at(cell, k1));
+            let w = c[k1] - c[k0];
+            // Window law: I_{k1}^lo − I_{k0}^hi ≤ C_{k1} − C_{k0} ≤ O_{k1}^hi − O_{k0}^lo.
+            if !(b[2] - a[3] <= w && w <= b[1] - a[0]) {
+                bad.push(format!(
+                    "node {} cell {cell} θ {theta} window ({k0}, {k1}]: {w} ∉ [{}, {}]",
+                    self.node,
+                    b[2] - a[3],
+                    b[1] - a[0]
+                ));
+            }
+        }
+        bad
     }
 
     /// Checks the shape and the values a reader relies on: sizes, finite
@@ -178,7 +260,7 @@ impl NodeProfile {
     pub fn check(&self) -> Result<(), String> {
         let n = self
             .cells
-            .checked_mul(self.bins + 1)
+            .checked_mul(2 * (self.bins + 1))
             .ok_or_else(|| "profile size overflows".to_string())?;
         if !self.cells.is_power_of_two() || self.cells < 2 || self.bins < 2 {
             return Err(format!(
@@ -203,14 +285,14 @@ impl NodeProfile {
                 self.node,
                 self.lo[i],
                 self.hi[i],
-                i / (self.bins + 1),
-                i % (self.bins + 1)
+                i / (2 * (self.bins + 1)),
+                i % (2 * (self.bins + 1))
             ));
         }
         Ok(())
     }
 
-    /// Serialised size of the profile's values (8 bytes per edge and cell).
+    /// Size of the profile's values in memory (16 bytes per edge and cell).
     #[must_use]
     pub fn value_bytes(&self) -> usize {
         4 * (self.lo.len() + self.hi.len())
@@ -245,10 +327,49 @@ pub(crate) struct ProfileScratch {
     inner: Vec<[f64; 2]>,
 }
 
-/// `(lo, hi)` of every `C_k` over one sub-range `|Δ| ≤ h` (module docs),
-/// written to `lo[k]`, `hi[k]` for `k = 0..=K` (`K = lo.len() − 1`).
-/// `slack` is the blocked-length rounding allowance, `radius` the node's
-/// half diagonal.
+/// Bounds over `|Δ| ≤ h` of `X(Δ) = Σ_i |[l_i, u_i] ∩ (−∞, e_k]|` for one
+/// ordered list (module docs): `(lower, upper)` with the edge's affine
+/// bounds `e_lo`, `e_hi` at `(−h, h)` and the prefix sums of `u − l`.
+fn list_bounds(
+    list: &[AffineInterval],
+    prefix: &[[f64; 2]],
+    e_lo: [f64; 2],
+    e_hi: [f64; 2],
+    h: f64,
+) -> (f64, f64) {
+    let ends = [-h, h];
+    // Upper: the prefix fully below e_hi, then the crossing ones with A = e_hi.
+    let below = list.partition_point(|iv| iv.hi(-h) <= e_hi[0] && iv.hi(h) <= e_hi[1]);
+    let above = list.partition_point(|iv| iv.lo(-h) < e_hi[0] || iv.lo(h) < e_hi[1]);
+    let mut up_ends = prefix[below];
+    for iv in &list[below..above.max(below)] {
+        for (s, (&d, &e)) in up_ends.iter_mut().zip(ends.iter().zip(&e_hi)) {
+            *s += (e - iv.lo(d)).max(0.0);
+        }
+    }
+    // Lower: the prefix fully below e_lo, then chords of min(u, e_lo) kept
+    // where non-negative at both ends.
+    let below = list.partition_point(|iv| iv.hi(-h) <= e_lo[0] && iv.hi(h) <= e_lo[1]);
+    let above = list.partition_point(|iv| iv.lo(-h) < e_lo[0] || iv.lo(h) < e_lo[1]);
+    let mut lo_ends = prefix[below];
+    for iv in &list[below..above.max(below)] {
+        let t = [
+            fmin(iv.hi(-h), e_lo[0]) - iv.lo(-h),
+            fmin(iv.hi(h), e_lo[1]) - iv.lo(h),
+        ];
+        if t[0] >= 0.0 && t[1] >= 0.0 {
+            lo_ends[0] += t[0];
+            lo_ends[1] += t[1];
+        }
+    }
+    (fmin(lo_ends[0], lo_ends[1]), fmax(up_ends[0], up_ends[1]))
+}
+
+/// The bounds of every `O_k` and `I_k` over one sub-range `|Δ| ≤ h`
+/// (module docs): with `E = K + 1`, `lo[..E]`/`hi[..E]` receive `O`'s and
+/// `lo[E..]`/`hi[E..]` `I`'s. `slack` is the blocked-length rounding
+/// allowance, `radius` the node's half diagonal.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn edge_bounds(
     outer: &[AffineInterval],
     inner: &[AffineInterval],
@@ -260,57 +381,43 @@ pub(crate) fn edge_bounds(
     lo: &mut [f64],
     hi: &mut [f64],
 ) {
-    let bins = lo.len() - 1;
+    let edges = lo.len() / 2;
+    let bins = edges - 1;
     prefix_lengths(outer, h, &mut scratch.outer);
     prefix_lengths(inner, h, &mut scratch.inner);
-    let ends = [-h, h];
     let eslack = slack + super::enclosure::ROUNDING * radius;
-    for k in 0..=bins {
+    let (rl, rh) = (
+        [r.l0 - r.l1 * h, r.l0 + r.l1 * h],
+        [r.h0 - r.h1 * h, r.h0 + r.h1 * h],
+    );
+    for k in 0..edges {
         // e_k = α_k r(Δ), α_k = 2k/K − 1 (module docs).
         let a = 2.0 * k as f64 / bins as f64 - 1.0;
-        let (rl, rh) = (
-            [r.l0 - r.l1 * h, r.l0 + r.l1 * h],
-            [r.h0 - r.h1 * h, r.h0 + r.h1 * h],
-        );
         let (e_hi, e_lo) = if a >= 0.0 {
             ([a * rh[0], a * rh[1]], [a * rl[0], a * rl[1]])
         } else {
             ([a * rl[0], a * rl[1]], [a * rh[0], a * rh[1]])
         };
-        // Upper: prefix fully below e_hi, then the crossing ones with A = e_hi.
-        let below = outer.partition_point(|iv| iv.hi(-h) <= e_hi[0] && iv.hi(h) <= e_hi[1]);
-        let above = outer.partition_point(|iv| iv.lo(-h) < e_hi[0] || iv.lo(h) < e_hi[1]);
-        let mut up_ends = scratch.outer[below];
-        for iv in &outer[below..above.max(below)] {
-            for (s, (&d, &e)) in up_ends.iter_mut().zip(ends.iter().zip(&e_hi)) {
-                *s += (e - iv.lo(d)).max(0.0);
-            }
-        }
-        hi[k] = up(fmax(up_ends[0], up_ends[1]) + eslack);
-        // Lower: prefix fully below e_lo, then chords of min(u, e_lo) kept
-        // where non-negative at both ends.
-        let below = inner.partition_point(|iv| iv.hi(-h) <= e_lo[0] && iv.hi(h) <= e_lo[1]);
-        let above = inner.partition_point(|iv| iv.lo(-h) < e_lo[0] || iv.lo(h) < e_lo[1]);
-        let mut lo_ends = scratch.inner[below];
-        for iv in &inner[below..above.max(below)] {
-            let t = [
-                fmin(iv.hi(-h), e_lo[0]) - iv.lo(-h),
-                fmin(iv.hi(h), e_lo[1]) - iv.lo(h),
-            ];
-            if t[0] >= 0.0 && t[1] >= 0.0 {
-                lo_ends[0] += t[0];
-                lo_ends[1] += t[1];
-            }
-        }
-        lo[k] = down(fmin(lo_ends[0], lo_ends[1]) - eslack).max(0.0);
+        let (o_lo, o_hi) = list_bounds(outer, &scratch.outer, e_lo, e_hi, h);
+        let (i_lo, i_hi) = list_bounds(inner, &scratch.inner, e_lo, e_hi, h);
+        lo[k] = down(o_lo - eslack).max(0.0);
+        hi[k] = up(o_hi + eslack);
+        lo[edges + k] = down(i_lo - eslack).max(0.0);
+        hi[edges + k] = up(i_hi + eslack);
     }
-    // C_0 = 0 exactly (nothing is blocked below −r); C is non-decreasing in k.
-    lo[0] = 0.0;
-    for k in 1..=bins {
-        lo[k] = fmax(lo[k], lo[k - 1]);
+    // Pointwise I ≤ C ≤ O (the inner union lies in B, B in the outer one),
+    // and each is non-decreasing in k (e_k increases with k).
+    for k in 0..edges {
+        lo[k] = fmax(lo[k], lo[edges + k]);
+        hi[edges + k] = fmin(hi[edges + k], hi[k]);
     }
-    for k in (0..bins).rev() {
-        hi[k] = fmin(hi[k], hi[k + 1]);
+    for seq in [0, edges] {
+        for k in seq + 1..seq + edges {
+            lo[k] = fmax(lo[k], lo[k - 1]);
+        }
+        for k in (seq..seq + edges - 1).rev() {
+            hi[k] = fmin(hi[k], hi[k + 1]);
+        }
     }
 }
 
@@ -360,7 +467,7 @@ pub fn profile_top(
     let fine = params.validate(cells, keep.len())?;
     let domain = Circle::half_turn(fine)?;
     let rows = super::precompute::profile_rows(h, &domain, &keep, params.bins, progress);
-    let edges = params.bins + 1;
+    let values = 2 * (params.bins + 1);
     keep.iter()
         .zip(rows)
         .map(|(&node, (lo, hi))| {
@@ -371,7 +478,7 @@ pub fn profile_top(
                 lo: lo.iter().map(|&x| to_f32(x, false)).collect(),
                 hi: hi.iter().map(|&x| to_f32(x, true)).collect(),
             };
-            debug_assert_eq!(p.lo.len(), fine * edges);
+            debug_assert_eq!(p.lo.len(), fine * values);
             p.check().map_err(MrvisError::BadGeometry)?;
             Ok(p)
         })
