@@ -224,7 +224,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
                 }
             }
             let d = mrvis_storage::Circle::half_turn(s.cells)?;
-            let (node, h) = (p.node, &prepared.hierarchy);
+            let h = &prepared.hierarchy;
             for _ in 0..args.angles.max(1) {
                 let c = (rng.next_f64() * s.cells as f64) as usize % s.cells;
                 let (a, b) = d.cell_range(c);

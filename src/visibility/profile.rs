@@ -96,14 +96,16 @@ pub struct ProfileParams {
 }
 
 impl Default for ProfileParams {
-    /// The root only, 512 bins, 32 fine cells per coarse cell (8192 at
+    /// The root only, 1024 bins, 32 fine cells per coarse cell (8192 at
     /// N = 256): on the 10⁴-leaf canopy of README's "Speed at tight ε" the
-    /// root's bound is then 0.8 % of F0 (256 bins: 0.85 % at factor 64;
-    /// 1024 bins: 1.5 % at factor 16; `examples/profile_budget.rs`).
+    /// root's bound is then 0.45 % of F0 for a 2-wide ground/sky pair and
+    /// at most 1.24 % for the evaluator bench's narrower pairs (512 bins:
+    /// 0.62 / 1.73 %; factor 16: 0.77 / 2.0 %;
+    /// `cargo run --release --example profile_budget`).
     fn default() -> Self {
         Self {
             depth: 0,
-            bins: 512,
+            bins: 1024,
             factor: 32,
         }
     }
