@@ -111,6 +111,7 @@ pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) ->
         "exact_leaves": r.stats.exact_leaves,
         "accepted": r.stats.accepted,
         "paper_partial_coverage": r.stats.paper_partial_coverage,
+        "profile_bounds": r.stats.profile_bounds,
         "elapsed_us": r.stats.elapsed.as_micros() as u64,
     })
 }
@@ -189,9 +190,10 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
         );
         println!("unoccluded F0 {:.12}", r.unoccluded);
         println!(
-            "clusters {}  accepted {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
+            "clusters {}  accepted {}  profile forms {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
             r.stats.clusters_visited,
             r.stats.accepted,
+            r.stats.profile_bounds,
             r.stats.recombinations,
             r.stats.h_calls,
             r.stats.h_exact,
