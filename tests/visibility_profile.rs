@@ -11,7 +11,7 @@ use mrvis::scene::rng::Rng;
 use mrvis::visibility::functions::projection_half_width;
 use mrvis::visibility::profile::{NodeProfile, ProfileParams, profile_top};
 use mrvis::{DVec2, Scene, Segment};
-use mrvis_storage::{Circle, Domain};
+use mrvis_storage::Circle;
 use proptest::prelude::*;
 
 /// `n` leaves of length `len·[0.5, 1]` in `[-w/2, w/2] × [1, 1 + h]`.
@@ -36,8 +36,9 @@ fn check_profile(h: &Hierarchy, p: &NodeProfile, rng: &mut Rng, cells: &[usize])
         let mut angles = vec![
             a,
             b,
-            a.next_up(),
-            b.next_down(),
+            // The f64 neighbours inside the cell (a ≥ 0, b > 0).
+            f64::from_bits(a.to_bits() + 1),
+            f64::from_bits(b.to_bits() - 1),
             a - 1e-13,
             b + 1e-13,
             0.5 * (a + b),

@@ -423,13 +423,29 @@ pub(crate) fn edge_bounds(
     }
 }
 
+/// The next f32 above (`up`) or below finite `y` (`f32::next_up` and
+/// `next_down` are newer than the crate's MSRV).
+fn f32_step(y: f32, up: bool) -> f32 {
+    if y == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    let b = y.to_bits();
+    // Away from zero is bits + 1 for either sign.
+    if (y > 0.0) == up {
+        f32::from_bits(b + 1)
+    } else {
+        f32::from_bits(b - 1)
+    }
+}
+
 /// `x` as f32, rounded down (`up = false`) or up.
 pub(crate) fn to_f32(x: f64, up: bool) -> f32 {
     let y = x as f32;
     let yd = f64::from(y);
     match (up, yd < x, yd > x) {
-        (true, true, _) => y.next_up(),
-        (false, _, true) => y.next_down(),
+        (true, true, _) => f32_step(y, true),
+        (false, _, true) => f32_step(y, false),
         _ => y,
     }
 }
@@ -490,6 +506,15 @@ pub fn profile_top(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn f32_steps_are_the_neighbours() {
+        for y in [1.0f32, -1.0, 0.3, -7.5e-3, 1e30, 0.0] {
+            let (u, d) = (f32_step(y, true), f32_step(y, false));
+            assert!(u > y && d < y, "{y}: {d} {u}");
+            assert!(f32_step(u, false) == y || y == 0.0);
+        }
+    }
 
     #[test]
     fn f32_rounding_is_outward() {
