@@ -3,7 +3,7 @@
 //! tight ε" (issue 4).
 //!
 //! `cargo run --release --example profile_budget [-- BINS:FACTOR ...]`
-//! (default `256:8 512:16 1024:16`). Scene and pair as
+//! (default `512:16 1024:16 512:32 1024:32`, the README table). Scene and pair as
 //! `examples/root_budget.rs`: the 10⁴-leaf canopy of the README's repro,
 //! ground `(-1,0)–(1,0)`, sky `(-1,3)–(1,3)`. For each setting it prints the
 //! build time, the file's size, the root's proven bound and the
@@ -12,13 +12,15 @@
 
 use std::time::Instant;
 
+#[path = "support/repro.rs"]
+mod support;
+
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
-use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::profile::ProfileParams;
-use mrvis::{Aabb, DVec2, Segment};
+use mrvis::{DVec2, Segment};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut settings: Vec<(usize, usize)> = Vec::new();
@@ -27,17 +29,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         settings.push((b.parse()?, f.parse()?));
     }
     if settings.is_empty() {
-        settings = vec![(256, 8), (512, 16), (1024, 16)];
+        settings = vec![(512, 16), (1024, 16), (512, 32), (1024, 32)];
     }
-    let scene = canopy(&CanopyParams {
-        seed: 11,
-        count: 10_000,
-        region: Aabb::new(DVec2::new(-4.0, 1.0), DVec2::new(4.0, 1.6)),
-        leaf_length: 0.0012,
-        ..CanopyParams::default()
-    })?;
-    let s1 = Segment::new(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0));
-    let s2 = Segment::new(DVec2::new(-1.0, 3.0), DVec2::new(1.0, 3.0));
+    let (scene, s1, s2) = support::repro()?;
     let t = Instant::now();
     let exact = exact_form_factor(s1, s2, &scene.occluders)?;
     let exact_time = t.elapsed();

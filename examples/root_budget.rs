@@ -24,16 +24,17 @@
 
 use std::time::Instant;
 
+#[path = "support/repro.rs"]
+mod support;
+
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::geometry::Interval;
 use mrvis::hierarchy::{BuildParams, Hierarchy};
-use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::functions::projection_half_width;
 use mrvis::visibility::refine::RefineParams;
 use mrvis::visibility::slice::{intersection_measure, node_blocked_set};
-use mrvis::{Aabb, DVec2, Segment};
 
 /// `(τ̄, D)` of the slice restricted to the bin `[a, b]`, from the sorted,
 /// disjoint blocked intervals `blocked` (DESIGN.md §2.3 definitions applied
@@ -67,15 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         cells
     };
-    let scene = canopy(&CanopyParams {
-        seed: 11,
-        count: 10_000,
-        region: Aabb::new(DVec2::new(-4.0, 1.0), DVec2::new(4.0, 1.6)),
-        leaf_length: 0.0012,
-        ..CanopyParams::default()
-    })?;
-    let s1 = Segment::new(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0));
-    let s2 = Segment::new(DVec2::new(-1.0, 3.0), DVec2::new(1.0, 3.0));
+    let (scene, s1, s2) = support::repro()?;
     let t = Instant::now();
     let exact = exact_form_factor(s1, s2, &scene.occluders)?;
     let exact_time = t.elapsed();

@@ -4,7 +4,8 @@
 //! widening, random interior angles), the rows are monotone in `k`, and the
 //! enclosures are tight on a many-leaf cluster.
 
-use std::f64::consts::PI;
+#[path = "support/eval.rs"]
+mod eval_support;
 
 use mrvis::hierarchy::{BuildParams, Hierarchy};
 use mrvis::scene::rng::Rng;
@@ -14,17 +15,15 @@ use mrvis::{DVec2, Scene, Segment};
 use mrvis_storage::Circle;
 use proptest::prelude::*;
 
-/// `n` leaves of length `len·[0.5, 1]` in `[-w/2, w/2] × [1, 1 + h]`.
+/// `n` leaves of length `len·[0.3, 1]` in `[-w/2, w/2] × [1, 1 + h]`.
 fn canopy(n: usize, w: f64, h: f64, len: f64, seed: u64) -> Scene {
-    let mut r = Rng::new(seed);
-    let occluders = (0..n)
-        .map(|_| {
-            let c = DVec2::new(r.uniform(-0.5 * w, 0.5 * w), r.uniform(1.0, 1.0 + h));
-            let a = r.uniform(0.0, PI);
-            let d = DVec2::new(a.cos(), a.sin()) * (0.5 * len * r.uniform(0.5, 1.0));
-            Segment::new(c - d, c + d)
-        })
-        .collect();
+    let occluders = eval_support::canopy(
+        seed,
+        n,
+        DVec2::new(-0.5 * w, 1.0),
+        DVec2::new(0.5 * w, 1.0 + h),
+        len,
+    );
     Scene { occluders }
 }
 
@@ -139,7 +138,7 @@ fn profiles_of_a_dense_canopy_are_tight() {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let (g, m) = (mean(&gap), mean(&motion));
     eprintln!("mean window-law width of one bin: {g:.4} bins; mean O motion: {m:.4} bins");
-    // 0.72 and 0.33 when written (the old per-edge C enclosure: 1.37 bins
+    // 0.77 and 0.34 when written (the old per-edge C enclosure: 1.37 bins
     // each end); a regression guard.
     assert!(g < 0.9 && m < 0.4, "gap {g}, motion {m}");
 }

@@ -279,18 +279,7 @@ where
             // Collinear: a null set of lines, F = F0 = 0.
             continue;
         };
-        let mut ctx = Ctx {
-            stored,
-            pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
-            scale: 1.0 / (2.0 * beam.length1()),
-            beam,
-            params: *params,
-            stats: EvalStats::default(),
-            f0,
-            rounding: 0.0,
-            round_unit: 0.0,
-        };
-        ctx.round_unit = ctx.rounding_unit();
+        let mut ctx = Ctx::new(stored, beam, theta, f0, *params);
         // Keep 1% of ε for the rounding allowance, added after the recursion.
         let (f, e) = ctx.rff(stored.root(), budget * (1.0 - BUDGET_RESERVE), None)?;
         let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
@@ -312,10 +301,34 @@ where
     Ok(out)
 }
 
-impl<F> Ctx<'_, F>
+impl<'a, F> Ctx<'a, F>
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
+    /// The context of one supported pair with direction set `theta` and
+    /// unoccluded form factor `f0`.
+    fn new(
+        stored: &'a StoredHierarchy<F>,
+        beam: Beam,
+        theta: ArcWindow,
+        f0: f64,
+        params: EvalParams,
+    ) -> Self {
+        let mut ctx = Ctx {
+            stored,
+            pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
+            scale: 1.0 / (2.0 * beam.length1()),
+            beam,
+            params,
+            stats: EvalStats::default(),
+            f0,
+            rounding: 0.0,
+            round_unit: 0.0,
+        };
+        ctx.round_unit = ctx.rounding_unit();
+        ctx
+    }
+
     /// `U = R |Θ| / (2 L1)` of [`ROUNDING_PER_TERM`] for this beam.
     fn rounding_unit(&self) -> f64 {
         let c = self.pieces.centre;
@@ -628,18 +641,7 @@ where
         return Ok(None);
     };
     let f0 = beam.unoccluded();
-    let mut ctx = Ctx {
-        stored,
-        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
-        scale: 1.0 / (2.0 * beam.length1()),
-        beam,
-        params: EvalParams::new(1.0, form),
-        stats: EvalStats::default(),
-        f0,
-        rounding: 0.0,
-        round_unit: 0.0,
-    };
-    ctx.round_unit = ctx.rounding_unit();
+    let mut ctx = Ctx::new(stored, beam, theta, f0, EvalParams::new(1.0, form));
     let d = ctx.node_data(node)?;
     let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
     Ok(
@@ -679,18 +681,13 @@ where
         return Ok(None);
     }
     let f0 = beam.unoccluded();
-    let mut ctx = Ctx {
+    let mut ctx = Ctx::new(
         stored,
-        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
-        scale: 1.0 / (2.0 * beam.length1()),
         beam,
-        params: EvalParams::new(1.0, BoundForm::Tight),
-        stats: EvalStats::default(),
+        theta,
         f0,
-        rounding: 0.0,
-        round_unit: 0.0,
-    };
-    ctx.round_unit = ctx.rounding_unit();
+        EvalParams::new(1.0, BoundForm::Tight),
+    );
     let coverage: f64 = ctx
         .pieces
         .cluster_geometry(&ctx.beam, &bbox)?
@@ -729,17 +726,13 @@ where
         return Ok(None);
     };
     let f0 = beam.unoccluded();
-    let mut ctx = Ctx {
+    let mut ctx = Ctx::new(
         stored,
-        pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
-        scale: 1.0 / (2.0 * beam.length1()),
         beam,
-        params: EvalParams::new(1.0, BoundForm::Tight),
-        stats: EvalStats::default(),
+        theta,
         f0,
-        rounding: 0.0,
-        round_unit: 0.0,
-    };
+        EvalParams::new(1.0, BoundForm::Tight),
+    );
     let (da, db) = (ctx.node_data(a)?, ctx.node_data(b)?);
     Ok(Some(ctx.correlation(&da, &db)?))
 }
