@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         // The evaluator bench's query mix (narrower grounds and skies,
         // offsets): the root's proven bound over the eight pairs.
-        let mut worst = 0.0f64;
+        let (mut worst, mut within) = (0.0f64, 0);
         let mut rng = Rng::new(99);
         for _ in 0..8 {
             let x = rng.uniform(-1.5, 1.5);
@@ -75,6 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let f0 = exact_form_factor(a, b, &[])?.unoccluded;
             if let Some(r) = cluster_bound(&stored, a, b, stored.root(), BoundForm::Tight)? {
                 worst = worst.max(r.error / f0);
+                within += usize::from(r.error <= 0.01 * f0);
             }
         }
         println!(

@@ -228,3 +228,68 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
         );
     }
 }
+
+#[test]
+fn hostile_profile_descriptions_are_errors() {
+    use mrvis::stored::{ProfileChunk, StoredNode};
+    use mrvis_storage::codec::AnyFunction;
+    use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};
+    let occ = canopy(4, 60, DVec2::new(-1.0, 0.8), DVec2::new(1.0, 1.2), 0.05);
+    let scene = Scene { occluders: occ };
+    let params = profiled(1, 8, 2);
+    let stored = encode_prepared(&prepare(&scene, &params, None).unwrap(), &params, None).unwrap();
+    let good = stored.meta().clone();
+    let node_frames = good.node_count.div_ceil(good.frame_nodes);
+    let reader =
+        ContainerReader::from_bytes(stored.to_bytes().unwrap(), Limits::default()).unwrap();
+    // The same frames under a header describing `meta`.
+    let rewrite = |meta: &mrvis::stored::StoredMeta, drop_last: bool| -> Vec<u8> {
+        let h = reader.header();
+        let mut header = Header::new(h.kind.clone(), h.backend.clone())
+            .with_params_json(serde_json::to_string(meta).unwrap());
+        for (k, v) in &h.counts {
+            header = header.with_count(k.clone(), *v);
+        }
+        let mut w = ContainerWriter::new(header);
+        let total = reader.frame_count() - u32::from(drop_last);
+        for f in 0..total {
+            if (f as usize) < node_frames {
+                let v: Vec<StoredNode<AnyFunction>> = reader.read_frame(f).unwrap();
+                w.push_frame(&v).unwrap();
+            } else {
+                let v: Vec<ProfileChunk> = reader.read_frame(f).unwrap();
+                w.push_frame(&v).unwrap();
+            }
+        }
+        w.to_bytes().unwrap()
+    };
+    // The unchanged rewrite loads and answers.
+    let ok = StoredHierarchy::<AnyFunction>::from_bytes(rewrite(&good, false)).unwrap();
+    let (s1, s2) = (seg(-0.7, 0.0, 0.7, 0.0), seg(0.7, 2.0, -0.7, 2.0));
+    evaluate(&ok, s1, s2, &EvalParams::new(0.05, BoundForm::Tight)).unwrap();
+    let p = good.profile.clone().unwrap();
+    let mut bad = Vec::new();
+    for edit in 0..8 {
+        let mut m = good.clone();
+        let q = m.profile.as_mut().unwrap();
+        match edit {
+            0 => q.chunk_cells = 0,
+            1 => q.chunk_cells = 3,
+            2 => q.cells = 0,
+            3 => q.params.bins = 1,
+            4 => q.nodes = vec![],
+            5 => q.nodes = vec![2, 1, 0],
+            6 => q.nodes = vec![0, u32::MAX],
+            _ => q.params.bins = p.params.bins + 1,
+        }
+        bad.push((format!("edit {edit}"), rewrite(&m, false)));
+    }
+    bad.push(("a profile frame missing".into(), rewrite(&good, true)));
+    for (what, bytes) in bad {
+        // An error at load, or at the query that reads the profile: never a
+        // panic, never an answer.
+        let r = StoredHierarchy::<AnyFunction>::from_bytes(bytes)
+            .and_then(|h| evaluate(&h, s1, s2, &EvalParams::new(0.05, BoundForm::Tight)));
+        assert!(r.is_err(), "{what}: {r:?}");
+    }
+}

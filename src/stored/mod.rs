@@ -581,6 +581,9 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
             )));
         }
         let frames = meta.node_count.div_ceil(meta.frame_nodes);
+        if let Some(p) = &meta.profile {
+            p.check(meta.node_count).map_err(corrupt)?;
+        }
         let profile_frames = meta.profile.as_ref().map_or(0, ProfileMeta::frames);
         if frames + profile_frames != reader.frame_count() as usize {
             return Err(corrupt(format!(

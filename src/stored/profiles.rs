@@ -39,14 +39,15 @@ impl ProfileMeta {
     /// Chunks per profiled node.
     #[must_use]
     pub fn chunks(&self) -> usize {
-        self.cells / self.chunk_cells
+        // checked: a damaged file may claim 0 (refused by `check`).
+        self.cells.checked_div(self.chunk_cells).unwrap_or(0)
     }
 
     /// Checks what the reader relies on.
     ///
     /// # Errors
     /// A description of the first defect.
-    pub(crate) fn check(&self, node_count: usize) -> Result<(), String> {
+    pub fn check(&self, node_count: usize) -> Result<(), String> {
         let p = &self.params;
         let ok = self.cells.is_power_of_two()
             && self.cells >= 2
@@ -70,7 +71,7 @@ impl ProfileMeta {
     /// Frames the profiles take.
     #[must_use]
     pub fn frames(&self) -> usize {
-        self.nodes.len() * self.chunks()
+        self.nodes.len().saturating_mul(self.chunks())
     }
 }
 
