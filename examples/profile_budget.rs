@@ -79,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         println!(
-            "  bench query mix: worst root bound {:.3} % F0",
+            "  bench query mix: worst root bound {:.3} % F0, {within} of 8 within 1 %",
             100.0 * worst
         );
         for eps in [0.1, 0.01, 0.005] {
