@@ -7,8 +7,8 @@
 //! `exact-reference` and `<backend>-<form>-eps<pct>`; `dense-refined` is
 //! dense with the top four levels' enclosures refined
 //! ([`mrvis::visibility::refine`]), `dense-profiled` dense with the root's
-//! cumulative blocked profile ([`mrvis::visibility::profile`], 2048 bins on
-//! 32 fine cells per cell; tight form only).
+//! cumulative blocked profile ([`mrvis::visibility::profile`], 1024 bins on
+//! 64 fine cells per cell; tight form only).
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -90,12 +90,11 @@ fn bench(c: &mut Criterion) {
         refined_params.refine = Some(RefineParams::default());
         let refined = prepare(&scene, &refined_params, None).expect("prepare refined");
         // The profiled store (README "Speed at tight ε"): the root's
-        // cumulative blocked profile, 2048 bins on 32 fine cells per cell
-        // (the default 1024 bins leave the narrowest of these pairs above
-        // 1 % of F0).
+        // cumulative blocked profile, 1024 bins on 64 fine cells per cell
+        // (the default 32 leave the narrowest of these pairs above 1 % of F0).
         let mut profiled_params = params.clone();
         profiled_params.profile = Some(ProfileParams {
-            bins: 2048,
+            factor: 64,
             ..ProfileParams::default()
         });
         let profiled = prepare(&scene, &profiled_params, None).expect("prepare profiled");
