@@ -138,7 +138,7 @@ pub struct HarmonicFunction {
     omega: f64,
     a0: f64,
     /// `(a_k, b_k)` for `k = 1..=K`.
-    ab: Box<[[f64; 2]]>,
+    ab: Box<[Pair]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
     /// Opt-in cache of [`Self::centre_value`] at every cell
@@ -151,7 +151,13 @@ pub struct HarmonicFunction {
 /// A reference to the shared per-`N` table of [`trig_entry`] values (its
 /// `Debug` prints the length only).
 #[derive(Clone, Copy, PartialEq)]
-struct TrigTable(Option<&'static [[f64; 2]]>);
+struct TrigTable(Option<&'static [Pair]>);
+
+/// Two `f64`s aligned to 16 bytes (one SIMD register; the table and the
+/// coefficient pairs use it so that loads can be folded into the multiply).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Pair([f64; 2]);
 
 impl std::fmt::Debug for TrigTable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -167,7 +173,7 @@ const MAX_TABLE_LOG2: usize = 16;
 
 /// The per-process tables, one per power-of-two `N ≤ 2^MAX_TABLE_LOG2`,
 /// built on first use and never freed (at most ≈ 4 MiB for all of them).
-static TABLES: [std::sync::OnceLock<Box<[[f64; 2]]>>; MAX_TABLE_LOG2 + 1] =
+static TABLES: [std::sync::OnceLock<Box<[Pair]>>; MAX_TABLE_LOG2 + 1] =
     [const { std::sync::OnceLock::new() }; MAX_TABLE_LOG2 + 1];
 
 /// `[cos(πm/N), sin(πm/N)]` by [`sin_cos_poly`] of the `f64` angle
@@ -181,23 +187,15 @@ pub fn trig_entry(m: usize, n: usize) -> [f64; 2] {
     [c, s]
 }
 
-/// [`trig_entry`] kept out of line (the on-the-fly path), so that the
-/// table loop keeps its accumulators in registers.
-#[cold]
-#[inline(never)]
-fn trig_entry_cold(m: usize, n: usize) -> [f64; 2] {
-    trig_entry(m, n)
-}
-
 /// The shared table of [`trig_entry`]`(m, n)` for `m < 2n`, or `None` if
 /// `n` is not a power of two or exceeds 2¹⁶ (then entries are computed on
 /// the fly).
-fn shared_table(n: usize) -> Option<&'static [[f64; 2]]> {
+fn shared_table(n: usize) -> Option<&'static [Pair]> {
     if !n.is_power_of_two() || n > 1 << MAX_TABLE_LOG2 {
         return None;
     }
     let slot = TABLES.get(n.trailing_zeros() as usize)?;
-    Some(slot.get_or_init(|| (0..2 * n).map(|m| trig_entry(m, n)).collect()))
+    Some(slot.get_or_init(|| (0..2 * n).map(|m| Pair(trig_entry(m, n))).collect()))
 }
 
 /// Bytes held by the shared trig tables built so far in this process (not
@@ -325,7 +323,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         wire.offsets.shrink();
         let v = wire.coeffs.values();
         let a0 = v[0];
-        let ab: Box<[[f64; 2]]> = (1..=k).map(|j| [v[2 * j - 1], v[2 * j]]).collect();
+        let ab: Box<[Pair]> = (1..=k).map(|j| Pair([v[2 * j - 1], v[2 * j]])).collect();
         let omega = std::f64::consts::TAU / domain.period();
         let trig = TrigTable(match wire.mode {
             EvalMode::CentreTable => shared_table(n),
@@ -432,7 +430,7 @@ impl HarmonicFunction {
 
     fn derivative(&self, t: f64) -> f64 {
         let mut s = 0.0;
-        for (j, &[a, b]) in self.ab.iter().enumerate() {
+        for (j, &Pair([a, b])) in self.ab.iter().enumerate() {
             let k = (j + 1) as f64 * self.omega;
             let (sn, cs) = (k * t).sin_cos();
             s += k * (b * cs - a * sn);
@@ -453,7 +451,7 @@ impl HarmonicFunction {
         };
         let two_c = 2.0 * c1;
         let (mut u1, mut u2, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0);
-        for &[a, b] in self.ab.iter().rev() {
+        for &Pair([a, b]) in self.ab.iter().rev() {
             // (a − u₂) first: the dependent path is one multiply-add.
             let u0 = (a - u2) + two_c * u1;
             u2 = u1;
@@ -473,24 +471,62 @@ impl HarmonicFunction {
     /// shared table or from [`trig_entry`].
     #[inline]
     fn centre_sum(&self, c: usize) -> f64 {
-        let s = 2 * c + 1;
-        // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
-        // and always in range (the fallback is never taken).
-        match self.trig.0.and_then(|t| Some((t, t.len().checked_sub(1)?))) {
-            Some((t, mask)) => self.sum_terms(|k| {
-                // Wrapping is exact here: 2N divides 2^usize::BITS.
-                let m = k.wrapping_mul(s) & mask;
-                match t.get(m) {
-                    Some(x) => *x,
-                    None => trig_entry_cold(m, self.wire.domain.cells()),
-                }
-            }),
+        match self.trig.0 {
+            Some(t) => self.table_sum(t, c),
             None => self.centre_sum_on_the_fly(c),
         }
     }
 
+    /// [`Self::centre_sum`] over the shared table: the operations of
+    /// [`Self::sum_terms`] in the same order (so the same bits; tested
+    /// against [`Self::centre_sum_on_the_fly`]), written so that the
+    /// compiler keeps each accumulator pair in one SIMD register: the entry
+    /// index advances by `s = 2c + 1` per term (`m_k = m_{k−1} + s mod 2N`,
+    /// exact integer arithmetic, equal to `k s mod 2N`), and the pairs
+    /// `(a_k, b_k)` and `(cos, sin)` are 16-byte aligned.
+    #[inline]
+    fn table_sum(&self, t: &[Pair], c: usize) -> f64 {
+        let acc = self.table_acc(t, c);
+        let lane = |a: [f64; 2]| a[0] + a[1];
+        self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
+    }
+
+    /// The four accumulator pairs of [`Self::table_sum`]. Out of line on
+    /// purpose: inlined, the compiler pairs the accumulators as the final
+    /// reduction reads them (`acc₀, acc₂` lane by lane) and then needs two
+    /// shuffles per term in the loop; here each pair stays one register.
+    #[inline(never)]
+    fn table_acc(&self, t: &[Pair], c: usize) -> [[f64; 2]; 4] {
+        // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
+        // and always in range (the zero fallback is never taken: N ≥ 1).
+        let mask = t.len().wrapping_sub(1);
+        let s = 2 * c + 1;
+        // Term `4j + i` (i = 1..4) reads `(4j s + i s) mod 2N`; `base`
+        // wraps mod 2^usize::BITS, which 2N divides, so the masked index is
+        // exact.
+        let steps = [s, 2 * s, 3 * s, 4 * s];
+        let mut base = 0usize;
+        let mut acc = [[0.0f64; 2]; 4];
+        let mut chunks = self.ab.chunks_exact(4);
+        for ch in &mut chunks {
+            for ((a, p), st) in acc.iter_mut().zip(ch).zip(steps) {
+                let x = t.get(base.wrapping_add(st) & mask).map_or([0.0; 2], |x| x.0);
+                a[0] += p.0[0] * x[0];
+                a[1] += p.0[1] * x[1];
+            }
+            base = base.wrapping_add(steps[3]);
+        }
+        for ((a, p), st) in acc.iter_mut().zip(chunks.remainder()).zip(steps) {
+            let x = t.get(base.wrapping_add(st) & mask).map_or([0.0; 2], |x| x.0);
+            a[0] += p.0[0] * x[0];
+            a[1] += p.0[1] * x[1];
+        }
+        acc
+    }
+
     /// [`Self::centre_sum`] without the shared table: the same entries
     /// computed by [`trig_entry`], the same order, so the same bits.
+    #[cold]
     #[inline(never)]
     fn centre_sum_on_the_fly(&self, c: usize) -> f64 {
         let n = self.wire.domain.cells();
@@ -508,14 +544,14 @@ impl HarmonicFunction {
         let mut chunks = self.ab.chunks_exact(4);
         let mut k = 1;
         for ch in &mut chunks {
-            for (a, ab) in acc.iter_mut().zip(ch) {
+            for (a, &Pair(ab)) in acc.iter_mut().zip(ch) {
                 let x = e(k);
                 a[0] += ab[0] * x[0];
                 a[1] += ab[1] * x[1];
                 k += 1;
             }
         }
-        for (a, ab) in acc.iter_mut().zip(chunks.remainder()) {
+        for (a, &Pair(ab)) in acc.iter_mut().zip(chunks.remainder()) {
             let x = e(k);
             a[0] += ab[0] * x[0];
             a[1] += ab[1] * x[1];
@@ -539,6 +575,10 @@ impl HarmonicFunction {
     /// [`Self::centre_value`] without the cache.
     #[inline]
     fn centre_value_direct(&self, c: usize) -> f64 {
+        // The table is present only in the table mode (`try_from`).
+        if let Some(t) = self.trig.0 {
+            return self.table_sum(t, c);
+        }
         match self.wire.mode {
             EvalMode::CentreTable => self.centre_sum(c),
             EvalMode::CentreClenshaw | EvalMode::Continuous => {
@@ -625,11 +665,10 @@ impl DirectionalFunction for HarmonicFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        if !theta.is_finite() {
-            return f64::INFINITY;
-        }
         let d = &self.wire.domain;
-        let c = super::cell_index(d, self.width, theta);
+        let Some(c) = super::finite_cell_index(d, self.width, theta) else {
+            return f64::INFINITY;
+        };
         match self.wire.mode {
             EvalMode::Continuous => self.eval(d.wrap(theta)) + self.wire.offsets.up(c),
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.upper_cell(c),
@@ -641,11 +680,10 @@ impl DirectionalFunction for HarmonicFunction {
         if let Some(f) = self.wire.floor {
             return f;
         }
-        if !theta.is_finite() {
-            return f64::NEG_INFINITY;
-        }
         let d = &self.wire.domain;
-        let c = super::cell_index(d, self.width, theta);
+        let Some(c) = super::finite_cell_index(d, self.width, theta) else {
+            return f64::NEG_INFINITY;
+        };
         match self.wire.mode {
             EvalMode::Continuous => self.eval(d.wrap(theta)) - self.wire.offsets.down(c),
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.lower_cell(c),
@@ -721,6 +759,7 @@ mod tests {
             let t = shared_table(n).unwrap();
             assert_eq!(t.len(), 2 * n);
             for (m, e) in t.iter().enumerate() {
+                let e = e.0;
                 assert_eq!(e.map(f64::to_bits), trig_entry(m, n).map(f64::to_bits));
                 let x = m as f64 * std::f64::consts::PI / n as f64;
                 assert!((e[0] - x.cos()).abs() < 1e-13 && (e[1] - x.sin()).abs() < 1e-13);

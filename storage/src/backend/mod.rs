@@ -130,6 +130,21 @@ pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
     }
 }
 
+/// [`cell_index`] for a finite `theta`, `None` otherwise: the same cell,
+/// with the finiteness test moved off the fast path (an angle in
+/// `[0, period)` is finite).
+#[inline]
+#[must_use]
+pub(crate) fn finite_cell_index(d: &Circle, width: f64, theta: f64) -> Option<usize> {
+    if theta >= 0.0 && theta < d.period() {
+        Some(((theta / width) as usize).min(d.cells() - 1))
+    } else if theta.is_finite() {
+        Some(d.cell_of_angle(theta))
+    } else {
+        None
+    }
+}
+
 /// The floor an upper-only function answers for `lower`: the minimum of
 /// `lo`, rounded down to `f32` (the wire form).
 pub(crate) fn floor_of(lo: &[f64]) -> f64 {
