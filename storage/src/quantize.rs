@@ -354,6 +354,17 @@ impl Quantized {
         self.base + f64::from(self.codes.get(i)) * self.step
     }
 
+    /// [`Quantized::decode`] for 8-bit codes, without the width dispatch:
+    /// the same expression on the same code, so the same bits (for another
+    /// width it reads byte `i`, which is not code `i`: callers check
+    /// [`Quantized::bits`] `== 8` once, at load time).
+    #[inline]
+    #[must_use]
+    pub fn decode_byte(&self, i: usize) -> f64 {
+        let code = self.codes.bytes.get(i).map_or(0, |&b| u32::from(b));
+        self.base + f64::from(code) * self.step
+    }
+
     /// Number of values.
     #[must_use]
     pub fn len(&self) -> usize {

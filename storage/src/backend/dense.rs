@@ -91,7 +91,24 @@ pub struct DenseFunction {
     decoded: Option<(Quantized, Option<Quantized>)>,
     /// Log form only: the decoded upper values (resident).
     log_table: Vec<f32>,
+    /// The query's fast path, decided once at load time so that a query
+    /// tests one byte instead of the form, the width and the merge shift.
+    fast: FastPath,
     index: WindowIndex,
+}
+
+/// [`DenseFunction`]'s query fast paths (module docs); each returns the
+/// bits of the general path ([`Quantized::decode_byte`], the same `f32`
+/// load).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FastPath {
+    /// `f32` values, no merged cells: one load.
+    F32,
+    /// Packed 8-bit codes (both envelopes), no merged cells: one byte load
+    /// and one multiply-add.
+    Bytes8,
+    /// Anything else: dispatch on the form, the width and the merge shift.
+    General,
 }
 
 impl From<DenseFunction> for DenseWire {
@@ -198,11 +215,22 @@ impl TryFrom<DenseWire> for DenseFunction {
                 .collect(),
             _ => Vec::new(),
         };
+        let fast = match &wire.values {
+            _ if wire.merge_shift != 0 => FastPath::General,
+            DenseValues::F32 { .. } => FastPath::F32,
+            DenseValues::Packed { hi, lo }
+                if hi.bits() == 8 && lo.as_ref().is_none_or(|l| l.bits() == 8) =>
+            {
+                FastPath::Bytes8
+            }
+            _ => FastPath::General,
+        };
         let mut f = Self {
             width: domain.cell_width(),
             wire,
             decoded,
             log_table,
+            fast,
             index: WindowIndex::default(),
         };
         let n = domain.cells();
@@ -481,6 +509,18 @@ impl DenseFunction {
 
     #[inline]
     fn upper_cell(&self, c: usize) -> f64 {
+        match (self.fast, &self.wire.values) {
+            (FastPath::Bytes8, DenseValues::Packed { hi, .. }) => hi.decode_byte(c),
+            (FastPath::F32, DenseValues::F32 { hi, .. }) => {
+                hi.get(c).map_or(f64::INFINITY, |&v| f64::from(v))
+            }
+            _ => self.upper_cell_general(c),
+        }
+    }
+
+    /// [`Self::upper_cell`] for every form.
+    #[inline]
+    fn upper_cell_general(&self, c: usize) -> f64 {
         let m = c >> self.wire.merge_shift;
         match &self.wire.values {
             DenseValues::F32 { hi, .. } => hi.get(m).map_or(f64::INFINITY, |&v| f64::from(v)),
@@ -498,6 +538,18 @@ impl DenseFunction {
 
     #[inline]
     fn lower_cell(&self, c: usize) -> f64 {
+        match (self.fast, &self.wire.values, self.wire.floor) {
+            (FastPath::Bytes8, DenseValues::Packed { lo: Some(lo), .. }, _) => lo.decode_byte(c),
+            (FastPath::F32, DenseValues::F32 { lo, .. }, None) => {
+                lo.get(c).map_or(f64::NEG_INFINITY, |&v| f64::from(v))
+            }
+            _ => self.lower_cell_general(c),
+        }
+    }
+
+    /// [`Self::lower_cell`] for every form.
+    #[inline]
+    fn lower_cell_general(&self, c: usize) -> f64 {
         if let Some(f) = self.wire.floor {
             return f;
         }
@@ -580,6 +632,70 @@ mod tests {
         let (g, _): (DenseFunction, usize) = crate::wire::from_bytes(&bytes).unwrap();
         assert_eq!(g.resident_bytes(), want);
         assert_eq!(f.serialized_bytes(), bytes.len());
+    }
+
+    /// The one-ulp neighbours of `x` (`k` steps up or down).
+    fn ulps(x: f64, k: i64) -> f64 {
+        let mut y = x;
+        for _ in 0..k.unsigned_abs() {
+            y = if k > 0 {
+                crate::quantize::next_up(y)
+            } else {
+                crate::quantize::next_down(y)
+            };
+        }
+        y
+    }
+
+    /// The fast paths answer what the general path answers, bit for bit,
+    /// at every cell edge (±1, ±2 ulp), every centre, random angles inside
+    /// and far outside the period and non-finite angles, and the laws hold
+    /// there; functions the fast paths do not cover keep the general path.
+    #[test]
+    fn fast_paths_answer_as_the_general_path() {
+        let mut r = crate::synthetic::SplitMix(17);
+        for n in [1usize, 2, 3, 64, 256, 1000, 1024] {
+            let d = Circle::half_turn(n).unwrap();
+            let hi: Vec<f64> = (0..n).map(|_| r.range(-2.0, 5.0)).collect();
+            let lo: Vec<f64> = hi.iter().map(|h| h - r.range(0.0, 0.7)).collect();
+            let e = Enclosure::try_new(d, lo, hi).unwrap();
+            let w = d.cell_width();
+            let mut angles = vec![-0.0, d.period(), -1e300, 1e300, 7.5, -3.3];
+            for c in 0..=n {
+                let edge = c as f64 * w;
+                angles.extend((-2..=2).map(|k| ulps(edge, k)));
+                angles.push(edge + 0.5 * w);
+            }
+            angles.extend((0..500).map(|_| r.range(-10.0, 10.0)));
+            for (bits, envelope, down, want) in [
+                (8, Envelope::TwoSided, 1u32, FastPath::Bytes8),
+                (8, Envelope::UpperOnly, 1, FastPath::Bytes8),
+                (0, Envelope::TwoSided, 1, FastPath::F32),
+                (0, Envelope::UpperOnly, 1, FastPath::F32),
+                (8, Envelope::TwoSided, 2, FastPath::General),
+                (7, Envelope::TwoSided, 1, FastPath::General),
+                (0, Envelope::TwoSided, 4, FastPath::General),
+            ] {
+                if down as usize > n {
+                    continue;
+                }
+                let f = DenseFunction::build(&e, envelope, bits, down).unwrap();
+                // One cell is a constant input: stored with 0-bit codes.
+                let want = if n == 1 && want == FastPath::Bytes8 {
+                    FastPath::General
+                } else {
+                    want
+                };
+                assert_eq!(f.fast, want, "n {n} bits {bits} ×{down}");
+                for &t in angles.iter().chain(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY]) {
+                    let c = d.cell_of_angle(t);
+                    let (u, l) = (f.upper(t), f.lower(t));
+                    assert_eq!(u.to_bits(), f.upper_cell_general(c).to_bits(), "θ {t:e}");
+                    assert_eq!(l.to_bits(), f.lower_cell_general(c).to_bits(), "θ {t:e}");
+                    assert!(u >= e.hi()[c] && l <= e.lo()[c], "n {n} θ {t:e}");
+                }
+            }
+        }
     }
 
     #[test]

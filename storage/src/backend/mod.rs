@@ -29,7 +29,10 @@ macro_rules! cell_backend_function {
                 &self.wire.domain
             }
 
-            #[inline]
+            // `always`: the compiler otherwise keeps this one-load query
+            // out of line behind `AnyFunction`'s dispatch (a call and a
+            // stack frame per query).
+            #[inline(always)]
             fn upper(&self, theta: f64) -> f64 {
                 self.upper_cell($crate::backend::cell_index(
                     &self.wire.domain,
@@ -38,7 +41,7 @@ macro_rules! cell_backend_function {
                 ))
             }
 
-            #[inline]
+            #[inline(always)]
             fn lower(&self, theta: f64) -> f64 {
                 self.lower_cell($crate::backend::cell_index(
                     &self.wire.domain,
