@@ -141,6 +141,9 @@ pub struct HarmonicFunction {
     ab: Box<[Pair]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
+    /// The shared per-cell rows of the same entries (`None` unless `K ≤`
+    /// [`ROW_TERMS`] and `N ≤ 2^MAX_ROWS_LOG2`).
+    rows: RowTable,
     /// Opt-in cache of [`Self::centre_value`] at every cell
     /// ([`HarmonicFunction::with_cell_cache`]; empty by default, never
     /// serialised).
@@ -158,6 +161,56 @@ struct TrigTable(Option<&'static [Pair]>);
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
 struct Pair([f64; 2]);
+
+/// The entries `k = 1..=ROW_TERMS` of one cell's centre sum, in term
+/// order: entry `k − 1` of row `c` is [`trig_entry`]`(k(2c+1) mod 2N, N)`
+/// (cache-line aligned: a row is four lines).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Row([Pair; ROW_TERMS]);
+
+/// Harmonics covered by the row tables.
+pub const ROW_TERMS: usize = 16;
+
+/// Largest `log₂ N` with a row table (2¹⁰ cells: `N · 16 · 16` bytes = 256 KiB).
+const MAX_ROWS_LOG2: usize = 10;
+
+/// The per-process row tables, one per power-of-two `N ≤ 2^MAX_ROWS_LOG2`,
+/// built on first use from the shared trig table, never freed (≈ 512 KiB
+/// for all of them).
+static ROWS: [std::sync::OnceLock<Box<[Row]>>; MAX_ROWS_LOG2 + 1] =
+    [const { std::sync::OnceLock::new() }; MAX_ROWS_LOG2 + 1];
+
+/// The shared row table for `n` cells, or `None` if `n` is not a power of
+/// two or exceeds `2^MAX_ROWS_LOG2`.
+fn shared_rows(n: usize) -> Option<&'static [Row]> {
+    if !n.is_power_of_two() || n > 1 << MAX_ROWS_LOG2 {
+        return None;
+    }
+    let t = shared_table(n)?;
+    let slot = ROWS.get(n.trailing_zeros() as usize)?;
+    Some(slot.get_or_init(|| {
+        (0..n)
+            .map(|c| {
+                let s = 2 * c + 1;
+                Row(std::array::from_fn(|j| t[((j + 1) * s) % (2 * n)]))
+            })
+            .collect()
+    }))
+}
+
+/// A reference to a shared row table (its `Debug` prints the length only).
+#[derive(Clone, Copy, PartialEq)]
+struct RowTable(Option<&'static [Row]>);
+
+impl std::fmt::Debug for RowTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(t) => write!(f, "RowTable({} shared rows)", t.len()),
+            None => write!(f, "RowTable(none)"),
+        }
+    }
+}
 
 impl std::fmt::Debug for TrigTable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -202,11 +255,17 @@ fn shared_table(n: usize) -> Option<&'static [Pair]> {
 /// counted in any function's `resident_bytes`; module docs).
 #[must_use]
 pub fn shared_table_bytes() -> usize {
-    TABLES
+    let trig: usize = TABLES
         .iter()
         .filter_map(|t| t.get())
         .map(|t| std::mem::size_of_val(&**t))
-        .sum()
+        .sum();
+    let rows: usize = ROWS
+        .iter()
+        .filter_map(|t| t.get())
+        .map(|t| std::mem::size_of_val(&**t))
+        .sum();
+    trig + rows
 }
 
 impl From<HarmonicFunction> for HarmonicWire {
@@ -329,6 +388,11 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             EvalMode::CentreTable => shared_table(n),
             EvalMode::CentreClenshaw | EvalMode::Continuous => None,
         });
+        let rows = RowTable(if trig.0.is_some() && k <= ROW_TERMS {
+            shared_rows(n)
+        } else {
+            None
+        });
         let mut f = Self {
             width: domain.cell_width(),
             wire,
@@ -336,6 +400,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             a0,
             ab,
             trig,
+            rows,
             cache: Box::default(),
             index: WindowIndex::default(),
         };
@@ -524,6 +589,41 @@ impl HarmonicFunction {
         acc
     }
 
+    /// [`Self::centre_sum`] over the shared rows (`K ≤ ROW_TERMS`): the
+    /// operations of [`Self::sum_terms`] in the same order, on the same
+    /// entries, so the same bits (tested), with no index arithmetic: term
+    /// `k` reads entry `k − 1` of row `c`.
+    #[inline]
+    fn row_sum(&self, rows: &[Row], c: usize) -> f64 {
+        let Some(row) = rows.get(c) else {
+            return self.centre_sum_on_the_fly(c);
+        };
+        let acc = self.row_acc(row);
+        let lane = |a: [f64; 2]| a[0] + a[1];
+        self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
+    }
+
+    /// The accumulator pairs of [`Self::row_sum`] (out of line for the
+    /// reason given at [`Self::table_acc`]).
+    #[inline(never)]
+    fn row_acc(&self, row: &Row) -> [[f64; 2]; 4] {
+        let mut acc = [[0.0f64; 2]; 4];
+        let mut chunks = self.ab.chunks_exact(4);
+        let mut entries = row.0.chunks_exact(4);
+        for (ch, xs) in (&mut chunks).zip(&mut entries) {
+            for ((a, p), x) in acc.iter_mut().zip(ch).zip(xs) {
+                a[0] += p.0[0] * x.0[0];
+                a[1] += p.0[1] * x.0[1];
+            }
+        }
+        let rest = entries.next().unwrap_or(&[]);
+        for ((a, p), x) in acc.iter_mut().zip(chunks.remainder()).zip(rest) {
+            a[0] += p.0[0] * x.0[0];
+            a[1] += p.0[1] * x.0[1];
+        }
+        acc
+    }
+
     /// [`Self::centre_sum`] without the shared table: the same entries
     /// computed by [`trig_entry`], the same order, so the same bits.
     #[cold]
@@ -575,7 +675,10 @@ impl HarmonicFunction {
     /// [`Self::centre_value`] without the cache.
     #[inline]
     fn centre_value_direct(&self, c: usize) -> f64 {
-        // The table is present only in the table mode (`try_from`).
+        // The tables are present only in the table mode (`try_from`).
+        if let Some(rows) = self.rows.0 {
+            return self.row_sum(rows, c);
+        }
         if let Some(t) = self.trig.0 {
             return self.table_sum(t, c);
         }
