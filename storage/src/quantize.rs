@@ -166,37 +166,45 @@ impl PackedCodes {
     }
 
     /// Code `i`; 0 when `i` is out of range (never panics).
+    ///
+    /// One path for every width: the four bytes from the code's first byte
+    /// (a code of ≤ 16 bits at a bit offset ≤ 7 fits in 23 bits), shifted
+    /// and masked; only the last codes, whose four bytes would pass the
+    /// end, and width 0 (no bytes) take [`PackedCodes::get_tail`].
     #[inline]
     #[must_use]
     pub fn get(&self, i: usize) -> u32 {
-        let bits = usize::from(self.bits);
-        if bits == 0 {
+        if i >= self.len as usize {
             return 0;
         }
-        // Byte-aligned widths: one (or two) loads, no shift or mask.
-        if bits == 8 {
-            return self.bytes.get(i).map_or(0, |&b| u32::from(b));
+        // i < len < 2^32 and bits ≤ 16: no overflow.
+        let bit = i * usize::from(self.bits);
+        let byte = bit / 8;
+        match self.bytes.get(byte..byte + 4) {
+            Some(w) => {
+                let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+                (w >> (bit % 8)) & ((1u32 << self.bits) - 1)
+            }
+            None => self.get_tail(i),
         }
-        if bits == 16 {
-            return self
-                .bytes
-                .get(2 * i..2 * i + 2)
-                .map_or(0, |w| u32::from(u16::from_le_bytes([w[0], w[1]])));
+    }
+
+    /// [`PackedCodes::get`] for a code whose four bytes from its first
+    /// byte pass the end of the buffer (missing bytes read as zero).
+    #[cold]
+    #[inline(never)]
+    fn get_tail(&self, i: usize) -> u32 {
+        let bits = usize::from(self.bits);
+        if bits == 0 || i >= self.len as usize {
+            return 0;
         }
         let bit = i * bits;
         let byte = bit / 8;
-        let shift = bit % 8;
-        let mask = (1u32 << bits) - 1;
-        // Fast path: four whole bytes available (shift ≤ 7, bits ≤ 16 → 23 bits).
-        if let Some(w) = self.bytes.get(byte..byte + 4) {
-            let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
-            return (w >> shift) & mask;
-        }
         let mut w = 0u32;
         for k in 0..3 {
             w |= u32::from(self.bytes.get(byte + k).copied().unwrap_or(0)) << (8 * k);
         }
-        (w >> shift) & mask
+        (w >> (bit % 8)) & ((1u32 << bits) - 1)
     }
 }
 
