@@ -603,12 +603,20 @@ impl DirectionalFunction for AnyFunction {
     fn domain(&self) -> &Circle {
         dispatch!(self, f => f.domain())
     }
+    // Dense (the baseline backend, a few instructions per query) is tested
+    // first, before the jump table of the other backends.
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
+        if let Self::Dense(f) = self {
+            return f.upper(theta);
+        }
         dispatch!(self, f => f.upper(theta))
     }
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
+        if let Self::Dense(f) = self {
+            return f.lower(theta);
+        }
         dispatch!(self, f => f.lower(theta))
     }
     fn max_over(&self, w: ArcWindow) -> f64 {

@@ -507,7 +507,9 @@ impl DenseFunction {
         self.wire.floor.is_some()
     }
 
-    #[inline]
+    // `always`: the fast paths are a few instructions; kept out of line
+    // they would cost a call per query (the general path stays out of line).
+    #[inline(always)]
     fn upper_cell(&self, c: usize) -> f64 {
         match (self.fast, &self.wire.values) {
             (FastPath::Bytes8, DenseValues::Packed { hi, .. }) => hi.decode_byte(c),
@@ -519,7 +521,7 @@ impl DenseFunction {
     }
 
     /// [`Self::upper_cell`] for every form.
-    #[inline]
+    #[inline(never)]
     fn upper_cell_general(&self, c: usize) -> f64 {
         let m = c >> self.wire.merge_shift;
         match &self.wire.values {
@@ -536,7 +538,7 @@ impl DenseFunction {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn lower_cell(&self, c: usize) -> f64 {
         match (self.fast, &self.wire.values, self.wire.floor) {
             (FastPath::Bytes8, DenseValues::Packed { lo: Some(lo), .. }, _) => lo.decode_byte(c),
@@ -548,7 +550,7 @@ impl DenseFunction {
     }
 
     /// [`Self::lower_cell`] for every form.
-    #[inline]
+    #[inline(never)]
     fn lower_cell_general(&self, c: usize) -> f64 {
         if let Some(f) = self.wire.floor {
             return f;

@@ -127,7 +127,7 @@ pub mod circle_wire {
 #[must_use]
 pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
     if theta >= 0.0 && theta < d.period() {
-        ((theta / width) as usize).min(d.cells() - 1)
+        ((theta / width) as i64 as usize).min(d.cells() - 1)
     } else {
         d.cell_of_angle(theta)
     }
@@ -140,7 +140,7 @@ pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
 #[must_use]
 pub(crate) fn finite_cell_index(d: &Circle, width: f64, theta: f64) -> Option<usize> {
     if theta >= 0.0 && theta < d.period() {
-        Some(((theta / width) as usize).min(d.cells() - 1))
+        Some(((theta / width) as i64 as usize).min(d.cells() - 1))
     } else if theta.is_finite() {
         Some(d.cell_of_angle(theta))
     } else {
