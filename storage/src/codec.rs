@@ -597,27 +597,49 @@ impl AnyFunction {
     }
 }
 
+impl AnyFunction {
+    /// [`DirectionalFunction::upper`] of the backends not inlined there.
+    #[inline(never)]
+    fn upper_other(&self, theta: f64) -> f64 {
+        dispatch!(self, f => f.upper(theta))
+    }
+
+    /// [`DirectionalFunction::lower`] of the backends not inlined there.
+    #[inline(never)]
+    fn lower_other(&self, theta: f64) -> f64 {
+        dispatch!(self, f => f.lower(theta))
+    }
+}
+
 impl DirectionalFunction for AnyFunction {
     type Domain = Circle;
 
     fn domain(&self) -> &Circle {
         dispatch!(self, f => f.domain())
     }
-    // Dense (the baseline backend, a few instructions per query) is tested
-    // first, before the jump table of the other backends.
+    // The backends whose point query is a few loads (dense, Daubechies,
+    // range-coded dense) and harmonic inline; Haar's level walk and the
+    // exact enclosure through one out-of-line dispatch, so that their query
+    // paths do not crowd the registers of the short ones.
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        if let Self::Dense(f) = self {
-            return f.upper(theta);
+        match self {
+            Self::Dense(f) => f.upper(theta),
+            Self::Daubechies(f) => f.upper(theta),
+            Self::Arith(f) => f.upper(theta),
+            Self::Harmonic(f) => f.upper(theta),
+            Self::Exact(_) | Self::Haar(_) => self.upper_other(theta),
         }
-        dispatch!(self, f => f.upper(theta))
     }
     #[inline]
     fn lower(&self, theta: f64) -> f64 {
-        if let Self::Dense(f) = self {
-            return f.lower(theta);
+        match self {
+            Self::Dense(f) => f.lower(theta),
+            Self::Daubechies(f) => f.lower(theta),
+            Self::Arith(f) => f.lower(theta),
+            Self::Harmonic(f) => f.lower(theta),
+            Self::Exact(_) | Self::Haar(_) => self.lower_other(theta),
         }
-        dispatch!(self, f => f.lower(theta))
     }
     fn max_over(&self, w: ArcWindow) -> f64 {
         dispatch!(self, f => f.max_over(w))

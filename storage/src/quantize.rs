@@ -208,6 +208,17 @@ impl PackedCodes {
     }
 }
 
+/// `f64::from(b)` for every byte `b` (2 KiB, one per process).
+static BYTE_VALUES: [f64; 256] = {
+    let mut t = [0.0; 256];
+    let mut b = 0;
+    while b < 256 {
+        t[b] = b as f64;
+        b += 1;
+    }
+    t
+};
+
 /// Affine quantisation `value(i) = base + code(i) · step` with codes of a
 /// fixed width, built so that every decoded value is on the safe side of
 /// the value it stands for ([`Quantized::upper`] / [`Quantized::lower`]).
@@ -369,8 +380,10 @@ impl Quantized {
     #[inline]
     #[must_use]
     pub fn decode_byte(&self, i: usize) -> f64 {
-        let code = self.codes.bytes.get(i).map_or(0, |&b| u32::from(b));
-        self.base + f64::from(code) * self.step
+        // `BYTE_VALUES[b] == f64::from(b)` exactly (a load instead of an
+        // integer-to-float conversion).
+        let code = self.codes.bytes.get(i).map_or(0.0, |&b| BYTE_VALUES[usize::from(b)]);
+        self.base + code * self.step
     }
 
     /// Number of values.

@@ -914,6 +914,55 @@ mod tests {
         }
     }
 
+    /// The row path (`K ≤ ROW_TERMS`, `N ≤ 2^MAX_ROWS_LOG2`), the index
+    /// table path and the on-the-fly path give the same bits at every cell
+    /// of many random functions (every `K` from 0 to 16, `K mod 4` all
+    /// four remainders), and `upper`/`lower` at every cell edge ±1, ±2 ulp
+    /// and the centres answer the row value plus the cell's offset.
+    #[test]
+    fn row_sum_is_bit_identical_to_the_table_sum() {
+        let mut r = crate::synthetic::SplitMix(23);
+        for trial in 0..102 {
+            let n = [64usize, 256, 1024][trial % 3];
+            let k = (trial % 17) as u32;
+            let f = random_function(n, k, &mut r);
+            let rows = f.rows.0.expect("row table for K ≤ 16, N ≤ 1024");
+            let t = f.trig.0.expect("index table");
+            let d = f.wire.domain;
+            let w = d.cell_width();
+            for c in 0..n {
+                let (a, b, o) = (f.row_sum(rows, c), f.table_sum(t, c), f.centre_sum_on_the_fly(c));
+                assert_eq!(a.to_bits(), b.to_bits(), "n {n} k {k} cell {c}");
+                assert_eq!(a.to_bits(), o.to_bits(), "n {n} k {k} cell {c}");
+                let (up, down) = (a + f.wire.offsets.up(c), a - f.wire.offsets.down(c));
+                let edge = c as f64 * w;
+                let mut near = vec![edge + 0.5 * w];
+                let (mut x, mut y) = (edge, edge);
+                for _ in 0..2 {
+                    x = crate::quantize::next_up(x);
+                    y = crate::quantize::next_down(y);
+                    near.extend([x, y]);
+                }
+                near.push(edge);
+                for th in near {
+                    if d.cell_of_angle(th) == c {
+                        assert_eq!(f.upper(th).to_bits(), up.to_bits(), "θ {th:e}");
+                        assert_eq!(f.lower(th).to_bits(), down.to_bits(), "θ {th:e}");
+                    }
+                }
+            }
+        }
+        // No rows beyond 16 harmonics or 2^MAX_ROWS_LOG2 cells, nor for N
+        // not a power of two: those keep the index table (or no table).
+        assert!(random_function(256, 17, &mut r).rows.0.is_none());
+        assert!(random_function(2048, 3, &mut r).rows.0.is_none());
+        assert!(random_function(2048, 3, &mut r).trig.0.is_some());
+        assert!(random_function(100, 3, &mut r).rows.0.is_none());
+        let rows_256 = 256 * std::mem::size_of::<Row>();
+        assert_eq!(std::mem::size_of::<Row>(), 16 * ROW_TERMS);
+        assert!(shared_table_bytes() >= rows_256 + 32 * 256);
+    }
+
     /// Without a shared table (N not a power of two, or forced off) the
     /// answers are those of the table path, bit for bit.
     #[test]
@@ -924,6 +973,7 @@ mod tests {
             let f = random_function(n, r.below(40) as u32, &mut r);
             let mut g = f.clone();
             g.trig = TrigTable(None);
+            g.rows = RowTable(None);
             g.index = WindowIndex::build(n, |c| g.upper_cell(c), |c| g.lower_cell(c));
             assert_eq!(g.index, f.index);
             for c in 0..n {
