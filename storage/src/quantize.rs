@@ -382,7 +382,11 @@ impl Quantized {
     pub fn decode_byte(&self, i: usize) -> f64 {
         // `BYTE_VALUES[b] == f64::from(b)` exactly (a load instead of an
         // integer-to-float conversion).
-        let code = self.codes.bytes.get(i).map_or(0.0, |&b| BYTE_VALUES[usize::from(b)]);
+        let code = self
+            .codes
+            .bytes
+            .get(i)
+            .map_or(0.0, |&b| BYTE_VALUES[usize::from(b)]);
         self.base + code * self.step
     }
 

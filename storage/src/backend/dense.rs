@@ -689,7 +689,10 @@ mod tests {
                     want
                 };
                 assert_eq!(f.fast, want, "n {n} bits {bits} ×{down}");
-                for &t in angles.iter().chain(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY]) {
+                for &t in angles
+                    .iter()
+                    .chain(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY])
+                {
                     let c = d.cell_of_angle(t);
                     let (u, l) = (f.upper(t), f.lower(t));
                     assert_eq!(u.to_bits(), f.upper_cell_general(c).to_bits(), "θ {t:e}");

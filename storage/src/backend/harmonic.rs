@@ -575,14 +575,18 @@ impl HarmonicFunction {
         let mut chunks = self.ab.chunks_exact(4);
         for ch in &mut chunks {
             for ((a, p), st) in acc.iter_mut().zip(ch).zip(steps) {
-                let x = t.get(base.wrapping_add(st) & mask).map_or([0.0; 2], |x| x.0);
+                let x = t
+                    .get(base.wrapping_add(st) & mask)
+                    .map_or([0.0; 2], |x| x.0);
                 a[0] += p.0[0] * x[0];
                 a[1] += p.0[1] * x[1];
             }
             base = base.wrapping_add(steps[3]);
         }
         for ((a, p), st) in acc.iter_mut().zip(chunks.remainder()).zip(steps) {
-            let x = t.get(base.wrapping_add(st) & mask).map_or([0.0; 2], |x| x.0);
+            let x = t
+                .get(base.wrapping_add(st) & mask)
+                .map_or([0.0; 2], |x| x.0);
             a[0] += p.0[0] * x[0];
             a[1] += p.0[1] * x[1];
         }
@@ -931,7 +935,11 @@ mod tests {
             let d = f.wire.domain;
             let w = d.cell_width();
             for c in 0..n {
-                let (a, b, o) = (f.row_sum(rows, c), f.table_sum(t, c), f.centre_sum_on_the_fly(c));
+                let (a, b, o) = (
+                    f.row_sum(rows, c),
+                    f.table_sum(t, c),
+                    f.centre_sum_on_the_fly(c),
+                );
                 assert_eq!(a.to_bits(), b.to_bits(), "n {n} k {k} cell {c}");
                 assert_eq!(a.to_bits(), o.to_bits(), "n {n} k {k} cell {c}");
                 let (up, down) = (a + f.wire.offsets.up(c), a - f.wire.offsets.down(c));
