@@ -14,8 +14,12 @@
 //!   the [`WindowIndex`] (2 f32 per 16 cells), which is rebuilt at load
 //!   time and not serialised.
 //! - **Access:** `upper`/`lower` = `cell_of_angle` + one load (+ an unaligned
-//!   4-byte read, shift, mask and one multiply-add when packed). Windows:
-//!   table for whole 16-cell blocks, direct loads for ≤ 30 end cells.
+//!   4-byte read, shift, mask and one multiply-add when packed). Two
+//!   load-time fast paths skip the dispatch on form, width and merge shift:
+//!   `f32` values and 8-bit codes without merged cells (one byte load, a
+//!   read of a shared 256-entry byte-to-`f64` table, one multiply-add).
+//!   Windows: table for whole 16-cell blocks, direct loads for ≤ 30 end
+//!   cells.
 //! - **Fails (loses):** a smooth function still costs `bits` per cell; the
 //!   step of a packed grid is `range / (2^bits − 1)`, so one outlier widens
 //!   every cell's slack. Merging cells trades slack for bytes only where the

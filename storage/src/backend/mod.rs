@@ -8,7 +8,7 @@
 //! | [`dense`] | f32 or bit-packed per (merged) cell | 1 load (+ unpack) | block table + ends |
 //! | [`haar`] | sparse Haar coefficients + per-block offsets | coarse partial-sum table + a rank look-up per occupied finer level | block table + ends |
 //! | [`daubechies`] | sparse D4/D6 coefficients + per-block offsets | decoded to a table at load | block table + ends |
-//! | [`harmonic`] | truncated Fourier series + per-block offsets | K reads of a shared trig table + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
+//! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (K ≤ 16; else K reads of a shared trig table) + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
 //! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
@@ -121,8 +121,11 @@ pub mod circle_wire {
 /// `[0, period)`, where `rem_euclid` returns `theta` unchanged, and without
 /// its `floor` (a libm call on baseline x86-64, which has no `roundsd`):
 /// there `theta / width ≥ 0`, and for a non-negative float the saturating
-/// `as usize` truncation equals `floor` followed by the same cast. `width`
-/// must be `d.cell_width()`.
+/// `as usize` truncation equals `floor` followed by the same cast. The
+/// truncation goes through `i64` (one `cvttsd2si` and two fix-ups instead
+/// of the longer unsigned conversion): `theta / width ≤ N (1 + 2ε) < 2^63`
+/// there, where `as i64 as usize` equals `as usize`. `width` must be
+/// `d.cell_width()`.
 #[inline]
 #[must_use]
 pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
