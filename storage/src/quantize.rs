@@ -170,7 +170,7 @@ impl PackedCodes {
     /// One path for every width: the four bytes from the code's first byte
     /// (a code of ≤ 16 bits at a bit offset ≤ 7 fits in 23 bits), shifted
     /// and masked; only the last codes, whose four bytes would pass the
-    /// end, and width 0 (no bytes) take [`PackedCodes::get_tail`].
+    /// end, and width 0 (no bytes) take a slower tail path.
     #[inline]
     #[must_use]
     pub fn get(&self, i: usize) -> u32 {
