@@ -4,8 +4,10 @@
 //! `backend::cell_index`, + one load).
 //! Inputs: τ̄ of a seeded 300-leaf synthetic canopy, two-sided, each codec
 //! at its default slack target (0.004); `haar-k64` with 64 kept
-//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics,
-//! also with its opt-in per-cell cache (`harmonic-k16-cached`).
+//! coefficients (all of them at N = 64); harmonic with K = 16 harmonics
+//! (the shared row table's path), also with its opt-in per-cell cache
+//! (`harmonic-k16-cached`), and with K = 24 (past the row table: the
+//! index-table path).
 // criterion_group!/criterion_main! generate undocumented public functions.
 #![allow(missing_docs)]
 
@@ -55,6 +57,17 @@ fn backends(n: usize) -> (Circle, Vec<f32>, Vec<(&'static str, AnyFunction)>) {
             CodecSpec::Harmonic {
                 continuous: false,
                 target: Target::Coefficients(16),
+                block_shift: None,
+                coeff_step: None,
+            },
+        ),
+        // Beyond the 16 harmonics of the shared row table: the index-table
+        // path (K = 24 so that 2K < N at N = 64).
+        (
+            "harmonic-k24",
+            CodecSpec::Harmonic {
+                continuous: false,
+                target: Target::Coefficients(24),
                 block_shift: None,
                 coeff_step: None,
             },
