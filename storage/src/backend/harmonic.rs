@@ -152,8 +152,9 @@ pub struct HarmonicFunction {
     ab: Box<[Pair]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
-    /// The shared per-cell rows of the same entries (`None` unless `K ≤`
-    /// [`ROW_TERMS`] and `N ≤ 2^MAX_ROWS_LOG2`).
+    /// The shared per-cell rows of the same entries for the first
+    /// [`ROW_TERMS`] terms (`None` unless `trig` is and `N ≤
+    /// 2^MAX_ROWS_LOG2`).
     rows: RowTable,
     /// Opt-in cache of [`Self::centre_value`] at every cell
     /// ([`HarmonicFunction::with_cell_cache`]; empty by default, never
@@ -399,7 +400,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             EvalMode::CentreTable => shared_table(n),
             EvalMode::CentreClenshaw | EvalMode::Continuous => None,
         });
-        let rows = RowTable(if trig.0.is_some() && k <= ROW_TERMS {
+        let rows = RowTable(if trig.0.is_some() {
             shared_rows(n)
         } else {
             None
@@ -573,17 +574,37 @@ impl HarmonicFunction {
     /// shuffles per term in the loop; here each pair stays one register.
     #[inline(never)]
     fn table_acc(&self, t: &[Pair], c: usize) -> [[f64; 2]; 4] {
+        self.table_acc_from(t, c, 0, [[0.0; 2]; 4])
+    }
+
+    /// [`Self::table_acc_from`] past the row table's terms (out of line,
+    /// so that the inlined row query stays short).
+    #[inline(never)]
+    fn table_acc_past_row(&self, t: &[Pair], c: usize, acc: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
+        self.table_acc_from(t, c, ROW_TERMS, acc)
+    }
+
+    /// [`Self::table_acc`] for the terms `k > first` only, continuing the
+    /// accumulators `acc` of the first `first` terms (`first` a multiple
+    /// of 4, so term `k` still goes to pair `(k − 1) mod 4`).
+    #[inline(always)]
+    fn table_acc_from(
+        &self,
+        t: &[Pair],
+        c: usize,
+        first: usize,
+        mut acc: [[f64; 2]; 4],
+    ) -> [[f64; 2]; 4] {
         // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
         // and always in range (the zero fallback is never taken: N ≥ 1).
         let mask = t.len().wrapping_sub(1);
         let s = 2 * c + 1;
-        // Term `4j + i` (i = 1..4) reads `(4j s + i s) mod 2N`; `base`
-        // wraps mod 2^usize::BITS, which 2N divides, so the masked index is
-        // exact.
+        // Term `first + 4j + i` (i = 1..4) reads `(first s + 4j s + i s)
+        // mod 2N`; `base` wraps mod 2^usize::BITS, which 2N divides, so the
+        // masked index is exact.
         let steps = [s, 2 * s, 3 * s, 4 * s];
-        let mut base = 0usize;
-        let mut acc = [[0.0f64; 2]; 4];
-        let mut chunks = self.ab.chunks_exact(4);
+        let mut base = first.wrapping_mul(s);
+        let mut chunks = self.ab.get(first..).unwrap_or(&[]).chunks_exact(4);
         for ch in &mut chunks {
             for ((a, p), st) in acc.iter_mut().zip(ch).zip(steps) {
                 let x = t
@@ -604,16 +625,20 @@ impl HarmonicFunction {
         acc
     }
 
-    /// [`Self::centre_sum`] over the shared rows (`K ≤ ROW_TERMS`): the
-    /// operations of [`Self::sum_terms`] in the same order, on the same
-    /// entries, so the same bits (tested), with no index arithmetic: term
-    /// `k` reads entry `k − 1` of row `c`.
+    /// [`Self::centre_sum`] over the shared rows: the operations of
+    /// [`Self::sum_terms`] in the same order, on the same entries, so the
+    /// same bits (tested), with no index arithmetic: term `k ≤ ROW_TERMS`
+    /// reads entry `k − 1` of row `c`; the terms past the row (if any)
+    /// continue the same accumulators over the index table `t`.
     #[inline]
-    fn row_sum(&self, rows: &[Row], c: usize) -> f64 {
+    fn row_sum(&self, rows: &[Row], t: &[Pair], c: usize) -> f64 {
         let Some(row) = rows.get(c) else {
             return self.centre_sum_on_the_fly(c);
         };
-        let acc = self.row_acc(row);
+        let mut acc = self.row_acc(row);
+        if self.ab.len() > ROW_TERMS {
+            acc = self.table_acc_past_row(t, c, acc);
+        }
         let lane = |a: [f64; 2]| a[0] + a[1];
         self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
     }
@@ -623,7 +648,8 @@ impl HarmonicFunction {
     #[inline(never)]
     fn row_acc(&self, row: &Row) -> [[f64; 2]; 4] {
         let mut acc = [[0.0f64; 2]; 4];
-        let mut chunks = self.ab.chunks_exact(4);
+        let first = self.ab.get(..ROW_TERMS).unwrap_or(&self.ab);
+        let mut chunks = first.chunks_exact(4);
         let mut entries = row.0.chunks_exact(4);
         for (ch, xs) in (&mut chunks).zip(&mut entries) {
             for ((a, p), x) in acc.iter_mut().zip(ch).zip(xs) {
@@ -691,8 +717,8 @@ impl HarmonicFunction {
     #[inline]
     fn centre_value_direct(&self, c: usize) -> f64 {
         // The tables are present only in the table mode (`try_from`).
-        if let Some(rows) = self.rows.0 {
-            return self.row_sum(rows, c);
+        if let (Some(rows), Some(t)) = (self.rows.0, self.trig.0) {
+            return self.row_sum(rows, t, c);
         }
         if let Some(t) = self.trig.0 {
             return self.table_sum(t, c);
@@ -929,25 +955,28 @@ mod tests {
         }
     }
 
-    /// The row path (`K ≤ ROW_TERMS`, `N ≤ 2^MAX_ROWS_LOG2`), the index
-    /// table path and the on-the-fly path give the same bits at every cell
-    /// of many random functions (every `K` from 0 to 16, `K mod 4` all
-    /// four remainders), and `upper`/`lower` at every cell edge ±1, ±2 ulp
-    /// and the centres answer the row value plus the cell's offset.
+    /// The row path (`N ≤ 2^MAX_ROWS_LOG2`; for `K > ROW_TERMS` continued
+    /// over the index table), the index table path and the on-the-fly path
+    /// give the same bits at every cell of many random functions (every `K`
+    /// from 0 to 31, all four `K mod 4`), and `upper`/`lower` at every cell
+    /// edge ±1, ±2 ulp and the centres answer the row value plus the
+    /// cell's offset.
     #[test]
     fn row_sum_is_bit_identical_to_the_table_sum() {
         let mut r = crate::synthetic::SplitMix(23);
-        for trial in 0..102 {
+        for trial in 0..120 {
             let n = [64usize, 256, 1024][trial % 3];
-            let k = (trial % 17) as u32;
+            // Every K in 0..=16 (row only, all four K mod 4), and 17..=31
+            // (row, then the index table).
+            let k = (trial % 32) as u32;
             let f = random_function(n, k, &mut r);
-            let rows = f.rows.0.expect("row table for K ≤ 16, N ≤ 1024");
+            let rows = f.rows.0.expect("row table for N ≤ 1024");
             let t = f.trig.0.expect("index table");
             let d = f.wire.domain;
             let w = d.cell_width();
             for c in 0..n {
                 let (a, b, o) = (
-                    f.row_sum(rows, c),
+                    f.row_sum(rows, t, c),
                     f.table_sum(t, c),
                     f.centre_sum_on_the_fly(c),
                 );
@@ -971,9 +1000,8 @@ mod tests {
                 }
             }
         }
-        // No rows beyond 16 harmonics or 2^MAX_ROWS_LOG2 cells, nor for N
-        // not a power of two: those keep the index table (or no table).
-        assert!(random_function(256, 17, &mut r).rows.0.is_none());
+        // No rows beyond 2^MAX_ROWS_LOG2 cells, nor for N not a power of
+        // two: those keep the index table (or no table).
         assert!(random_function(2048, 3, &mut r).rows.0.is_none());
         assert!(random_function(2048, 3, &mut r).trig.0.is_some());
         assert!(random_function(100, 3, &mut r).rows.0.is_none());
