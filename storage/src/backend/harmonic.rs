@@ -34,13 +34,14 @@
 //! computed on the fly (same values, slower). The query is then
 //! `a₀ + Σ_k (a_k cos + b_k sin)` summed in a fixed order into four pairs
 //! of accumulators (independent multiply-adds instead of a serial
-//! recurrence). For `K ≤` [`ROW_TERMS`] (16) and `N ≤ 1024` a second
-//! shared per-`N` table holds, for every cell, the entries its sum reads,
-//! in term order (a "row": entry `k − 1` of row `c` is the pair at
+//! recurrence). For `N ≤ 1024` a second shared per-`N` table holds, for
+//! every cell, the entries of the first [`ROW_TERMS`] (16) terms of its
+//! sum, in term order (a "row": entry `k − 1` of row `c` is the pair at
 //! `m = k(2c+1) mod 2N`; `N · 16 · 16` bytes, 64 KiB at N = 256, 256 KiB
 //! at N = 1024, also reported by [`shared_table_bytes`] and not counted
 //! per function): the query then streams one row against the
-//! coefficients, with no index arithmetic. Row, index table and on-the-fly
+//! coefficients, with no index arithmetic, and continues over the index
+//! table for the terms past 16. Row, index table and on-the-fly
 //! entries are the same values summed in the same order, so every path
 //! returns the same bits (tested), and none changes the file format.
 //! Files written before this mode existed hold mode 0
@@ -73,10 +74,10 @@
 //!   **Resident:** the struct + `2K + 1` `f64` + the window table (+ the
 //!   shared per-`N` trig and row tables above, once per process, not per
 //!   function).
-//! - **Access:** centre mode: one row of `K` 16-byte pairs (`K ≤ 16`,
-//!   `N ≤ 1024`; else `K` reads of the index table) and `2K` independent
-//!   multiply-adds, one offset decode; continuous mode: one `sin_cos` and
-//!   `2K` multiply-adds (Clenshaw, a serial chain).
+//! - **Access:** centre mode: one row of `min(K, 16)` 16-byte pairs
+//!   (`N ≤ 1024`) plus one index-table read per further term, and `2K`
+//!   independent multiply-adds, one offset decode; continuous mode: one
+//!   `sin_cos` and `2K` multiply-adds (Clenshaw, a serial chain).
 //! - **Fails (loses):** Gibbs: at a jump the truncated series overshoots
 //!   and rings by about half the jump whatever `K`, and `|f′|` is large there,
 //!   so the offsets (hence the slack) of the blocks holding steps stay large.

@@ -8,7 +8,7 @@
 //! | [`dense`] | f32 or bit-packed per (merged) cell | 1 load (+ unpack) | block table + ends |
 //! | [`haar`] | sparse Haar coefficients + per-block offsets | coarse partial-sum table + a rank look-up per occupied finer level | block table + ends |
 //! | [`daubechies`] | sparse D4/D6 coefficients + per-block offsets | decoded to a table at load | block table + ends |
-//! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (K ≤ 16; else K reads of a shared trig table) + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
+//! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (the first 16 terms) + a shared trig table read per further term + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
 //! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
