@@ -166,39 +166,58 @@ impl PackedCodes {
     }
 
     /// Code `i`; 0 when `i` is out of range (never panics).
+    ///
+    /// One path for every width: the four bytes from the code's first byte
+    /// (a code of ≤ 16 bits at a bit offset ≤ 7 fits in 23 bits), shifted
+    /// and masked; only the last codes, whose four bytes would pass the
+    /// end, and width 0 (no bytes) take a slower tail path.
     #[inline]
     #[must_use]
     pub fn get(&self, i: usize) -> u32 {
-        let bits = usize::from(self.bits);
-        if bits == 0 {
+        if i >= self.len as usize {
             return 0;
         }
-        // Byte-aligned widths: one (or two) loads, no shift or mask.
-        if bits == 8 {
-            return self.bytes.get(i).map_or(0, |&b| u32::from(b));
+        // i < len < 2^32 and bits ≤ 16: no overflow.
+        let bit = i * usize::from(self.bits);
+        let byte = bit / 8;
+        match self.bytes.get(byte..byte + 4) {
+            Some(w) => {
+                let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+                (w >> (bit % 8)) & ((1u32 << self.bits) - 1)
+            }
+            None => self.get_tail(i),
         }
-        if bits == 16 {
-            return self
-                .bytes
-                .get(2 * i..2 * i + 2)
-                .map_or(0, |w| u32::from(u16::from_le_bytes([w[0], w[1]])));
+    }
+
+    /// [`PackedCodes::get`] for a code whose four bytes from its first
+    /// byte pass the end of the buffer (missing bytes read as zero).
+    #[cold]
+    #[inline(never)]
+    fn get_tail(&self, i: usize) -> u32 {
+        let bits = usize::from(self.bits);
+        if bits == 0 || i >= self.len as usize {
+            return 0;
         }
         let bit = i * bits;
         let byte = bit / 8;
-        let shift = bit % 8;
-        let mask = (1u32 << bits) - 1;
-        // Fast path: four whole bytes available (shift ≤ 7, bits ≤ 16 → 23 bits).
-        if let Some(w) = self.bytes.get(byte..byte + 4) {
-            let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
-            return (w >> shift) & mask;
-        }
         let mut w = 0u32;
         for k in 0..3 {
             w |= u32::from(self.bytes.get(byte + k).copied().unwrap_or(0)) << (8 * k);
         }
-        (w >> shift) & mask
+        (w >> (bit % 8)) & ((1u32 << bits) - 1)
     }
 }
+
+/// `f64::from(b)` for every byte `b` (2 KiB, one per process).
+static BYTE_VALUES: [f64; 256] = {
+    let mut t = [0.0; 256];
+    let mut b = 0;
+    while b < 256 {
+        t[b] = b as f64;
+        b += 1;
+    }
+    t
+};
 
 /// Affine quantisation `value(i) = base + code(i) · step` with codes of a
 /// fixed width, built so that every decoded value is on the safe side of
@@ -352,6 +371,23 @@ impl Quantized {
     #[must_use]
     pub fn decode(&self, i: usize) -> f64 {
         self.base + f64::from(self.codes.get(i)) * self.step
+    }
+
+    /// [`Quantized::decode`] for 8-bit codes, without the width dispatch:
+    /// the same expression on the same code, so the same bits (for another
+    /// width it reads byte `i`, which is not code `i`: callers check
+    /// [`Quantized::bits`] `== 8` once, at load time).
+    #[inline]
+    #[must_use]
+    pub fn decode_byte(&self, i: usize) -> f64 {
+        // `BYTE_VALUES[b] == f64::from(b)` exactly (a load instead of an
+        // integer-to-float conversion).
+        let code = self
+            .codes
+            .bytes
+            .get(i)
+            .map_or(0.0, |&b| BYTE_VALUES[usize::from(b)]);
+        self.base + code * self.step
     }
 
     /// Number of values.

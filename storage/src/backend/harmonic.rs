@@ -34,7 +34,17 @@
 //! computed on the fly (same values, slower). The query is then
 //! `a₀ + Σ_k (a_k cos + b_k sin)` summed in a fixed order into four pairs
 //! of accumulators (independent multiply-adds instead of a serial
-//! recurrence). Files written before this mode existed hold mode 0
+//! recurrence). For `N ≤ 1024` a second shared per-`N` table holds, for
+//! every cell, the entries of the first [`ROW_TERMS`] (16) terms of its
+//! sum, in term order (a "row": entry `k − 1` of row `c` is the pair at
+//! `m = k(2c+1) mod 2N`; `N · 16 · 16` bytes, 64 KiB at N = 256, 256 KiB
+//! at N = 1024, also reported by [`shared_table_bytes`] and not counted
+//! per function): the query then streams one row against the
+//! coefficients, with no index arithmetic, and continues over the index
+//! table for the terms past 16. Row, index table and on-the-fly
+//! entries are the same values summed in the same order, so every path
+//! returns the same bits (tested), and none changes the file format.
+//! Files written before this mode existed hold mode 0
 //! ([`EvalMode::CentreClenshaw`]: Clenshaw's recurrence with `sin_cos_poly`
 //! at `t_c`); they keep being answered by that code path, bit for bit,
 //! because their offsets were computed from it.
@@ -62,10 +72,12 @@
 //! - **Bytes:** ≈ 13 + 1–5 + 9 + (2K+1)·(1..3) + offsets.
 //!
 //!   **Resident:** the struct + `2K + 1` `f64` + the window table (+ the
-//!   shared per-`N` trig table above, once per process, not per function).
-//! - **Access:** centre mode: `K` table reads (one 16-byte pair each) and
-//!   `2K` independent multiply-adds, one offset decode; continuous mode:
-//!   one `sin_cos` and `2K` multiply-adds (Clenshaw, a serial chain).
+//!   shared per-`N` trig and row tables above, once per process, not per
+//!   function).
+//! - **Access:** centre mode: one row of `min(K, 16)` 16-byte pairs
+//!   (`N ≤ 1024`) plus one index-table read per further term, and `2K`
+//!   independent multiply-adds, one offset decode; continuous mode: one
+//!   `sin_cos` and `2K` multiply-adds (Clenshaw, a serial chain).
 //! - **Fails (loses):** Gibbs: at a jump the truncated series overshoots
 //!   and rings by about half the jump whatever `K`, and `|f′|` is large there,
 //!   so the offsets (hence the slack) of the blocks holding steps stay large.
@@ -138,9 +150,13 @@ pub struct HarmonicFunction {
     omega: f64,
     a0: f64,
     /// `(a_k, b_k)` for `k = 1..=K`.
-    ab: Box<[[f64; 2]]>,
+    ab: Box<[Pair]>,
     /// The shared `(cos πm/N, sin πm/N)` table (`None`: computed on the fly).
     trig: TrigTable,
+    /// The shared per-cell rows of the same entries for the first
+    /// [`ROW_TERMS`] terms (`None` unless `trig` is and `N ≤
+    /// 2^MAX_ROWS_LOG2`).
+    rows: RowTable,
     /// Opt-in cache of [`Self::centre_value`] at every cell
     /// ([`HarmonicFunction::with_cell_cache`]; empty by default, never
     /// serialised).
@@ -151,7 +167,63 @@ pub struct HarmonicFunction {
 /// A reference to the shared per-`N` table of [`trig_entry`] values (its
 /// `Debug` prints the length only).
 #[derive(Clone, Copy, PartialEq)]
-struct TrigTable(Option<&'static [[f64; 2]]>);
+struct TrigTable(Option<&'static [Pair]>);
+
+/// Two `f64`s aligned to 16 bytes (one SIMD register; the table and the
+/// coefficient pairs use it so that loads can be folded into the multiply).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Pair([f64; 2]);
+
+/// The entries `k = 1..=ROW_TERMS` of one cell's centre sum, in term
+/// order: entry `k − 1` of row `c` is [`trig_entry`]`(k(2c+1) mod 2N, N)`
+/// (cache-line aligned: a row is four lines).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Row([Pair; ROW_TERMS]);
+
+/// Harmonics covered by the row tables.
+pub const ROW_TERMS: usize = 16;
+
+/// Largest `log₂ N` with a row table (2¹⁰ cells: `N · 16 · 16` bytes = 256 KiB).
+const MAX_ROWS_LOG2: usize = 10;
+
+/// The per-process row tables, one per power-of-two `N ≤ 2^MAX_ROWS_LOG2`,
+/// built on first use from the shared trig table, never freed (≈ 512 KiB
+/// for all of them).
+static ROWS: [std::sync::OnceLock<Box<[Row]>>; MAX_ROWS_LOG2 + 1] =
+    [const { std::sync::OnceLock::new() }; MAX_ROWS_LOG2 + 1];
+
+/// The shared row table for `n` cells, or `None` if `n` is not a power of
+/// two or exceeds `2^MAX_ROWS_LOG2`.
+fn shared_rows(n: usize) -> Option<&'static [Row]> {
+    if !n.is_power_of_two() || n > 1 << MAX_ROWS_LOG2 {
+        return None;
+    }
+    let t = shared_table(n)?;
+    let slot = ROWS.get(n.trailing_zeros() as usize)?;
+    Some(slot.get_or_init(|| {
+        (0..n)
+            .map(|c| {
+                let s = 2 * c + 1;
+                Row(std::array::from_fn(|j| t[((j + 1) * s) % (2 * n)]))
+            })
+            .collect()
+    }))
+}
+
+/// A reference to a shared row table (its `Debug` prints the length only).
+#[derive(Clone, Copy, PartialEq)]
+struct RowTable(Option<&'static [Row]>);
+
+impl std::fmt::Debug for RowTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(t) => write!(f, "RowTable({} shared rows)", t.len()),
+            None => write!(f, "RowTable(none)"),
+        }
+    }
+}
 
 impl std::fmt::Debug for TrigTable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -167,7 +239,7 @@ const MAX_TABLE_LOG2: usize = 16;
 
 /// The per-process tables, one per power-of-two `N ≤ 2^MAX_TABLE_LOG2`,
 /// built on first use and never freed (at most ≈ 4 MiB for all of them).
-static TABLES: [std::sync::OnceLock<Box<[[f64; 2]]>>; MAX_TABLE_LOG2 + 1] =
+static TABLES: [std::sync::OnceLock<Box<[Pair]>>; MAX_TABLE_LOG2 + 1] =
     [const { std::sync::OnceLock::new() }; MAX_TABLE_LOG2 + 1];
 
 /// `[cos(πm/N), sin(πm/N)]` by [`sin_cos_poly`] of the `f64` angle
@@ -181,34 +253,32 @@ pub fn trig_entry(m: usize, n: usize) -> [f64; 2] {
     [c, s]
 }
 
-/// [`trig_entry`] kept out of line (the on-the-fly path), so that the
-/// table loop keeps its accumulators in registers.
-#[cold]
-#[inline(never)]
-fn trig_entry_cold(m: usize, n: usize) -> [f64; 2] {
-    trig_entry(m, n)
-}
-
 /// The shared table of [`trig_entry`]`(m, n)` for `m < 2n`, or `None` if
 /// `n` is not a power of two or exceeds 2¹⁶ (then entries are computed on
 /// the fly).
-fn shared_table(n: usize) -> Option<&'static [[f64; 2]]> {
+fn shared_table(n: usize) -> Option<&'static [Pair]> {
     if !n.is_power_of_two() || n > 1 << MAX_TABLE_LOG2 {
         return None;
     }
     let slot = TABLES.get(n.trailing_zeros() as usize)?;
-    Some(slot.get_or_init(|| (0..2 * n).map(|m| trig_entry(m, n)).collect()))
+    Some(slot.get_or_init(|| (0..2 * n).map(|m| Pair(trig_entry(m, n))).collect()))
 }
 
 /// Bytes held by the shared trig tables built so far in this process (not
 /// counted in any function's `resident_bytes`; module docs).
 #[must_use]
 pub fn shared_table_bytes() -> usize {
-    TABLES
+    let trig: usize = TABLES
         .iter()
         .filter_map(|t| t.get())
         .map(|t| std::mem::size_of_val(&**t))
-        .sum()
+        .sum();
+    let rows: usize = ROWS
+        .iter()
+        .filter_map(|t| t.get())
+        .map(|t| std::mem::size_of_val(&**t))
+        .sum();
+    trig + rows
 }
 
 impl From<HarmonicFunction> for HarmonicWire {
@@ -325,11 +395,16 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         wire.offsets.shrink();
         let v = wire.coeffs.values();
         let a0 = v[0];
-        let ab: Box<[[f64; 2]]> = (1..=k).map(|j| [v[2 * j - 1], v[2 * j]]).collect();
+        let ab: Box<[Pair]> = (1..=k).map(|j| Pair([v[2 * j - 1], v[2 * j]])).collect();
         let omega = std::f64::consts::TAU / domain.period();
         let trig = TrigTable(match wire.mode {
             EvalMode::CentreTable => shared_table(n),
             EvalMode::CentreClenshaw | EvalMode::Continuous => None,
+        });
+        let rows = RowTable(if trig.0.is_some() {
+            shared_rows(n)
+        } else {
+            None
         });
         let mut f = Self {
             width: domain.cell_width(),
@@ -338,6 +413,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             a0,
             ab,
             trig,
+            rows,
             cache: Box::default(),
             index: WindowIndex::default(),
         };
@@ -432,7 +508,7 @@ impl HarmonicFunction {
 
     fn derivative(&self, t: f64) -> f64 {
         let mut s = 0.0;
-        for (j, &[a, b]) in self.ab.iter().enumerate() {
+        for (j, &Pair([a, b])) in self.ab.iter().enumerate() {
             let k = (j + 1) as f64 * self.omega;
             let (sn, cs) = (k * t).sin_cos();
             s += k * (b * cs - a * sn);
@@ -453,7 +529,7 @@ impl HarmonicFunction {
         };
         let two_c = 2.0 * c1;
         let (mut u1, mut u2, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0);
-        for &[a, b] in self.ab.iter().rev() {
+        for &Pair([a, b]) in self.ab.iter().rev() {
             // (a − u₂) first: the dependent path is one multiply-add.
             let u0 = (a - u2) + two_c * u1;
             u2 = u1;
@@ -473,24 +549,126 @@ impl HarmonicFunction {
     /// shared table or from [`trig_entry`].
     #[inline]
     fn centre_sum(&self, c: usize) -> f64 {
-        let s = 2 * c + 1;
-        // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
-        // and always in range (the fallback is never taken).
-        match self.trig.0.and_then(|t| Some((t, t.len().checked_sub(1)?))) {
-            Some((t, mask)) => self.sum_terms(|k| {
-                // Wrapping is exact here: 2N divides 2^usize::BITS.
-                let m = k.wrapping_mul(s) & mask;
-                match t.get(m) {
-                    Some(x) => *x,
-                    None => trig_entry_cold(m, self.wire.domain.cells()),
-                }
-            }),
+        match self.trig.0 {
+            Some(t) => self.table_sum(t, c),
             None => self.centre_sum_on_the_fly(c),
         }
     }
 
+    /// [`Self::centre_sum`] over the shared table: the operations of
+    /// [`Self::sum_terms`] in the same order (so the same bits; tested
+    /// against [`Self::centre_sum_on_the_fly`]), written so that the
+    /// compiler keeps each accumulator pair in one SIMD register: the entry
+    /// index advances by `s = 2c + 1` per term (`m_k = m_{k−1} + s mod 2N`,
+    /// exact integer arithmetic, equal to `k s mod 2N`), and the pairs
+    /// `(a_k, b_k)` and `(cos, sin)` are 16-byte aligned.
+    #[inline]
+    fn table_sum(&self, t: &[Pair], c: usize) -> f64 {
+        let acc = self.table_acc(t, c);
+        let lane = |a: [f64; 2]| a[0] + a[1];
+        self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
+    }
+
+    /// The four accumulator pairs of [`Self::table_sum`]. Out of line on
+    /// purpose: inlined, the compiler pairs the accumulators as the final
+    /// reduction reads them (`acc₀, acc₂` lane by lane) and then needs two
+    /// shuffles per term in the loop; here each pair stays one register.
+    #[inline(never)]
+    fn table_acc(&self, t: &[Pair], c: usize) -> [[f64; 2]; 4] {
+        self.table_acc_from(t, c, 0, [[0.0; 2]; 4])
+    }
+
+    /// [`Self::table_acc_from`] past the row table's terms (out of line,
+    /// so that the inlined row query stays short).
+    #[inline(never)]
+    fn table_acc_past_row(&self, t: &[Pair], c: usize, acc: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
+        self.table_acc_from(t, c, ROW_TERMS, acc)
+    }
+
+    /// [`Self::table_acc`] for the terms `k > first` only, continuing the
+    /// accumulators `acc` of the first `first` terms (`first` a multiple
+    /// of 4, so term `k` still goes to pair `(k − 1) mod 4`).
+    #[inline(always)]
+    fn table_acc_from(
+        &self,
+        t: &[Pair],
+        c: usize,
+        first: usize,
+        mut acc: [[f64; 2]; 4],
+    ) -> [[f64; 2]; 4] {
+        // `t.len() = 2N`, a power of two: `& (2N − 1)` is the exact `mod 2N`
+        // and always in range (the zero fallback is never taken: N ≥ 1).
+        let mask = t.len().wrapping_sub(1);
+        let s = 2 * c + 1;
+        // Term `first + 4j + i` (i = 1..4) reads `(first s + 4j s + i s)
+        // mod 2N`; `base` wraps mod 2^usize::BITS, which 2N divides, so the
+        // masked index is exact.
+        let steps = [s, 2 * s, 3 * s, 4 * s];
+        let mut base = first.wrapping_mul(s);
+        let mut chunks = self.ab.get(first..).unwrap_or(&[]).chunks_exact(4);
+        for ch in &mut chunks {
+            for ((a, p), st) in acc.iter_mut().zip(ch).zip(steps) {
+                let x = t
+                    .get(base.wrapping_add(st) & mask)
+                    .map_or([0.0; 2], |x| x.0);
+                a[0] += p.0[0] * x[0];
+                a[1] += p.0[1] * x[1];
+            }
+            base = base.wrapping_add(steps[3]);
+        }
+        for ((a, p), st) in acc.iter_mut().zip(chunks.remainder()).zip(steps) {
+            let x = t
+                .get(base.wrapping_add(st) & mask)
+                .map_or([0.0; 2], |x| x.0);
+            a[0] += p.0[0] * x[0];
+            a[1] += p.0[1] * x[1];
+        }
+        acc
+    }
+
+    /// [`Self::centre_sum`] over the shared rows: the operations of
+    /// [`Self::sum_terms`] in the same order, on the same entries, so the
+    /// same bits (tested), with no index arithmetic: term `k ≤ ROW_TERMS`
+    /// reads entry `k − 1` of row `c`; the terms past the row (if any)
+    /// continue the same accumulators over the index table `t`.
+    #[inline]
+    fn row_sum(&self, rows: &[Row], t: &[Pair], c: usize) -> f64 {
+        let Some(row) = rows.get(c) else {
+            return self.centre_sum_on_the_fly(c);
+        };
+        let mut acc = self.row_acc(row);
+        if self.ab.len() > ROW_TERMS {
+            acc = self.table_acc_past_row(t, c, acc);
+        }
+        let lane = |a: [f64; 2]| a[0] + a[1];
+        self.a0 + ((lane(acc[0]) + lane(acc[1])) + (lane(acc[2]) + lane(acc[3])))
+    }
+
+    /// The accumulator pairs of [`Self::row_sum`] (out of line for the
+    /// reason given at [`Self::table_acc`]).
+    #[inline(never)]
+    fn row_acc(&self, row: &Row) -> [[f64; 2]; 4] {
+        let mut acc = [[0.0f64; 2]; 4];
+        let first = self.ab.get(..ROW_TERMS).unwrap_or(&self.ab);
+        let mut chunks = first.chunks_exact(4);
+        let mut entries = row.0.chunks_exact(4);
+        for (ch, xs) in (&mut chunks).zip(&mut entries) {
+            for ((a, p), x) in acc.iter_mut().zip(ch).zip(xs) {
+                a[0] += p.0[0] * x.0[0];
+                a[1] += p.0[1] * x.0[1];
+            }
+        }
+        let rest = entries.next().unwrap_or(&[]);
+        for ((a, p), x) in acc.iter_mut().zip(chunks.remainder()).zip(rest) {
+            a[0] += p.0[0] * x.0[0];
+            a[1] += p.0[1] * x.0[1];
+        }
+        acc
+    }
+
     /// [`Self::centre_sum`] without the shared table: the same entries
     /// computed by [`trig_entry`], the same order, so the same bits.
+    #[cold]
     #[inline(never)]
     fn centre_sum_on_the_fly(&self, c: usize) -> f64 {
         let n = self.wire.domain.cells();
@@ -508,14 +686,14 @@ impl HarmonicFunction {
         let mut chunks = self.ab.chunks_exact(4);
         let mut k = 1;
         for ch in &mut chunks {
-            for (a, ab) in acc.iter_mut().zip(ch) {
+            for (a, &Pair(ab)) in acc.iter_mut().zip(ch) {
                 let x = e(k);
                 a[0] += ab[0] * x[0];
                 a[1] += ab[1] * x[1];
                 k += 1;
             }
         }
-        for (a, ab) in acc.iter_mut().zip(chunks.remainder()) {
+        for (a, &Pair(ab)) in acc.iter_mut().zip(chunks.remainder()) {
             let x = e(k);
             a[0] += ab[0] * x[0];
             a[1] += ab[1] * x[1];
@@ -539,6 +717,13 @@ impl HarmonicFunction {
     /// [`Self::centre_value`] without the cache.
     #[inline]
     fn centre_value_direct(&self, c: usize) -> f64 {
+        // The tables are present only in the table mode (`try_from`).
+        if let (Some(rows), Some(t)) = (self.rows.0, self.trig.0) {
+            return self.row_sum(rows, t, c);
+        }
+        if let Some(t) = self.trig.0 {
+            return self.table_sum(t, c);
+        }
         match self.wire.mode {
             EvalMode::CentreTable => self.centre_sum(c),
             EvalMode::CentreClenshaw | EvalMode::Continuous => {
@@ -625,11 +810,10 @@ impl DirectionalFunction for HarmonicFunction {
 
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
-        if !theta.is_finite() {
-            return f64::INFINITY;
-        }
         let d = &self.wire.domain;
-        let c = super::cell_index(d, self.width, theta);
+        let Some(c) = super::finite_cell_index(d, self.width, theta) else {
+            return f64::INFINITY;
+        };
         match self.wire.mode {
             EvalMode::Continuous => self.eval(d.wrap(theta)) + self.wire.offsets.up(c),
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.upper_cell(c),
@@ -641,11 +825,10 @@ impl DirectionalFunction for HarmonicFunction {
         if let Some(f) = self.wire.floor {
             return f;
         }
-        if !theta.is_finite() {
-            return f64::NEG_INFINITY;
-        }
         let d = &self.wire.domain;
-        let c = super::cell_index(d, self.width, theta);
+        let Some(c) = super::finite_cell_index(d, self.width, theta) else {
+            return f64::NEG_INFINITY;
+        };
         match self.wire.mode {
             EvalMode::Continuous => self.eval(d.wrap(theta)) - self.wire.offsets.down(c),
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.lower_cell(c),
@@ -721,6 +904,7 @@ mod tests {
             let t = shared_table(n).unwrap();
             assert_eq!(t.len(), 2 * n);
             for (m, e) in t.iter().enumerate() {
+                let e = e.0;
                 assert_eq!(e.map(f64::to_bits), trig_entry(m, n).map(f64::to_bits));
                 let x = m as f64 * std::f64::consts::PI / n as f64;
                 assert!((e[0] - x.cos()).abs() < 1e-13 && (e[1] - x.sin()).abs() < 1e-13);
@@ -772,6 +956,61 @@ mod tests {
         }
     }
 
+    /// The row path (`N ≤ 2^MAX_ROWS_LOG2`; for `K > ROW_TERMS` continued
+    /// over the index table), the index table path and the on-the-fly path
+    /// give the same bits at every cell of many random functions (every `K`
+    /// from 0 to 31, all four `K mod 4`), and `upper`/`lower` at every cell
+    /// edge ±1, ±2 ulp and the centres answer the row value plus the
+    /// cell's offset.
+    #[test]
+    fn row_sum_is_bit_identical_to_the_table_sum() {
+        let mut r = crate::synthetic::SplitMix(23);
+        for trial in 0..120 {
+            let n = [64usize, 256, 1024][trial % 3];
+            // Every K in 0..=16 (row only, all four K mod 4), and 17..=31
+            // (row, then the index table).
+            let k = (trial % 32) as u32;
+            let f = random_function(n, k, &mut r);
+            let rows = f.rows.0.expect("row table for N ≤ 1024");
+            let t = f.trig.0.expect("index table");
+            let d = f.wire.domain;
+            let w = d.cell_width();
+            for c in 0..n {
+                let (a, b, o) = (
+                    f.row_sum(rows, t, c),
+                    f.table_sum(t, c),
+                    f.centre_sum_on_the_fly(c),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "n {n} k {k} cell {c}");
+                assert_eq!(a.to_bits(), o.to_bits(), "n {n} k {k} cell {c}");
+                let (up, down) = (a + f.wire.offsets.up(c), a - f.wire.offsets.down(c));
+                let edge = c as f64 * w;
+                let mut near = vec![edge + 0.5 * w];
+                let (mut x, mut y) = (edge, edge);
+                for _ in 0..2 {
+                    x = crate::quantize::next_up(x);
+                    y = crate::quantize::next_down(y);
+                    near.extend([x, y]);
+                }
+                near.push(edge);
+                for th in near {
+                    if d.cell_of_angle(th) == c {
+                        assert_eq!(f.upper(th).to_bits(), up.to_bits(), "θ {th:e}");
+                        assert_eq!(f.lower(th).to_bits(), down.to_bits(), "θ {th:e}");
+                    }
+                }
+            }
+        }
+        // No rows beyond 2^MAX_ROWS_LOG2 cells, nor for N not a power of
+        // two: those keep the index table (or no table).
+        assert!(random_function(2048, 3, &mut r).rows.0.is_none());
+        assert!(random_function(2048, 3, &mut r).trig.0.is_some());
+        assert!(random_function(100, 3, &mut r).rows.0.is_none());
+        let rows_256 = 256 * std::mem::size_of::<Row>();
+        assert_eq!(std::mem::size_of::<Row>(), 16 * ROW_TERMS);
+        assert!(shared_table_bytes() >= rows_256 + 32 * 256);
+    }
+
     /// Without a shared table (N not a power of two, or forced off) the
     /// answers are those of the table path, bit for bit.
     #[test]
@@ -782,6 +1021,7 @@ mod tests {
             let f = random_function(n, r.below(40) as u32, &mut r);
             let mut g = f.clone();
             g.trig = TrigTable(None);
+            g.rows = RowTable(None);
             g.index = WindowIndex::build(n, |c| g.upper_cell(c), |c| g.lower_cell(c));
             assert_eq!(g.index, f.index);
             for c in 0..n {

@@ -8,7 +8,7 @@
 //! | [`dense`] | f32 or bit-packed per (merged) cell | 1 load (+ unpack) | block table + ends |
 //! | [`haar`] | sparse Haar coefficients + per-block offsets | coarse partial-sum table + a rank look-up per occupied finer level | block table + ends |
 //! | [`daubechies`] | sparse D4/D6 coefficients + per-block offsets | decoded to a table at load | block table + ends |
-//! | [`harmonic`] | truncated Fourier series + per-block offsets | K reads of a shared trig table + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
+//! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (the first 16 terms) + a shared trig table read per further term + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
 //! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
@@ -29,7 +29,10 @@ macro_rules! cell_backend_function {
                 &self.wire.domain
             }
 
-            #[inline]
+            // `always`: the compiler otherwise keeps this one-load query
+            // out of line behind `AnyFunction`'s dispatch (a call and a
+            // stack frame per query).
+            #[inline(always)]
             fn upper(&self, theta: f64) -> f64 {
                 self.upper_cell($crate::backend::cell_index(
                     &self.wire.domain,
@@ -38,7 +41,7 @@ macro_rules! cell_backend_function {
                 ))
             }
 
-            #[inline]
+            #[inline(always)]
             fn lower(&self, theta: f64) -> f64 {
                 self.lower_cell($crate::backend::cell_index(
                     &self.wire.domain,
@@ -118,15 +121,33 @@ pub mod circle_wire {
 /// `[0, period)`, where `rem_euclid` returns `theta` unchanged, and without
 /// its `floor` (a libm call on baseline x86-64, which has no `roundsd`):
 /// there `theta / width ≥ 0`, and for a non-negative float the saturating
-/// `as usize` truncation equals `floor` followed by the same cast. `width`
-/// must be `d.cell_width()`.
+/// `as usize` truncation equals `floor` followed by the same cast. The
+/// truncation goes through `i64` (one `cvttsd2si` and two fix-ups instead
+/// of the longer unsigned conversion): `theta / width ≤ N (1 + 2ε) < 2^63`
+/// there, where `as i64 as usize` equals `as usize`. `width` must be
+/// `d.cell_width()`.
 #[inline]
 #[must_use]
 pub fn cell_index(d: &Circle, width: f64, theta: f64) -> usize {
     if theta >= 0.0 && theta < d.period() {
-        ((theta / width) as usize).min(d.cells() - 1)
+        ((theta / width) as i64 as usize).min(d.cells() - 1)
     } else {
         d.cell_of_angle(theta)
+    }
+}
+
+/// [`cell_index`] for a finite `theta`, `None` otherwise: the same cell,
+/// with the finiteness test moved off the fast path (an angle in
+/// `[0, period)` is finite).
+#[inline]
+#[must_use]
+pub(crate) fn finite_cell_index(d: &Circle, width: f64, theta: f64) -> Option<usize> {
+    if theta >= 0.0 && theta < d.period() {
+        Some(((theta / width) as i64 as usize).min(d.cells() - 1))
+    } else if theta.is_finite() {
+        Some(d.cell_of_angle(theta))
+    } else {
+        None
     }
 }
 
