@@ -30,11 +30,15 @@ use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::report::check::check_function;
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored, exact_prepared, prepare};
+use mrvis::visibility::profile::ProfileParams;
 use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::{Deserialize, Serialize};
 
-const CODECS: [&str; 8] = [
+/// Codecs; `dense-profiled` is dense with the profiles of the top two
+/// levels ([`mrvis::visibility::profile`], 16 bins on 64 fine cells), which
+/// locks the profile chunks' format too.
+const CODECS: [&str; 9] = [
     "dense",
     "dense-f32",
     "dense-rice",
@@ -43,6 +47,7 @@ const CODECS: [&str; 8] = [
     "d6",
     "harmonic",
     "dense-arith",
+    "dense-profiled",
 ];
 
 /// What a fixture answered when it was written.
@@ -64,7 +69,15 @@ fn fixture(codec: &str, ext: &str) -> PathBuf {
 }
 
 fn params(codec: &str) -> StoreParams {
-    let mut p = StoreParams::new(codec.parse().expect("codec name"));
+    let base = codec.strip_suffix("-profiled");
+    let mut p = StoreParams::new(base.unwrap_or(codec).parse().expect("codec name"));
+    if base.is_some() {
+        p.profile = Some(ProfileParams {
+            depth: 1,
+            bins: 16,
+            factor: 2,
+        });
+    }
     p.cells = 32;
     p.leaf_size = 6;
     p.frame_nodes = 4;
@@ -108,6 +121,16 @@ fn answers(stored: &StoredHierarchy<AnyFunction>) -> Expected {
                 let win = ArcWindow::new(c as f64 * w, (c as f64 + 2.0) * w);
                 h.eat(f.max_over(win));
                 h.eat(f.min_over(win));
+            }
+        }
+    }
+    // Every profile value (none in files without profiles: their digests
+    // are unchanged).
+    for id in 0..stored.len() as u32 {
+        if let Some(p) = stored.profile(id).expect("profile") {
+            for (&l, &u) in p.lo.iter().zip(&p.hi) {
+                h.eat(f64::from(l));
+                h.eat(f64::from(u));
             }
         }
     }
@@ -181,6 +204,19 @@ fn version_1_fixtures_keep_decoding_and_answering_the_same() {
                 assert!(bad.is_empty(), "{codec} node {id} function {k}: {bad:?}");
             }
         }
+        // Profiles still obey their laws against the exact blocked sets.
+        for id in 0..loaded.len() as u32 {
+            if let Some(p) = loaded.profile(id).expect("profile") {
+                let d = Circle::half_turn(p.cells).expect("fine domain");
+                for c in 0..p.cells {
+                    let (a, b) = d.cell_range(c);
+                    for theta in [a, 0.5 * (a + b), b] {
+                        let bad = p.violations_at(&prepared.hierarchy, c, theta, &[]);
+                        assert!(bad.is_empty(), "{codec}: {}", bad.join("\n"));
+                    }
+                }
+            }
+        }
         // The evaluator's contract on the loaded file.
         for pct in [0.3, 0.05, 0.005] {
             let eps = pct * reference.unoccluded;
@@ -209,5 +245,12 @@ fn fixtures_are_small_and_have_the_documented_parameters() {
         assert_eq!(*loaded.domain(), Circle::half_turn(32).expect("domain"));
         assert_eq!(loaded.meta().leaf_size, 6);
         assert_eq!(loaded.meta().frame_nodes, 4);
+        let profiled = loaded
+            .meta()
+            .profile
+            .as_ref()
+            .map(|p| (p.params.bins, p.cells));
+        let want = codec.ends_with("-profiled").then_some((16, 64));
+        assert_eq!(profiled, want, "{codec}");
     }
 }
