@@ -60,44 +60,73 @@ use super::query::Pieces;
 use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};
 
+/// One sequence `X_0..=X_K` of a fine cell's profile, read with a stride:
+/// decoded chunks are stored edge-major (for each edge, the chunk's cells
+/// in order), so that the pieces of Θ, which walk the cells in order with
+/// window ends that drift slowly across the edges, read memory almost
+/// sequentially.
+#[derive(Clone, Copy)]
+pub(crate) struct Seq<'a> {
+    pub data: &'a [f32],
+    pub base: usize,
+    pub stride: usize,
+    /// `K`.
+    pub last: usize,
+}
+
+impl Seq<'_> {
+    /// `X_k` as f64.
+    #[inline]
+    fn at(&self, k: usize) -> f64 {
+        f64::from(self.data[self.base + k * self.stride])
+    }
+
+    /// `X_0..=X_K` (for reports and validation).
+    pub fn to_vec(self) -> Vec<f32> {
+        (0..=self.last)
+            .map(|k| self.data[self.base + k * self.stride])
+            .collect()
+    }
+}
+
 /// One fine cell's profile row ([`crate::visibility::profile`]):
 /// `O_0..=O_K` and `I_0..=I_K`, lower and upper ends.
 pub(crate) struct ProfileRow<'a> {
-    pub o_lo: &'a [f32],
-    pub o_hi: &'a [f32],
-    pub i_lo: &'a [f32],
-    pub i_hi: &'a [f32],
+    pub o_lo: Seq<'a>,
+    pub o_hi: Seq<'a>,
+    pub i_lo: Seq<'a>,
+    pub i_hi: Seq<'a>,
 }
 
 /// A lower bound of `X(x)` for `s(x) ≥ s_min` (bin units) from the lower
 /// ends `lo` of a cumulative measure of density ≤ 1 (module docs).
-fn lower_at(lo: &[f32], s_min: f64, bin_hi: f64) -> f64 {
-    let k_max = lo.len() - 1;
+fn lower_at(lo: Seq<'_>, s_min: f64, bin_hi: f64) -> f64 {
+    let k_max = lo.last;
     if s_min.is_nan() || s_min <= 0.0 {
         0.0
     } else if s_min >= k_max as f64 {
-        f64::from(lo[k_max])
+        lo.at(k_max)
     } else {
         // s_min > 0: truncation is the floor.
         let k = s_min as usize;
-        let a = f64::from(lo[k]);
-        let b = f64::from(lo[k + 1]) - (k as f64 + 1.0 - s_min) * bin_hi;
+        let a = lo.at(k);
+        let b = lo.at(k + 1) - (k as f64 + 1.0 - s_min) * bin_hi;
         a.max(b).max(0.0)
     }
 }
 
 /// An upper bound of `X(x)` for `s(x) ≤ s_max` from the upper ends `hi`.
-fn upper_at(hi: &[f32], s_max: f64, bin_hi: f64) -> f64 {
-    let k_max = hi.len() - 1;
+fn upper_at(hi: Seq<'_>, s_max: f64, bin_hi: f64) -> f64 {
+    let k_max = hi.last;
     if s_max.is_nan() || s_max >= k_max as f64 {
-        f64::from(hi[k_max])
+        hi.at(k_max)
     } else if s_max < 0.0 {
         0.0
     } else {
         // s_max ≥ 0: truncation is the floor.
         let k = s_max as usize;
-        let a = f64::from(hi[k + 1]);
-        let b = f64::from(hi[k]) + (s_max - k as f64) * bin_hi;
+        let a = hi.at(k + 1);
+        let b = hi.at(k) + (s_max - k as f64) * bin_hi;
         a.min(b)
     }
 }
@@ -207,7 +236,7 @@ pub(crate) fn profile_form<'a>(
         let (r_lo, r_hi) = range(vr);
         let (r_lo, r_hi) = (down(r_lo - tol).max(0.0), up(r_hi + tol));
         let r = row(j)?;
-        let bins = (r.o_lo.len() - 1) as f64;
+        let bins = r.o_lo.last as f64;
         let bin_hi = up(2.0 * r_hi / bins);
         let (s0_min, s0_max) = bin_range(w0.0, w0.1, r_lo, r_hi, bins);
         let (s1_min, s1_max) = bin_range(w1.0, w1.1, r_lo, r_hi, bins);
@@ -237,22 +266,30 @@ mod tests {
 
     #[test]
     fn bounds_interpolate_inside_a_bin() {
-        // X_k = k/4 exactly (density 1/2 over bins of length 1/2).
-        let x: Vec<f32> = (0..=4).map(|k| k as f32 * 0.25).collect();
+        // X_k = k/4 exactly (density 1/2 over bins of length 1/2), stored
+        // with a stride of 3 from position 1.
+        let mut data = vec![f32::NAN; 16];
+        for k in 0..=4 {
+            data[1 + 3 * k] = k as f32 * 0.25;
+        }
+        let x = Seq {
+            data: &data,
+            base: 1,
+            stride: 3,
+            last: 4,
+        };
         // At s = 2.5, X ∈ [0.5, 0.75], tightened by the bin-length terms.
-        assert!((lower_at(&x, 2.5, 0.5) - 0.5).abs() < 1e-12);
-        assert!((upper_at(&x, 2.5, 0.5) - 0.75).abs() < 1e-12);
-        assert!((lower_at(&x, 2.9, 0.5) - 0.7).abs() < 1e-12);
-        assert!((upper_at(&x, 2.1, 0.5) - 0.55).abs() < 1e-12);
+        assert!((lower_at(x, 2.5, 0.5) - 0.5).abs() < 1e-12);
+        assert!((upper_at(x, 2.5, 0.5) - 0.75).abs() < 1e-12);
+        assert!((lower_at(x, 2.9, 0.5) - 0.7).abs() < 1e-12);
+        assert!((upper_at(x, 2.1, 0.5) - 0.55).abs() < 1e-12);
+        assert_eq!((lower_at(x, -1.0, 0.5), upper_at(x, -0.5, 0.5)), (0.0, 0.0));
+        assert_eq!((lower_at(x, 5.0, 0.5), upper_at(x, 6.0, 0.5)), (1.0, 1.0));
         assert_eq!(
-            (lower_at(&x, -1.0, 0.5), upper_at(&x, -0.5, 0.5)),
-            (0.0, 0.0)
-        );
-        assert_eq!((lower_at(&x, 5.0, 0.5), upper_at(&x, 6.0, 0.5)), (1.0, 1.0));
-        assert_eq!(
-            (lower_at(&x, f64::NAN, 0.5), upper_at(&x, f64::NAN, 0.5)),
+            (lower_at(x, f64::NAN, 0.5), upper_at(x, f64::NAN, 0.5)),
             (0.0, 1.0)
         );
+        assert_eq!(x.to_vec(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
     }
 
     #[test]

@@ -349,10 +349,10 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
         };
         for c in 0..pm.cells {
             let r = self.profile_row(slot, c)?;
-            p.lo.extend_from_slice(r.o_lo);
-            p.lo.extend_from_slice(r.i_lo);
-            p.hi.extend_from_slice(r.o_hi);
-            p.hi.extend_from_slice(r.i_hi);
+            p.lo.extend(r.o_lo.to_vec());
+            p.lo.extend(r.i_lo.to_vec());
+            p.hi.extend(r.o_hi.to_vec());
+            p.hi.extend(r.i_hi.to_vec());
         }
         Ok(Some(p))
     }

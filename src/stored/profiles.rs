@@ -16,7 +16,7 @@ use mrvis_storage::Circle;
 use serde::{Deserialize, Serialize};
 
 use crate::MrvisError;
-use crate::formfactor::bound_profile::ProfileRow;
+use crate::formfactor::bound_profile::{ProfileRow, Seq};
 use crate::visibility::profile::{NodeProfile, ProfileParams};
 
 /// Largest raw chunk, in bytes (well below the container's frame limit).
@@ -178,7 +178,8 @@ impl ProfileChunk {
     }
 
     /// Decodes and checks against the meta (node, position, sizes, codes in
-    /// range, finite steps); returns `(lo, hi)`, `rows × 2 (K + 1)`.
+    /// range, finite steps); returns `(lo, hi)`, `2 (K + 1) × rows`
+    /// (edge-major: `O_0` of every row, then `O_1`, …, then `I_0`, …).
     fn decode(
         &self,
         meta: &ProfileMeta,
@@ -203,7 +204,9 @@ impl ProfileChunk {
                 self.widths.len()
             ));
         }
-        let (mut lo, mut hi) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        // Edge-major output: value (seg, k) of row r at (seg·E + k)·rows + r
+        // (see `bound_profile::Seq`).
+        let (mut lo, mut hi) = (vec![0.0f32; n], vec![0.0f32; n]);
         for (r, &q) in self.steps.iter().enumerate() {
             if !(q.is_finite() && q >= 0.0) {
                 return Err(format!(
@@ -213,16 +216,17 @@ impl ProfileChunk {
             for seg in 0..2 {
                 let start = (2 * r + seg) * edges;
                 let mut a = 0u32;
-                for k in start..start + edges {
-                    a += u32::from(self.lo_steps[k]);
-                    let b = a + u32::from(self.widths[k]);
+                for k in 0..edges {
+                    a += u32::from(self.lo_steps[start + k]);
+                    let b = a + u32::from(self.widths[start + k]);
                     if b > MAX_CODE {
                         return Err(format!(
                             "profile chunk of node {node} at cell {first_cell}: code {b} out of range"
                         ));
                     }
-                    lo.push(dequantise(a, q, false));
-                    hi.push(dequantise(b, q, true));
+                    let at = (seg * edges + k) * rows + r;
+                    lo[at] = dequantise(a, q, false);
+                    hi[at] = dequantise(b, q, true);
                 }
             }
         }
@@ -369,14 +373,21 @@ impl Profiles {
             .decoded
             .get()
             .ok_or_else(|| corrupt("profile chunk could not be kept".into()))?;
-        let edges = meta.params.bins + 1;
-        let r = (cell % meta.chunk_cells) * 2 * edges;
-        let (o, i) = (r..r + edges, r + edges..r + 2 * edges);
+        let (edges, rows) = (meta.params.bins + 1, meta.chunk_cells);
+        let r = cell % rows;
+        fn seq(data: &[f32], seg: usize, edges: usize, rows: usize, r: usize) -> Seq<'_> {
+            Seq {
+                data,
+                base: seg * edges * rows + r,
+                stride: rows,
+                last: edges - 1,
+            }
+        }
         Ok(ProfileRow {
-            o_lo: &d.lo[o.clone()],
-            o_hi: &d.hi[o],
-            i_lo: &d.lo[i.clone()],
-            i_hi: &d.hi[i],
+            o_lo: seq(&d.lo, 0, edges, rows, r),
+            o_hi: seq(&d.hi, 0, edges, rows, r),
+            i_lo: seq(&d.lo, 1, edges, rows, r),
+            i_hi: seq(&d.hi, 1, edges, rows, r),
         })
     }
 
