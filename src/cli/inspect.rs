@@ -203,12 +203,13 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
             "profiles        {}",
             match &meta.profile {
                 Some(p) => format!(
-                    "{} clusters (depth ≤ {}): {} bins on {} fine cells, {} bytes of values",
+                    "{} clusters (depth ≤ {}): {} bins on {} fine cells, {} frames, {} bytes once decoded",
                     p.nodes.len(),
                     p.params.depth,
                     p.params.bins,
                     p.cells,
-                    8 * p.nodes.len() * p.cells * (p.params.bins + 1)
+                    p.frames(),
+                    16 * p.nodes.len() * p.cells * (p.params.bins + 1)
                 ),
                 None => "no".into(),
             }

@@ -62,8 +62,8 @@ pub struct CodecArgs {
     /// positions across each cluster's projection, on `--profile-factor`
     /// fine cells per cell. Lets the root answer tight ε on big canopies
     /// (README "Speed at tight ε"); costs about `profile-factor` base passes
-    /// and `8 (bins + 1) × cells × factor` bytes per profiled cluster.
-    /// Default: off.
+    /// and, per profiled cluster, about `4 (bins + 1) × cells × factor`
+    /// bytes on file (16 per edge and fine cell in memory). Default: off.
     #[arg(long)]
     pub profile_top: Option<usize>,
     /// Bins across the projection for `--profile-top` (2 to 4096).
