@@ -29,13 +29,22 @@
 //! - `s ≤ s_max = (K/2)(1 + x_hi/r_lo)` if `x_hi ≥ 0`, else `(K/2)(1 + x_hi/r_hi)`.
 //!   With `k = ⌊s_max⌋`: `x < e_{k+1}` so `X ≤ hi_{k+1}`, and
 //!   `X(x) ≤ X(e_k) + (x − e_k)⁺ ≤ hi_k + (s_max − k)·2 r_hi/K`. Beyond
-//!   the box (`s_max ≥ K`) `X ≤ hi_K`; below it (`s_max < 0`) `X = 0`
-//!   (`Out`, `In` lie in `[−r, r]` up to the margins, and `X ≥ 0` anyway is
-//!   all the lower side uses).
+//!   the box (`s_max ≥ K`) see below; below it (`s_max < 0`)
+//!   `X(x) ≤ X(e_0) ≤ hi_0` (the sets may reach below `−r`).
 //! - `s ≥ s_min = (K/2)(1 + x_lo/r_hi)` if `x_lo ≥ 0`, else `(K/2)(1 + x_lo/r_lo)`.
 //!   With `k = ⌊s_min⌋`: `x ≥ e_k` so `X ≥ lo_k`, and
 //!   `X(x) ≥ X(e_{k+1}) − (e_{k+1} − x)⁺ ≥ lo_{k+1} − (k + 1 − s_min)·2 r_hi/K`;
 //!   `s_min ≥ K` gives `X ≥ lo_K`, `s_min ≤ 0` gives `X ≥ 0`.
+//!
+//! **Beyond the box.** Above `e_K = r` nothing is stored. The window law
+//! is split there: `|B ∩ W| ≤ |Out ∩ (w0, min(w1, e_K)]| + |B ∩ (e_K, ∞)|`
+//! and `I(w0) ≤ I(e_K) + |In ∩ (e_K, ∞)|`, and `B ⊇ In` lies in the true
+//! box's projection, which reaches at most `η` beyond `±r` in the rounded
+//! centred frame: `c = (min + max)/2` and the half extent are rounded, by
+//! at most `ε(|c| + half)` per axis, taken as
+//! `η = 4ε(|c_x| + |c_y| + half_x + half_y)` (found by an independent review:
+//! without it a wall at x ≈ 2^20 broke the bound by 4 %). So `hi_K + η`
+//! bounds both, and the cap below uses `r_hi + η`.
 //!
 //! `w0`, `w1` are a max of minima and a min of maxima of end-point
 //! projections, so their ranges over a piece follow from the exact ranges of
@@ -115,13 +124,16 @@ fn lower_at(lo: Seq<'_>, s_min: f64, bin_hi: f64) -> f64 {
     }
 }
 
-/// An upper bound of `X(x)` for `s(x) ≤ s_max` from the upper ends `hi`.
-fn upper_at(hi: Seq<'_>, s_max: f64, bin_hi: f64) -> f64 {
+/// An upper bound of `X(x)` for `s(x) ≤ s_max` from the upper ends `hi`,
+/// where `beyond` bounds the measure of `X`'s set above `e_K` that the
+/// caller's bound depends on (module docs: "Beyond the box").
+fn upper_at(hi: Seq<'_>, s_max: f64, bin_hi: f64, beyond: f64) -> f64 {
     let k_max = hi.last;
     if s_max.is_nan() || s_max >= k_max as f64 {
-        hi.at(k_max)
+        hi.at(k_max) + beyond
     } else if s_max < 0.0 {
-        0.0
+        // x < e_0: X(x) ≤ X(e_0) (the set may reach below the box).
+        hi.at(0)
     } else {
         // s_max ≥ 0: truncation is the floor.
         let k = s_max as usize;
@@ -173,7 +185,7 @@ fn window_ranges(p: [(f64, f64); 4]) -> ((f64, f64), (f64, f64)) {
 /// where `r(θ) = v_r·n(θ)` with `v_r = (±e_x/2, ±e_y/2)`. They are widened
 /// by `8 ε` times the largest vector length involved (rounding of the dot
 /// products and of `sin`/`cos`). `|B ∩ W| ≤ |W ∩ P| ≤
-/// (min(w1, r) − max(w0, −r))⁺` caps the upper end.
+/// (min(w1, r + η) − max(w0, −r − η))⁺` caps the upper end.
 ///
 /// # Errors
 /// `row`'s (a damaged profile chunk).
@@ -196,6 +208,10 @@ pub(crate) fn profile_form<'a>(
         .map(|v| v.length())
         .fold(half.length(), f64::max);
     let tol = 8.0 * f64::EPSILON * reach;
+    // Beyond the box (module docs): the centre c = (min + max)/2 and the
+    // half extent are rounded, so the true box, hence B, may reach
+    // η ≤ ε(|c|₁ + |half|₁) (with margin: 4×) beyond ±r in the centred frame.
+    let eta = 4.0 * f64::EPSILON * (c.x.abs() + c.y.abs() + half.x + half.y);
     let w = fine.cell_width();
     let cells = fine.cells();
     let (mut lo_sum, mut hi_sum) = (0.0, 0.0);
@@ -241,9 +257,10 @@ pub(crate) fn profile_form<'a>(
         let (s0_min, s0_max) = bin_range(w0.0, w0.1, r_lo, r_hi, bins);
         let (s1_min, s1_max) = bin_range(w1.0, w1.1, r_lo, r_hi, bins);
         // The window law: I(w1) − I(w0) ≤ |B ∩ W| ≤ O(w1) − O(w0) at each θ.
-        let lower = lower_at(r.i_lo, s1_min, bin_hi) - upper_at(r.i_hi, s0_max, bin_hi);
-        let upper = upper_at(r.o_hi, s1_max, bin_hi) - lower_at(r.o_lo, s0_min, bin_hi);
-        let cap = (w1.1.min(r_hi) - w0.0.max(-r_hi)).max(0.0);
+        let lower = lower_at(r.i_lo, s1_min, bin_hi) - upper_at(r.i_hi, s0_max, bin_hi, eta);
+        let upper = upper_at(r.o_hi, s1_max, bin_hi, eta) - lower_at(r.o_lo, s0_min, bin_hi);
+        let p_hi = up(r_hi + eta);
+        let cap = (w1.1.min(p_hi) - w0.0.max(-p_hi)).max(0.0);
         let lower = down(lower.max(0.0) * width);
         let upper = up(upper.min(cap) * width).max(lower);
         lo_sum += lower;
@@ -280,13 +297,21 @@ mod tests {
         };
         // At s = 2.5, X ∈ [0.5, 0.75], tightened by the bin-length terms.
         assert!((lower_at(x, 2.5, 0.5) - 0.5).abs() < 1e-12);
-        assert!((upper_at(x, 2.5, 0.5) - 0.75).abs() < 1e-12);
+        assert!((upper_at(x, 2.5, 0.5, 0.0) - 0.75).abs() < 1e-12);
         assert!((lower_at(x, 2.9, 0.5) - 0.7).abs() < 1e-12);
-        assert!((upper_at(x, 2.1, 0.5) - 0.55).abs() < 1e-12);
-        assert_eq!((lower_at(x, -1.0, 0.5), upper_at(x, -0.5, 0.5)), (0.0, 0.0));
-        assert_eq!((lower_at(x, 5.0, 0.5), upper_at(x, 6.0, 0.5)), (1.0, 1.0));
+        assert!((upper_at(x, 2.1, 0.5, 0.0) - 0.55).abs() < 1e-12);
         assert_eq!(
-            (lower_at(x, f64::NAN, 0.5), upper_at(x, f64::NAN, 0.5)),
+            (lower_at(x, -1.0, 0.5), upper_at(x, -0.5, 0.5, 0.0)),
+            (0.0, 0.0)
+        );
+        // Above e_K the caller's allowance is added.
+        assert_eq!(upper_at(x, 6.0, 0.5, 0.125), 1.125);
+        assert_eq!(
+            (lower_at(x, 5.0, 0.5), upper_at(x, 6.0, 0.5, 0.0)),
+            (1.0, 1.0)
+        );
+        assert_eq!(
+            (lower_at(x, f64::NAN, 0.5), upper_at(x, f64::NAN, 0.5, 0.0)),
             (0.0, 1.0)
         );
         assert_eq!(x.to_vec(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
