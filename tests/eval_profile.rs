@@ -190,6 +190,8 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
         0,
         "profile chunks are decoded lazily"
     );
+    // Profile forms are computed only where the §2.6 bound does not fit ε.
+    let mut used = 0;
     for eps in [0.2, 0.02, 0.002] {
         let p = EvalParams::new(eps, BoundForm::Tight);
         let (x, y) = (
@@ -197,8 +199,10 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
             evaluate(&loaded, s1, s2, &p).unwrap(),
         );
         assert_eq!((x.form_factor, x.bound), (y.form_factor, y.bound));
-        assert!(y.stats.profile_bounds > 0);
+        assert_eq!(x.stats.profile_bounds, y.stats.profile_bounds);
+        used += y.stats.profile_bounds;
     }
+    assert!(used > 0, "the profile was never consulted");
     assert!(loaded.profile_bytes() > 0);
     // Saved again after loading: the same bytes.
     assert_eq!(loaded.to_bytes().unwrap(), bytes);

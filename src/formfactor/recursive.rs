@@ -12,7 +12,9 @@
 //!    line meets it on its chord; [`between_supporting_lines`], which accepts
 //!    every box inside the hull and more) and `BVE(C) ≤ ε`: the estimate of the chosen
 //!    bound form ([`BoundForm::Tight`]: [`super::bound`], [`BoundForm::Paper`]:
-//!    [`super::bound_paper`]).
+//!    [`super::bound_paper`]). With the tight form, a cluster that has a
+//!    cumulative blocked profile and whose §2.6 bound exceeds ε also gets
+//!    the profile form ([`super::bound_profile`]), and the smaller is used.
 //! 3. A leaf (BVE too large, or straddling a supporting line): exact, with the
 //!    exact reference's sweep on the leaf's occluders clipped to the hull.
 //! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
@@ -402,24 +404,6 @@ where
             }
             BoundForm::Paper => self.paper_bound(node, &geom, total_in),
         };
-        let bound = match stored.profile_slot(id) {
-            Some(slot)
-                if self.params.bound == BoundForm::Tight && placement == BoxPlacement::Inside =>
-            {
-                self.stats.profile_bounds += 1;
-                let p = self.profile_bound(slot, &node.bbox, bound.coverage)?;
-                if p.error < bound.error {
-                    ClusterBound {
-                        estimate: p.estimate,
-                        error: p.error,
-                        coverage: bound.coverage,
-                    }
-                } else {
-                    bound
-                }
-            }
-            _ => bound,
-        };
         Ok(NodeData {
             id,
             placement,
@@ -429,6 +413,28 @@ where
             bound,
             covers,
         })
+    }
+
+    /// Replaces `data`'s bound by the profile form ([`super::bound_profile`])
+    /// when the node is profiled, the tight form is in use, the box lies
+    /// between the supporting lines and the profile form is smaller. Only
+    /// called where the bound matters (its cost is per fine cell of Θ).
+    pub(crate) fn try_profile(&mut self, data: &mut NodeData) -> Result<(), MrvisError> {
+        let stored = self.stored;
+        let Some(slot) = stored.profile_slot(data.id) else {
+            return Ok(());
+        };
+        if self.params.bound != BoundForm::Tight || data.placement != BoxPlacement::Inside {
+            return Ok(());
+        }
+        self.stats.profile_bounds += 1;
+        let bbox = stored.node(data.id)?.bbox;
+        let p = self.profile_bound(slot, &bbox, data.bound.coverage)?;
+        if p.error < data.bound.error {
+            data.bound.estimate = p.estimate;
+            data.bound.error = p.error;
+        }
+        Ok(())
     }
 
     /// The profile form of a profiled node ([`super::bound_profile`]).
@@ -522,10 +528,13 @@ where
         eps: f64,
         data: Option<NodeData>,
     ) -> Result<(f64, f64), MrvisError> {
-        let data = match data {
+        let mut data = match data {
             Some(d) => d,
             None => self.node_data(id)?,
         };
+        if data.bound.error > eps {
+            self.try_profile(&mut data)?;
+        }
         match data.placement {
             BoxPlacement::Outside => return Ok((self.f0, 0.0)),
             BoxPlacement::Inside if data.bound.error <= eps => {
@@ -642,7 +651,8 @@ where
     };
     let f0 = beam.unoccluded();
     let mut ctx = Ctx::new(stored, beam, theta, f0, EvalParams::new(1.0, form));
-    let d = ctx.node_data(node)?;
+    let mut d = ctx.node_data(node)?;
+    ctx.try_profile(&mut d)?;
     let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
     Ok(
         (d.placement == BoxPlacement::Inside).then_some(ClusterBound {
