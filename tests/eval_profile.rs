@@ -172,6 +172,10 @@ fn the_profile_answers_where_the_tight_form_cannot() {
         rb.stats
     );
     assert_eq!(rb.stats.profile_bounds, 1);
+    // Where the §2.6 bound already fits, the profile's cost is not paid.
+    let loose = EvalParams::new(100.0 * reference.unoccluded, BoundForm::Tight);
+    let rl = evaluate(&b, s1, s2, &loose).unwrap();
+    assert_eq!((rl.stats.clusters_visited, rl.stats.profile_bounds), (1, 0));
 }
 
 #[test]
