@@ -284,7 +284,7 @@ where
         let mut ctx = Ctx::new(stored, beam, theta, f0, *params);
         // Keep 1% of ε for the rounding allowance, added after the recursion.
         let (f, e) = ctx.rff(stored.root(), budget * (1.0 - BUDGET_RESERVE), None)?;
-        let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
+        let allowance = ctx.allowance();
         // Sub-pair results combine with weights L1'/L1 (beam.rs split_pair).
         out.form_factor += w * f;
         out.bound += w * (e + allowance);
@@ -627,6 +627,39 @@ where
     }
 }
 
+/// The context of one unsplit pair for the validation entry points, `None`
+/// for a collinear pair (no lines).
+fn single_pair_ctx<F>(
+    stored: &StoredHierarchy<F>,
+    s1: Segment,
+    s2: Segment,
+    form: BoundForm,
+) -> Result<Option<Ctx<'_, F>>, MrvisError>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let beam = Beam::new(s1, s2)?;
+    let Some(theta) = beam.theta_range() else {
+        return Ok(None);
+    };
+    let f0 = beam.unoccluded();
+    Ok(Some(Ctx::new(
+        stored,
+        beam,
+        theta,
+        f0,
+        EvalParams::new(1.0, form),
+    )))
+}
+
+impl<F> Ctx<'_, F> {
+    /// The rounding allowance accumulated so far plus the final terms'
+    /// (as `evaluate` adds it).
+    fn allowance(&self) -> f64 {
+        self.rounding + ROUNDING_PER_TERM * self.round_unit * 16.0
+    }
+}
+
 /// The bound test of one cluster for one pair, as the evaluator computes it:
 /// `Some(estimate, bound, coverage)` of the chosen form when the cluster's box
 /// lies between the supporting lines of S1 and S2 (where the BVE applies), `None` otherwise. For
@@ -645,15 +678,12 @@ pub fn cluster_bound<F>(
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let beam = Beam::new(s1, s2)?;
-    let Some(theta) = beam.theta_range() else {
+    let Some(mut ctx) = single_pair_ctx(stored, s1, s2, form)? else {
         return Ok(None);
     };
-    let f0 = beam.unoccluded();
-    let mut ctx = Ctx::new(stored, beam, theta, f0, EvalParams::new(1.0, form));
     let mut d = ctx.node_data(node)?;
     ctx.try_profile(&mut d)?;
-    let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
+    let allowance = ctx.allowance();
     Ok(
         (d.placement == BoxPlacement::Inside).then_some(ClusterBound {
             error: d.bound.error + allowance,
@@ -679,25 +709,16 @@ pub fn profile_bound<F>(
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let beam = Beam::new(s1, s2)?;
-    let Some(theta) = beam.theta_range() else {
+    let Some(mut ctx) = single_pair_ctx(stored, s1, s2, BoundForm::Tight)? else {
         return Ok(None);
     };
     let Some(slot) = stored.profile_slot(node) else {
         return Ok(None);
     };
     let bbox = stored.node(node)?.bbox;
-    if !between_supporting_lines(&beam, &bbox) {
+    if !between_supporting_lines(&ctx.beam, &bbox) {
         return Ok(None);
     }
-    let f0 = beam.unoccluded();
-    let mut ctx = Ctx::new(
-        stored,
-        beam,
-        theta,
-        f0,
-        EvalParams::new(1.0, BoundForm::Tight),
-    );
     let coverage: f64 = ctx
         .pieces
         .cluster_geometry(&ctx.beam, &bbox)?
@@ -706,7 +727,7 @@ where
         .sum::<f64>()
         * ctx.scale;
     let b = ctx.profile_bound(slot, &bbox, coverage)?;
-    let allowance = ctx.rounding + ROUNDING_PER_TERM * ctx.round_unit * 16.0;
+    let allowance = ctx.allowance();
     Ok(Some(ClusterBound {
         error: b.error + allowance,
         ..b
@@ -728,21 +749,12 @@ pub fn recombination_bound<F>(
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let beam = Beam::new(s1, s2)?;
-    let Some(theta) = beam.theta_range() else {
+    let Some(mut ctx) = single_pair_ctx(stored, s1, s2, BoundForm::Tight)? else {
         return Ok(None);
     };
     let Some([a, b]) = stored.node(node)?.children else {
         return Ok(None);
     };
-    let f0 = beam.unoccluded();
-    let mut ctx = Ctx::new(
-        stored,
-        beam,
-        theta,
-        f0,
-        EvalParams::new(1.0, BoundForm::Tight),
-    );
     let (da, db) = (ctx.node_data(a)?, ctx.node_data(b)?);
     Ok(Some(ctx.correlation(&da, &db)?))
 }
