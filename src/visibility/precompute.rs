@@ -458,7 +458,8 @@ fn compute_subrange(
         let bo_max = fmin(fmax(bo_ends[0], bo_ends[1]), pmax);
         let bi_min = fmin(bi_ends[0], bi_ends[1]);
         // Affine bounds of |P(θ_m + Δ)| (None only for N = 1).
-        let p_aff = half_width_affine(frame, range, g.extent).map(|(l0, l1, h0, h1)| {
+        let half_aff = half_width_affine(frame, range, g.extent);
+        let p_aff = half_aff.map(|(l0, l1, h0, h1)| {
             (
                 move |d: f64| 2.0 * (l0 + l1 * d) - 2.0 * m,
                 move |d: f64| 2.0 * (h0 + h1 * d) + 2.0 * m,
@@ -513,7 +514,7 @@ fn compute_subrange(
         }
         let d = up(fmin(d, r2.1 * r2.1) + slack);
         if let Some(ps) = prof.as_deref_mut() {
-            let r = match half_width_affine(frame, range, g.extent) {
+            let r = match half_aff {
                 Some((l0, l1, h0, h1)) => HalfWidth {
                     l0: l0 - m,
                     l1,

@@ -187,7 +187,7 @@ impl NodeProfile {
     #[must_use]
     #[inline]
     pub fn at(&self, cell: usize, k: usize) -> [f64; 4] {
-        let e = self.bins + 1;
+        let e = self.edges();
         let (o, i) = (cell * 2 * e + k, cell * 2 * e + e + k);
         [
             f64::from(self.lo[o]),
@@ -292,12 +292,6 @@ impl NodeProfile {
             ));
         }
         Ok(())
-    }
-
-    /// Size of the profile's values in memory (16 bytes per edge and cell).
-    #[must_use]
-    pub fn value_bytes(&self) -> usize {
-        4 * (self.lo.len() + self.hi.len())
     }
 }
 
