@@ -7,7 +7,7 @@
 //! every chosen plan).
 use mrvis_storage::codec::CodecSpec;
 use mrvis_storage::codec::{Envelope, Precision};
-use mrvis_storage::report::{SizeTable, arith_stream_table, size_table};
+use mrvis_storage::report::{SizeTable, arith_stream_table, goal_table, size_table};
 use mrvis_storage::synthetic::{canopy, canopy_r2, canopy_split, smooth};
 
 fn main() {
@@ -33,6 +33,10 @@ fn main() {
             "\n#### dense-arith streams, {label}: bits per coded value (range coder vs Rice vs entropy of the same residuals)\n"
         );
         println!("{}", arith_stream_table(&inputs, &slacks, env));
+        println!(
+            "\n#### The 2× goal, {label}: bytes, and bits per coded value (room for 2×, dense-arith, oracle linear predictor)\n"
+        );
+        println!("{}", goal_table(&inputs, &slacks, env));
         if verbose {
             for r in &rows {
                 if let Some(p) = &r.plan {

@@ -698,15 +698,21 @@ fn rice_and_entropy(res: &[i64]) -> (u64, f64) {
         })
         .min()
         .unwrap_or(0);
-    let mut sorted = res.to_vec();
+    (rice, order0_entropy_bits(res))
+}
+
+/// The order-0 empirical entropy of `symbols`, in bits in all:
+/// `−Σ n_v log₂(n_v / n)` over the distinct values `v` (Shannon).
+pub(crate) fn order0_entropy_bits(symbols: &[i64]) -> f64 {
+    let mut sorted = symbols.to_vec();
     sorted.sort_unstable();
-    let n = res.len() as f64;
+    let n = symbols.len() as f64;
     let mut h = 0.0;
     for run in sorted.chunk_by(|a, b| a == b) {
         let c = run.len() as f64;
         h -= c * (c / n).log2();
     }
-    (rice, h)
+    h
 }
 
 impl ArithFunction {

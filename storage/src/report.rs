@@ -6,6 +6,8 @@ use crate::codec::{AnyFunction, CodecSpec, Envelope, Precision, Target, encode, 
 use crate::{Circle, Enclosure};
 use std::fmt;
 
+pub mod oracle;
+
 /// One cell of the table: a codec at a slack target on one input.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SizeRow {
@@ -246,4 +248,164 @@ pub fn arith_stream_table(
         }
     }
     out
+}
+
+/// Bytes of the lean form of a bit-packed dense encoding: the packed codes
+/// (`⌈N·bits/8⌉` bytes per envelope) plus a base and a step as `f32`
+/// (8 bytes); no domain, no tags, no lengths, no floor. The serialised
+/// `dense-packed` column has 26–39 bytes besides its codes at N = 256, so
+/// ratios against the lean form are what a format without that header
+/// would see.
+#[must_use]
+pub fn lean_packed_bytes(cells: usize, bits: u8, envelope: Envelope) -> usize {
+    let envelopes = if envelope == Envelope::TwoSided { 2 } else { 1 };
+    (cells * usize::from(bits)).div_ceil(8) * envelopes + 8
+}
+
+/// One line per input and target: how far `dense-arith` is from the issue-3
+/// goal (2× below bit-packed dense) and what an oracle linear predictor
+/// would leave ([`oracle`], order 16 for the upper envelope). Columns:
+/// bytes of `dense-packed`, of its lean form ([`lean_packed_bytes`]) and of
+/// `dense-arith` with its header (bytes besides the range-coded payload);
+/// then bits per coded value — what the payload may hold for 2× below
+/// `dense-packed` and below the lean form (`(baseline/2 − header)·8/values`),
+/// what `dense-arith` spends, and the oracle's estimate.
+#[must_use]
+pub fn goal_table(
+    inputs: &[(String, Enclosure<Circle>)],
+    targets: &[Precision],
+    envelope: Envelope,
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "| input | slack | dense-packed | lean packed | dense-arith (header) | bits for 2× packed | bits for 2× lean | dense-arith bits | oracle bits |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for (name, enc) in inputs {
+        for &t in targets {
+            let (Precision::Absolute(s) | Precision::Relative(s)) = t;
+            let line = goal_line(enc, t, envelope).map_or_else(
+                || "— | — | — | — | — | — | —".to_string(),
+                |g| g.to_string(),
+            );
+            let _ = writeln!(out, "| {name} | {s} | {line} |");
+        }
+    }
+    out
+}
+
+/// The measured quantities of one [`goal_table`] line.
+struct GoalLine {
+    packed: usize,
+    lean: usize,
+    arith: usize,
+    header: usize,
+    values: usize,
+    arith_bits: f64,
+    oracle_bits: Option<f64>,
+}
+
+impl fmt::Display for GoalLine {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let room =
+            |base: usize| (base as f64 / 2.0 - self.header as f64) * 8.0 / self.values as f64;
+        write!(
+            f,
+            "{} | {} | {} ({}) | {:.2} | {:.2} | {:.2} | {}",
+            self.packed,
+            self.lean,
+            self.arith,
+            self.header,
+            room(self.packed),
+            room(self.lean),
+            self.arith_bits,
+            self.oracle_bits
+                .map_or_else(|| "—".to_string(), |b| format!("{b:.2}"))
+        )
+    }
+}
+
+fn goal_line(enc: &Enclosure<Circle>, t: Precision, envelope: Envelope) -> Option<GoalLine> {
+    let base = packed_dense_baseline(enc, t, envelope)?;
+    let crate::codec::PlanChoice::Dense { bits, .. } = base.choice else {
+        return None;
+    };
+    let spec = CodecSpec::DenseArith {
+        precision: t,
+        max_downsample: 8,
+    };
+    let p = plan(&spec, enc, envelope).ok()?;
+    let AnyFunction::Arith(a) = encode(&p, enc).ok()? else {
+        return None;
+    };
+    let stats = a.stream_stats();
+    // The oracle's step is the slack: one band width (absolute targets only).
+    let Precision::Absolute(step) = t else {
+        return None;
+    };
+    let up = oracle::upper_oracle_bits(enc.hi(), 16, step);
+    let oracle_bits = match envelope {
+        Envelope::UpperOnly => up,
+        Envelope::TwoSided => up
+            .zip(oracle::lower_oracle_bits(enc.hi(), enc.lo(), step))
+            .map(|(u, l)| (u + l) / 2.0),
+    };
+    Some(GoalLine {
+        packed: base.predicted_bytes,
+        lean: lean_packed_bytes(enc.len(), bits, envelope),
+        arith: p.predicted_bytes,
+        header: p.predicted_bytes - a.payload_len(),
+        values: stats.values,
+        arith_bits: stats.payload_bits as f64 / stats.values as f64,
+        oracle_bits,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::canopy;
+
+    #[test]
+    fn lean_form_counts_codes_and_eight_bytes() {
+        assert_eq!(lean_packed_bytes(256, 8, Envelope::UpperOnly), 264);
+        assert_eq!(lean_packed_bytes(256, 8, Envelope::TwoSided), 520);
+        assert_eq!(lean_packed_bytes(3, 3, Envelope::UpperOnly), 2 + 8);
+    }
+
+    #[test]
+    fn goal_line_is_consistent_with_the_plans() {
+        let enc = canopy(300, 256, 11).expect("canopy");
+        for env in [Envelope::UpperOnly, Envelope::TwoSided] {
+            let g = goal_line(&enc, Precision::Absolute(0.004), env).expect("line");
+            let base =
+                packed_dense_baseline(&enc, Precision::Absolute(0.004), env).expect("baseline");
+            assert_eq!(g.packed, base.predicted_bytes);
+            // The lean form drops the serialised header, never codes.
+            assert!(
+                g.lean < g.packed && g.packed - g.lean < 40,
+                "{} {}",
+                g.lean,
+                g.packed
+            );
+            assert!(g.header > 0 && g.header < g.arith);
+            assert_eq!(
+                g.values,
+                256 * if env == Envelope::TwoSided { 2 } else { 1 }
+            );
+            // Payload bits are whole bytes of what is not header.
+            assert_eq!(
+                g.arith_bits * g.values as f64,
+                ((g.arith - g.header) * 8) as f64
+            );
+            let o = g.oracle_bits.expect("oracle");
+            assert!(o > 0.5 && o < 8.0, "oracle {o}");
+        }
+        // Relative targets are not covered by the oracle's step.
+        let rel = goal_table(
+            &[("c".to_string(), enc)],
+            &[Precision::Relative(0.05)],
+            Envelope::UpperOnly,
+        );
+        assert!(rel.contains("| c | 0.05 | — |"), "{rel}");
+    }
 }
