@@ -133,7 +133,7 @@ fn split_pairs_add_up() {
     let r = exact_form_factor(s1, s2, &[]).unwrap();
     assert_eq!(r.pieces, 2);
     assert!((r.form_factor - r.unoccluded).abs() < TOL);
-    assert!((r.unoccluded_integrated - r.unoccluded).abs() < TOL);
+    assert!((r.unoccluded_crossed_strings - r.unoccluded).abs() < TOL);
     // Reciprocity of the line measure: L1 F12 = L2 F21.
     let back = exact_form_factor(s2, s1, &[]).unwrap();
     assert!((s1.length() * r.form_factor - s2.length() * back.form_factor).abs() < TOL);
@@ -164,7 +164,7 @@ proptest! {
     fn unoccluded_equals_crossed_strings((s1, s2) in arb_segment_pair()) {
         let r = exact_form_factor(s1, s2, &[]).unwrap();
         prop_assert!((r.form_factor - r.unoccluded).abs() < TOL, "{:?}", r);
-        prop_assert!((r.unoccluded_integrated - r.unoccluded).abs() < TOL);
+        prop_assert!((r.unoccluded_crossed_strings - r.unoccluded).abs() < TOL);
     }
 
     /// A wall from a point of S1 to a point of S2 splits the beam in two

@@ -116,7 +116,7 @@ pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) ->
     })
 }
 
-/// The answer for a scene without occluders: `F = F0` (crossed strings), bound 0.
+/// The answer for a scene without occluders: `F = F0` (integrated), bound 0.
 fn print_unoccluded(
     args: &EvalArgs,
     s1: Segment,
@@ -169,7 +169,7 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
             });
         }
     };
-    // F0 for a relative ε (crossed strings; split pairs sum to the same).
+    // F0 for a relative ε (integrated; split pairs sum to the same).
     let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
     let eps = parse_eps(&args.eps, f0)?;
     let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, bound))?;

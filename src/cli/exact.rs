@@ -60,7 +60,7 @@ pub fn run(args: &ExactArgs) -> Result<(), MrvisError> {
         let v = serde_json::json!({
             "form_factor": r.form_factor,
             "unoccluded": r.unoccluded,
-            "unoccluded_integrated": r.unoccluded_integrated,
+            "unoccluded_crossed_strings": r.unoccluded_crossed_strings,
             "occluders": occluders.len(),
             "occluders_in_beam": r.occluders_in_beam,
             "events": r.events,
@@ -72,7 +72,7 @@ pub fn run(args: &ExactArgs) -> Result<(), MrvisError> {
         println!("{v}");
     } else {
         println!("form factor F   = {:.15}", r.form_factor);
-        println!("unoccluded F0   = {:.15} (crossed strings)", r.unoccluded);
+        println!("unoccluded F0   = {:.15} (integrated)", r.unoccluded);
         println!(
             "occluders       = {} ({} in the beam after clipping)",
             occluders.len(),

@@ -42,6 +42,9 @@
 //!   [`REL_TOLERANCE`]·max(scale, largest coordinate) of a boundary edge's
 //!   supporting line are treated as lying on it (scale = largest side of the
 //!   bounding box of S1 ∪ S2); that is a rounding allowance of 16 ulps.
+//!   The exact reference and the evaluator build their beams in the pair's
+//!   [`LocalFrame`] (coordinates relative to `s1.a`), so there the largest
+//!   coordinate is of the order of the pair's own size.
 //!   An occluder that crosses S1 blocks, with its part inside the hull,
 //!   exactly the lines it meets there.
 //!
@@ -243,6 +246,81 @@ fn convex_hull(points: &[DVec2], tol_area: f64) -> Vec<DVec2> {
     h
 }
 
+/// Coordinates relative to an origin: the frame every exact computation of
+/// a pair runs in (the exact reference and the evaluator take the pair's
+/// first end point, [`LocalFrame::of`]).
+///
+/// Why: clipping (`a + t·d`), the side tests and the boundary tolerance
+/// ([`Beam::tolerance`], relative to the largest coordinate) round at the
+/// scale of the coordinates. For a pair of size `L` at distance `X ≫ L`
+/// from the origin that is `ε X`, which can exceed everything else the pair
+/// rounds by (found by an independent review: plates `2⁻²⁰` apart at
+/// `(−10⁷, 10⁷)` lost 10⁻⁴ of F to one clipped end; a slat 8 ulps above S1
+/// was dropped as lying on it). In the local frame the same operations
+/// round at the scale of the pair.
+///
+/// Translation `p ↦ fl(p − o)` is exact when each coordinate of `p` is
+/// within a factor 2 of `o`'s (Sterbenz), and otherwise moves `p` by at most
+/// half an ulp of `|p − o|` per coordinate. It is monotone in each
+/// coordinate (rounding is), so a translated box still contains the
+/// translated points it contained.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalFrame {
+    origin: DVec2,
+}
+
+impl LocalFrame {
+    /// The frame with origin `s.a` (a point of the input, so that the pair's
+    /// own coordinates translate exactly wherever Sterbenz applies).
+    #[must_use]
+    pub fn of(s: &Segment) -> Self {
+        Self { origin: s.a }
+    }
+
+    /// The origin, in the original coordinates.
+    #[must_use]
+    pub fn origin(&self) -> DVec2 {
+        self.origin
+    }
+
+    /// `p` in this frame.
+    #[must_use]
+    #[inline]
+    pub fn point(&self, p: DVec2) -> DVec2 {
+        p - self.origin
+    }
+
+    /// `s` in this frame.
+    #[must_use]
+    #[inline]
+    pub fn segment(&self, s: &Segment) -> Segment {
+        Segment::new(self.point(s.a), self.point(s.b))
+    }
+
+    /// `b` in this frame (it contains the translated points `b` contained).
+    #[must_use]
+    #[inline]
+    pub fn aabb(&self, b: &Aabb) -> Aabb {
+        Aabb::new(self.point(b.min), self.point(b.max))
+    }
+}
+
+/// F0 of a supported, non-collinear pair with direction set `theta`
+/// ([`Beam::unoccluded`]).
+fn integrated_unoccluded(
+    s1: &Segment,
+    s2: &Segment,
+    theta: ArcWindow,
+    length1: f64,
+) -> Result<f64, MrvisError> {
+    let c = (s1.a + s1.b + s2.a + s2.b) * 0.25;
+    let pts = [s1.a - c, s1.b - c, s2.a - c, s2.b - c];
+    let total = integrate::integrate_pieces(&pts, theta, &[], |_, proj, w| {
+        window_weights(proj, w);
+    })?;
+    Ok((total / (2.0 * length1)).max(0.0))
+}
+
 impl Beam {
     /// Validates the pair and precomputes Θ, the hull and F0.
     ///
@@ -296,18 +374,14 @@ impl Beam {
         }
         // Collinearity of hull vertices: an area tolerance of 10⁻¹⁵ · scale².
         let hull = convex_hull(&[s1.a, s1.b, s2.a, s2.b], 1e-15 * scale * scale);
-        let theta = Some(theta_arc(&s1, &s2));
-        // Hottel's crossed strings (DESIGN.md §2.2): F0 = (crossed − uncrossed)/(2 L1);
-        // in a convex quadrilateral the diagonals are the longer pair.
-        let p1 = (s1.a - s2.a).length() + (s1.b - s2.b).length();
-        let p2 = (s1.a - s2.b).length() + (s1.b - s2.a).length();
-        let unoccluded = ((p1.max(p2) - p1.min(p2)) / (2.0 * length1)).max(0.0);
+        let theta = theta_arc(&s1, &s2);
+        let unoccluded = integrated_unoccluded(&s1, &s2, theta, length1)?;
         Ok(Self {
             s1,
             s2,
             length1,
             scale,
-            theta,
+            theta: Some(theta),
             hull,
             unoccluded,
         })
@@ -378,26 +452,36 @@ impl Beam {
             .intersect(&self.s2.projection(theta))
     }
 
-    /// F0 by Hottel's crossed strings (DESIGN.md §2.2), two-sided.
+    /// F0 (DESIGN.md §2.2), two-sided: `(1/(2 L1)) ∫_Θ |W(θ)| dθ` by exact
+    /// integration ([`integrate::integrate_pieces`]) of the end points
+    /// centred on their mean (the window weights sum to 0, so centring
+    /// changes nothing but the rounding). Each piece rounds by a few ulps of
+    /// `R |π|`, `R` the points' distance from the centre, which is the form
+    /// of the evaluator's rounding allowance. Hottel's crossed strings
+    /// ([`Beam::unoccluded_crossed_strings`]) cancel instead: for a pair at
+    /// distance `d ≫ L1` their two sums of lengths agree to `≈ L/d`, so
+    /// their difference keeps only `≈ log₂(L/d)` fewer bits (found by an
+    /// independent review: at `d = 10⁵`, `L1 = 10⁻³` crossed strings were off
+    /// by 1.6·10⁻³ relative, and the tight form's bound by a factor 3).
     #[must_use]
     pub fn unoccluded(&self) -> f64 {
         self.unoccluded
     }
 
-    /// F0 by exact integration of `|W(θ)|` over Θ with
-    /// [`integrate::integrate_pieces`] (an independent check of
-    /// [`Beam::unoccluded`]).
+    /// F0 by Hottel's crossed strings (DESIGN.md §2.2), `(crossed −
+    /// uncrossed)/(2 L1)`: an independent check of [`Beam::unoccluded`] for
+    /// pairs whose distance is comparable to their lengths (it loses
+    /// precision for distant or nearly collinear pairs, see there).
     #[must_use]
-    pub fn unoccluded_integrated(&self) -> f64 {
-        let Some(range) = self.theta else {
+    pub fn unoccluded_crossed_strings(&self) -> f64 {
+        if self.theta.is_none() {
             return 0.0;
-        };
-        let pts = [self.s1.a, self.s1.b, self.s2.a, self.s2.b];
-        let total = integrate::integrate_pieces(&pts, range, &[], |_, proj, w| {
-            window_weights(proj, w);
-        })
-        .unwrap_or(0.0);
-        total / (2.0 * self.length1)
+        }
+        let (s1, s2) = (self.s1, self.s2);
+        // In a convex quadrilateral the diagonals are the longer pair.
+        let p1 = (s1.a - s2.a).length() + (s1.b - s2.b).length();
+        let p2 = (s1.a - s2.b).length() + (s1.b - s2.a).length();
+        ((p1.max(p2) - p1.min(p2)) / (2.0 * self.length1)).max(0.0)
     }
 
     /// The vertices of conv(S1 ∪ S2), counter-clockwise, without repeated or
@@ -549,7 +633,7 @@ mod tests {
         let b = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 1.0, 1.0)).unwrap();
         let f = 2f64.sqrt() - 1.0;
         assert!((b.unoccluded() - f).abs() < 1e-15);
-        assert!((b.unoccluded_integrated() - f).abs() < 1e-14);
+        assert!((b.unoccluded_crossed_strings() - f).abs() < 1e-15);
         let th = b.theta_range().unwrap();
         // Lines near vertical: normals near 0 ≡ π, so Θ = [3π/4, 5π/4] wraps past π.
         assert!((th.start - 0.75 * PI).abs() < 1e-15 && (th.end - 1.25 * PI).abs() < 1e-15);
@@ -569,7 +653,7 @@ mod tests {
             "{th:?}"
         );
         assert_eq!(b.theta_intervals().len(), 1);
-        assert!((b.unoccluded_integrated() - b.unoccluded()).abs() < 1e-14);
+        assert!((b.unoccluded_crossed_strings() - b.unoccluded()).abs() < 1e-14);
     }
 
     #[test]

@@ -63,7 +63,7 @@
 
 use mrvis_storage::{ArcWindow, Circle};
 
-use super::beam::Beam;
+use super::beam::{Beam, LocalFrame};
 use super::bound::ClusterBound;
 use super::query::Pieces;
 use crate::visibility::enclosure::{down, sinusoid_range_between, up};
@@ -183,14 +183,23 @@ fn window_ranges(p: [(f64, f64); 4]) -> ((f64, f64), (f64, f64)) {
 /// Per piece the ranges are exact extremes of sinusoids: the piece lies in
 /// one fine cell, hence (cells being a power of two ≥ 2) in one quadrant,
 /// where `r(θ) = v_r·n(θ)` with `v_r = (±e_x/2, ±e_y/2)`. They are widened
-/// by `8 ε` times the largest vector length involved (rounding of the dot
-/// products and of `sin`/`cos`). `|B ∩ W| ≤ |W ∩ P| ≤
-/// (min(w1, r + η) − max(w0, −r − η))⁺` caps the upper end.
+/// by `16 ε` times the largest vector length involved, `reach`: the
+/// rounding of the dot products and of `sin`/`cos` (`8 ε`), and of the
+/// end points relative to the profile's centre. `beam` lives in `frame`
+/// while the profile was built around `c = bbox.center()` in the original
+/// coordinates, so the centre is translated, `c' = fl(c − o)`, which moves
+/// it by at most `ε/2 · |c − o|` per axis, and `reach` includes `|c'|`
+/// (then `fl(s − c')` rounds by `ε/2 · reach` more): together at most
+/// `2 ε · reach` on a projection.
+/// `|B ∩ W| ≤ |W ∩ P| ≤ (min(w1, r + η) − max(w0, −r − η))⁺` caps the
+/// upper end.
 ///
 /// # Errors
 /// `row`'s (a damaged profile chunk).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn profile_form<'a>(
     beam: &Beam,
+    frame: &LocalFrame,
     theta: ArcWindow,
     bbox: &Aabb,
     fine: &Circle,
@@ -199,15 +208,16 @@ pub(crate) fn profile_form<'a>(
     mut row: impl FnMut(usize) -> Result<ProfileRow<'a>, MrvisError>,
 ) -> Result<(ClusterBound, usize), MrvisError> {
     let c = bbox.center();
-    let pieces = Pieces::new(theta, fine, c);
+    let local_c = frame.point(c);
+    let pieces = Pieces::new(theta, fine, local_c);
     let (s1, s2) = (beam.s1(), beam.s2());
-    let ends = [s1.a - c, s1.b - c, s2.a - c, s2.b - c];
+    let ends = [s1.a, s1.b, s2.a, s2.b].map(|p| p - local_c);
     let half = 0.5 * bbox.extent();
     let reach = ends
         .iter()
         .map(|v| v.length())
-        .fold(half.length(), f64::max);
-    let tol = 8.0 * f64::EPSILON * reach;
+        .fold(half.length().max(local_c.length()), f64::max);
+    let tol = 16.0 * f64::EPSILON * reach;
     // Beyond the box (module docs): the centre c = (min + max)/2 and the
     // half extent are rounded, so the true box, hence B, may reach
     // η ≤ ε(|c|₁ + |half|₁) (with margin: 4×) beyond ±r in the centred frame.

@@ -59,7 +59,7 @@ use mrvis_storage::ArcWindow;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-use crate::formfactor::beam::{Beam, split_pair};
+use crate::formfactor::beam::{Beam, LocalFrame, split_pair};
 use crate::formfactor::integrate;
 use crate::{DVec2, MrvisError, Segment};
 
@@ -68,10 +68,12 @@ use crate::{DVec2, MrvisError, Segment};
 pub struct ExactFormFactor {
     /// F, the two-sided form factor from S1 to S2 through the occluders.
     pub form_factor: f64,
-    /// F0 by Hottel's crossed strings (summed over the pieces of a split pair).
+    /// F0 by exact integration of `|W(θ)|` ([`Beam::unoccluded`], summed
+    /// over the pieces of a split pair).
     pub unoccluded: f64,
-    /// F0 by exact integration of `|W(θ)|`, a cross-check of `unoccluded`.
-    pub unoccluded_integrated: f64,
+    /// F0 by Hottel's crossed strings, a cross-check of `unoccluded` (it
+    /// loses precision for distant or nearly collinear pairs).
+    pub unoccluded_crossed_strings: f64,
     /// Number of occluders (pieces, after clipping) that can block the beam.
     pub occluders_in_beam: usize,
     /// Number of swaps processed by the kinetic sweep.
@@ -86,6 +88,10 @@ pub struct ExactFormFactor {
 /// Pairs that [`Beam::new`] rejects because one segment is cut by the
 /// supporting line of the other are split exactly with [`split_pair`].
 /// Occluders of zero length are ignored (they block a null set).
+///
+/// Everything is computed in the pair's [`LocalFrame`] (coordinates
+/// relative to `s1.a`), so clipping and the boundary tolerance round at the
+/// scale of the pair, not at that of its coordinates.
 ///
 /// # Errors
 /// - [`MrvisError::BadGeometry`] if S1 or S2 is degenerate, or an occluder
@@ -107,11 +113,14 @@ pub fn exact_form_factor(
             o.a.x, o.a.y, o.b.x, o.b.y
         )));
     }
+    let frame = LocalFrame::of(&s1);
+    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
+    let occluders: Vec<Segment> = occluders.iter().map(|o| frame.segment(o)).collect();
     let pairs = split_pair(s1, s2)?;
     let mut out = ExactFormFactor {
         form_factor: 0.0,
         unoccluded: 0.0,
-        unoccluded_integrated: 0.0,
+        unoccluded_crossed_strings: 0.0,
         occluders_in_beam: 0,
         events: 0,
         pieces: pairs.len(),
@@ -125,7 +134,7 @@ pub fn exact_form_factor(
         let w = beam.length1() / l1;
         out.form_factor += measure / (2.0 * l1);
         out.unoccluded += beam.unoccluded() * w;
-        out.unoccluded_integrated += beam.unoccluded_integrated() * w;
+        out.unoccluded_crossed_strings += beam.unoccluded_crossed_strings() * w;
         out.occluders_in_beam += clipped.len();
         out.events += events;
     }
@@ -825,7 +834,7 @@ mod tests {
     fn unoccluded_matches_crossed_strings() {
         let r = exact_form_factor(seg(0.0, 0.0, 1.0, 0.0), seg(0.2, 1.0, 1.5, 1.7), &[]).unwrap();
         assert!((r.form_factor - r.unoccluded).abs() < 1e-14, "{r:?}");
-        assert!((r.unoccluded_integrated - r.unoccluded).abs() < 1e-14);
+        assert!((r.unoccluded_crossed_strings - r.unoccluded).abs() < 1e-14);
     }
 
     #[test]

@@ -68,7 +68,7 @@ where
                 let segments: Vec<Segment> = node
                     .occluders
                     .iter()
-                    .filter_map(|o| self.beam.clip(o))
+                    .filter_map(|o| self.beam.clip(&self.frame.segment(o)))
                     .collect();
                 if !segments.is_empty() {
                     cut.push(Member::Exact { segments });
@@ -110,7 +110,7 @@ where
             let node = stored.node(n)?;
             match node.children {
                 Some([a, b]) => {
-                    if self.beam.classify(&node.bbox) != BoxPlacement::Outside {
+                    if self.beam.classify(&self.frame.aabb(&node.bbox)) != BoxPlacement::Outside {
                         stack.push(a);
                         stack.push(b);
                     }
@@ -203,7 +203,8 @@ where
             match m {
                 Member::Approx { data, .. } => {
                     let base = points.len();
-                    points.extend(stored.node(data.id)?.bbox.corners().iter().map(|&p| p - c));
+                    let bbox = self.frame.aabb(&stored.node(data.id)?.bbox);
+                    points.extend(bbox.corners().iter().map(|&p| p - c));
                     intervals.push((base, 4, Some(approx.len())));
                     approx.push(data);
                 }

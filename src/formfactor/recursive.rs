@@ -30,7 +30,14 @@
 //! The errors add up: `e_C = e_1 + e_2 + (ε̂12 − ε̲12)/2 ≤ ε`. Every bound is proven
 //! (derivations in the bound modules); what is not interval arithmetic is
 //! floating-point rounding, which is covered by a documented allowance
-//! ([`ROUNDING_PER_TERM`]) added to the reported bound.
+//! ([`ROUNDING_PER_TERM`]) added to the reported bound. That allowance is
+//! scaled by the pair (`U = R |Θ| / (2 L1)`), so the rounding it covers must
+//! be too: the pair, the node boxes and the occluders are taken in the
+//! pair's [`LocalFrame`] (relative to `s1.a`, as the exact reference does),
+//! and F0 is integrated rather than taken from crossed strings
+//! ([`Beam::unoccluded`]). An independent review found both: at offsets of
+//! 10⁷ a clipped end rounded at the offset's scale, and for a pair 10⁵
+//! apart crossed strings lost 1.6·10⁻³ of F0 (`tests/eval_tight_adversarial.rs`).
 //!
 //! # Pairs the beam does not support directly
 //!
@@ -47,7 +54,7 @@ use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::beam::{Beam, BoxPlacement, split_pair};
+use super::beam::{Beam, BoxPlacement, LocalFrame, split_pair};
 use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use super::bound_correlation::correlation_piece;
 use super::bound_paper::{
@@ -211,6 +218,10 @@ pub(crate) struct NodeData {
 /// The evaluation context of one supported pair.
 pub(crate) struct Ctx<'a, F> {
     pub stored: &'a StoredHierarchy<F>,
+    /// The frame the beam and every translated node live in
+    /// ([`LocalFrame`]: coordinates relative to the query's `s1.a`).
+    pub frame: LocalFrame,
+    /// The (sub-)pair, in `frame`.
     pub beam: Beam,
     pub pieces: Pieces,
     pub params: EvalParams,
@@ -262,6 +273,9 @@ where
         });
     }
     let l1 = s1.length();
+    // Exact parts in the pair's frame, as the exact reference computes them.
+    let frame = LocalFrame::of(&s1);
+    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
     let mut out = EvalResult {
         form_factor: 0.0,
         bound: 0.0,
@@ -281,7 +295,7 @@ where
             // Collinear: a null set of lines, F = F0 = 0.
             continue;
         };
-        let mut ctx = Ctx::new(stored, beam, theta, f0, *params);
+        let mut ctx = Ctx::new(stored, frame, beam, theta, f0, *params);
         // Keep 1% of ε for the rounding allowance, added after the recursion.
         let (f, e) = ctx.rff(stored.root(), budget * (1.0 - BUDGET_RESERVE), None)?;
         let allowance = ctx.allowance();
@@ -311,6 +325,7 @@ where
     /// unoccluded form factor `f0`.
     fn new(
         stored: &'a StoredHierarchy<F>,
+        frame: LocalFrame,
         beam: Beam,
         theta: ArcWindow,
         f0: f64,
@@ -318,6 +333,7 @@ where
     ) -> Self {
         let mut ctx = Ctx {
             stored,
+            frame,
             pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
             scale: 1.0 / (2.0 * beam.length1()),
             beam,
@@ -328,6 +344,9 @@ where
             round_unit: 0.0,
         };
         ctx.round_unit = ctx.rounding_unit();
+        // F0 by integration (Beam::unoccluded): two window weights over Θ
+        // and at most 8 pieces (the breaks of 4 points).
+        ctx.charge(2.0, 8.0);
         ctx
     }
 
@@ -357,9 +376,10 @@ where
         // Outside the hull: blocks nothing. Between the supporting lines of S1
         // and S2: every beam line meets the box on its chord, the bounds apply
         // ("Inside" below). Otherwise straddling: descend, clip at the leaves.
-        let placement = match self.beam.classify(&node.bbox) {
+        let bbox = self.frame.aabb(&node.bbox);
+        let placement = match self.beam.classify(&bbox) {
             BoxPlacement::Outside => BoxPlacement::Outside,
-            _ if between_supporting_lines(&self.beam, &node.bbox) => BoxPlacement::Inside,
+            _ if between_supporting_lines(&self.beam, &bbox) => BoxPlacement::Inside,
             _ => BoxPlacement::Straddling,
         };
         let leaf = node.is_leaf();
@@ -378,7 +398,7 @@ where
                 covers: false,
             });
         }
-        let geom = self.pieces.cluster_geometry(&self.beam, &node.bbox)?;
+        let geom = self.pieces.cluster_geometry(&self.beam, &bbox)?;
         let fs = &node.functions;
         let vals: Vec<Option<PieceValues>> = geom
             .iter()
@@ -450,6 +470,7 @@ where
             .ok_or_else(|| MrvisError::Unsupported("profile slot without profiles".into()))?;
         let (b, pieces) = profile_form(
             &self.beam,
+            &self.frame,
             self.pieces.theta,
             bbox,
             &fine,
@@ -511,7 +532,10 @@ where
     /// The exact `F_C` of a leaf: the exact sweep on its occluders clipped
     /// to the hull (DESIGN.md §2.2 reference evaluator).
     pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
-        let clipped: Vec<Segment> = occluders.iter().filter_map(|o| self.beam.clip(o)).collect();
+        let clipped: Vec<Segment> = occluders
+            .iter()
+            .filter_map(|o| self.beam.clip(&self.frame.segment(o)))
+            .collect();
         let (measure, events) = visible_measure(&self.beam, &clipped);
         // The reference sweep centres its points too; one weight pair per event and gap.
         self.charge(
@@ -609,7 +633,8 @@ where
         }
         let stored = self.stored;
         let (na, nb) = (stored.node(a.id)?, stored.node(b.id)?);
-        let both = self.pieces.overlap(&self.beam, &na.bbox, &nb.bbox)?;
+        let (ba, bb) = (self.frame.aabb(&na.bbox), self.frame.aabb(&nb.bbox));
+        let both = self.pieces.overlap(&self.beam, &ba, &bb)?;
         self.charge(2.0, both.len() as f64);
         let (mut lo, mut hi) = (0.0, 0.0);
         for (i, &o) in both.iter().enumerate() {
@@ -638,13 +663,15 @@ fn single_pair_ctx<F>(
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let beam = Beam::new(s1, s2)?;
+    let frame = LocalFrame::of(&s1);
+    let beam = Beam::new(frame.segment(&s1), frame.segment(&s2))?;
     let Some(theta) = beam.theta_range() else {
         return Ok(None);
     };
     let f0 = beam.unoccluded();
     Ok(Some(Ctx::new(
         stored,
+        frame,
         beam,
         theta,
         f0,
@@ -716,12 +743,13 @@ where
         return Ok(None);
     };
     let bbox = stored.node(node)?.bbox;
-    if !between_supporting_lines(&ctx.beam, &bbox) {
+    let local = ctx.frame.aabb(&bbox);
+    if !between_supporting_lines(&ctx.beam, &local) {
         return Ok(None);
     }
     let coverage: f64 = ctx
         .pieces
-        .cluster_geometry(&ctx.beam, &bbox)?
+        .cluster_geometry(&ctx.beam, &local)?
         .iter()
         .map(|g| g.beam_in_box)
         .sum::<f64>()
