@@ -447,7 +447,7 @@ impl ArithFunction {
         let (vmin, vmax) = min_max(values);
         if !(vmin.is_finite() && vmax.is_finite()) {
             return Err(StorageError::BadInput(format!(
-                "values [{vmin}, {vmax}] not finite"
+                "values [{vmin:e}, {vmax:e}] not finite"
             )));
         }
         // The grid `k · step + q · step`, q < 2^bits: a 16-bit step, the
@@ -498,7 +498,7 @@ impl ArithFunction {
                     return Err(StorageError::BadParameter {
                         name: "step",
                         reason: format!(
-                            "grid step must be finite and positive (16-bit float), found {step}"
+                            "grid step must be finite and positive (16-bit float), found {step:e}"
                         ),
                     });
                 };

@@ -707,7 +707,7 @@ fn build(
             downsample,
             precision,
         } => {
-            let allowed = allowed_slack(*precision, enc.hi());
+            let allowed = allowed_slack(*precision, enc);
             AnyFunction::Dense(
                 DenseFunction::build_rice(enc, envelope, *bits, *downsample, &allowed)?
                     .ok_or_else(|| StorageError::BadParameter {
@@ -721,7 +721,7 @@ fn build(
             downsample,
             precision,
         } => {
-            let allowed = allowed_slack(*precision, enc.hi());
+            let allowed = allowed_slack(*precision, enc);
             AnyFunction::Arith(
                 ArithFunction::build(enc, envelope, *grid, *downsample, &allowed)?.ok_or_else(
                     || StorageError::BadParameter {
@@ -811,7 +811,7 @@ fn check_precision(p: Precision) -> Result<(), StorageError> {
     } else {
         Err(StorageError::BadParameter {
             name: "precision",
-            reason: format!("slack must be finite and positive, found {v}"),
+            reason: format!("slack must be finite and positive, found {v:e}"),
         })
     }
 }
@@ -908,7 +908,7 @@ fn dense_allowed_slack(
             reason: format!("must be a power of two, found {max_downsample}"),
         });
     }
-    Ok(allowed_slack(precision, enc.hi()))
+    Ok(allowed_slack(precision, enc))
 }
 
 fn plan_dense_for(
@@ -1017,6 +1017,9 @@ fn plan_dense_arith(
 ) -> Result<Plan, StorageError> {
     let allowed = dense_allowed_slack(enc, precision, max_downsample)?;
     let smallest = allowed.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    // A relative target on a function that is 0 everywhere allows no slack
+    // at all: only values exactly on a grid serve, and any step has 0 on it.
+    let smallest = if smallest > 0.0 { smallest } else { 1.0 };
     let max_downsample = max_downsample.min(crate::arith::MAX_DOWNSAMPLE);
     over_merge_factors(
         enc,
@@ -1175,7 +1178,7 @@ fn search(
     let sides = if two { 2 } else { 1 };
     let s = crate::backend::fit_signal(enc, envelope);
     let allowed = match target {
-        Target::Slack(p) => allowed_slack(p, enc.hi()),
+        Target::Slack(p) => allowed_slack(p, enc),
         _ => vec![f64::INFINITY; n],
     };
     // Coefficients (scaled to amplitudes) and the orders to try.
@@ -1183,7 +1186,7 @@ fn search(
         Model::Haar => haar::forward(&s),
         Model::Daubechies(t) => daubechies::scaled_coefficients(&s, t)?,
         Model::Harmonic(_) => {
-            let kmax = n.saturating_sub(1) / 2;
+            let kmax = (n.saturating_sub(1) / 2).min(harmonic::MAX_PLANNED_TERMS);
             harmonic::fit(&d, &s, kmax)
         }
     };
@@ -1312,9 +1315,9 @@ fn search(
                 if model == Model::Harmonic(true) {
                     let kk2 = (kept.len() + 1) as f64;
                     let m = 64.0 * kk2 * kk2 * f64::EPSILON * st.abs_sum;
-                    let m2 = st.m2 * omega * omega;
+                    let curvature = harmonic::curvature_term(st.m2, omega, h);
                     for c in 0..n {
-                        st.dev[c] = st.fp[c].abs() * h + 0.5 * m2 * h * h + 2.0 * m;
+                        st.dev[c] = st.fp[c].abs() * h + curvature + 2.0 * m;
                     }
                 }
                 let cb = coef_bytes(model, &kept, &ks);
@@ -1348,12 +1351,14 @@ fn search(
                         }
                         if let Some(b0) = offset_bits_for(hi_v - lo_v, min_room * 0.999) {
                             for b in b0.max(1)..=(b0.max(1) + 1).min(16) {
-                                if let Some(o) = crate::backend::BlockOffsets::fit_rice(
+                                // A grid these offsets cannot take (an error)
+                                // only rules this candidate out.
+                                if let Ok(Some(o)) = crate::backend::BlockOffsets::fit_rice(
                                     &up,
                                     down.as_deref(),
                                     &room,
                                     b,
-                                )? {
+                                ) {
                                     let ob = crate::wire::to_bytes(&o)?.len();
                                     cands.push(Candidate {
                                         units: kept.clone(),
@@ -1429,7 +1434,11 @@ fn search(
     let mut tried = 0;
     let mut seen: Vec<(usize, u64, u8, u8)> = Vec::new();
     for c in &cands {
-        if tried >= 8 {
+        // The best 8 by the estimate, and past them (up to 64) until one
+        // meets the target: the estimates leave out the offsets' f32
+        // rounding, so a target met with no margin can fail its first 8
+        // (found by an independent review: slack exactly 1 on a 0/1 signal).
+        if tried >= 64 || (tried >= 8 && best.is_some()) {
             break;
         }
         let key = (

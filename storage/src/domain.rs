@@ -116,13 +116,19 @@ impl Circle {
         }
         let first = self.cell_of_angle(window.start);
         let last = self.cell_of_angle(window.end);
-        let count = if last >= first {
+        // Ends in one cell: the window stays in it, or it wraps all the way
+        // round back into it (it is then longer than a cell, or its wrapped
+        // end lies before its start) and touches every cell. An independent
+        // review found the second case counted as one cell (laws 3 and 4).
+        let wrapped_round = last == first
+            && (len > self.cell_width() || self.wrap(window.end) < self.wrap(window.start));
+        let count = if wrapped_round {
+            n
+        } else if last >= first {
             last - first + 1
         } else {
             n - first + last + 1
         };
-        // A window shorter than the period whose ends fall in the same cell
-        // but which wraps all the way round cannot happen: len < period.
         CellSpan {
             first,
             len: count.min(n),

@@ -6,12 +6,35 @@ use serde::{Deserialize, Serialize};
 /// A function known up to an interval on each cell of a domain: for every
 /// point `p` of cell `c`, the true value lies in `[lo[c], hi[c]]`.
 ///
-/// This is the ground truth every backend must respect.
+/// This is the ground truth every backend must respect. A deserialised
+/// enclosure is checked as [`Enclosure::try_new`] checks (the `exact`
+/// backend stores one; an independent review found corrupt bytes decoding
+/// to NaN bounds).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(
+    try_from = "EnclosureWire<D>",
+    bound(deserialize = "D: Domain + Deserialize<'de>")
+)]
 pub struct Enclosure<D: Domain> {
     domain: D,
     lo: Vec<f64>,
     hi: Vec<f64>,
+}
+
+/// The serialised form of an [`Enclosure`] (the same fields, unchecked).
+#[derive(Deserialize)]
+struct EnclosureWire<D> {
+    domain: D,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl<D: Domain> TryFrom<EnclosureWire<D>> for Enclosure<D> {
+    type Error = StorageError;
+
+    fn try_from(w: EnclosureWire<D>) -> Result<Self, StorageError> {
+        Self::try_new(w.domain, w.lo, w.hi)
+    }
 }
 
 impl<D: Domain> Enclosure<D> {

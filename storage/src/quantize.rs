@@ -254,7 +254,7 @@ impl Quantized {
         loop {
             if !step.is_finite() || guard > 64 {
                 return Err(StorageError::BadInput(format!(
-                    "value range [{vmin}, {vmax}] too wide to quantise"
+                    "value range [{vmin:e}, {vmax:e}] too wide to quantise"
                 )));
             }
             if base + f64::from(levels) * step >= far {
@@ -271,7 +271,7 @@ impl Quantized {
             Ok(x)
         } else {
             Err(StorageError::BadInput(format!(
-                "value {x} outside the f32 range of quantiser grids"
+                "value {x:e} outside the f32 range of quantiser grids"
             )))
         }
     }
@@ -472,7 +472,7 @@ impl QuantCoeffs {
         if !(step.is_finite() && step > 0.0) {
             return Err(StorageError::BadParameter {
                 name: "coeff_step",
-                reason: format!("step {step} outside the f32 range"),
+                reason: format!("step {step:e} outside the f32 range"),
             });
         }
         let mut k = Vec::with_capacity(values.len());
@@ -604,7 +604,7 @@ pub fn min_max(values: &[f64]) -> (f64, f64) {
 fn check_finite(values: &[f64]) -> Result<(), StorageError> {
     if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(StorageError::BadInput(format!(
-            "value {i} is not finite: {v}"
+            "value at index {i} is not finite ({v})"
         )));
     }
     Ok(())
@@ -768,9 +768,12 @@ pub(crate) fn feasible_codes(
             (0.0, 0.0)
         };
         // The estimate is within one code of the exact ends: widen by one,
-        // then shrink with the exact decoder.
-        let mut qa = ((qa as i64) - 1).clamp(0, levels);
-        let mut qb = ((qb as i64) + 1).clamp(0, levels);
+        // then shrink with the exact decoder. Clamped to the grid in f64
+        // first: a band far beyond the grid (a huge slack) would saturate
+        // the cast and overflow the `± 1` (found by an independent review).
+        let near_grid = |q: f64| q.clamp(-1.0, levels as f64 + 1.0) as i64;
+        let mut qa = (near_grid(qa) - 1).clamp(0, levels);
+        let mut qb = (near_grid(qb) + 1).clamp(0, levels);
         let ok = |q: i64| dec(q) >= a && dec(q) <= b;
         while qa <= qb && !ok(qa) {
             qa += 1;

@@ -360,23 +360,30 @@ impl DenseFunction {
                 .unzip()
         };
         let (ha, hb) = band(enc.hi(), true);
+        let (la, lb) = band(enc.lo(), false);
         // One ascending grid over [min lo, max hi] for both envelopes, so
-        // that the lower codes can be predicted from the upper ones.
-        let span = [min_max(enc.lo()).0, min_max(enc.hi()).1];
-        let grid = Quantized::upper(if two { &span } else { &ha[..] }, bits)?;
-        let Some(hi) = RiceCoded::banded(&grid, &ha, &hb) else {
-            return Ok(None);
-        };
-        let lo = if two {
-            let (la, lb) = band(enc.lo(), false);
-            let hq = hi.decode()?;
-            let refc = RiceCoded::codes_of(&hq);
-            match RiceCoded::banded_with(&grid, &la, &lb, Some(&refc)) {
-                Some(r) => Some(r),
-                None => return Ok(None),
+        // that the lower codes can be predicted from the upper ones. If some
+        // lower band holds no grid point (a constant that is not an f32: its
+        // one-point grid rounds up past it, found by an independent review),
+        // the grid starts at the bottom of the lowest lower band instead.
+        let coded = |from: f64| -> Result<Option<(RiceCoded, Option<RiceCoded>)>, StorageError> {
+            let span = [from, min_max(enc.hi()).1];
+            let grid = Quantized::upper(if two { &span } else { &ha[..] }, bits)?;
+            let Some(hi) = RiceCoded::banded(&grid, &ha, &hb) else {
+                return Ok(None);
+            };
+            if !two {
+                return Ok(Some((hi, None)));
             }
-        } else {
-            None
+            let refc = RiceCoded::codes_of(&hi.decode()?);
+            Ok(RiceCoded::banded_with(&grid, &la, &lb, Some(&refc)).map(|lo| (hi, Some(lo))))
+        };
+        let found = match coded(min_max(enc.lo()).0)? {
+            None if two => coded(min_max(&la).0)?,
+            other => other,
+        };
+        let Some((hi, lo)) = found else {
+            return Ok(None);
         };
         let f = Self::try_from(DenseWire {
             domain: packed.wire.domain,

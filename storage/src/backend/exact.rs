@@ -22,7 +22,7 @@ impl DirectionalFunction for Enclosure<Circle> {
 
     fn upper(&self, theta: f64) -> f64 {
         let c = Enclosure::domain(self).cell_of_angle(theta);
-        // A deserialised enclosure is not re-validated: a missing cell is +∞.
+        // Deserialised enclosures are validated (a missing cell would be +∞).
         self.hi().get(c).copied().unwrap_or(f64::INFINITY)
     }
 

@@ -287,6 +287,14 @@ impl From<HarmonicFunction> for HarmonicWire {
     }
 }
 
+/// The most harmonics the planner fits and scans: its cost is `O(N·K)`
+/// (a direct DFT and an incremental scan), so fitting all `(N − 1)/2`
+/// was quadratic in N — 31–37 s at N = 65536 and hours at the domain's
+/// limit of 2²⁰ cells (measured by an independent review). 511 keeps every
+/// N ≤ 1024 complete; above, a target the first 512 harmonics cannot meet
+/// falls back to per-block or per-cell offsets, as at any K.
+pub const MAX_PLANNED_TERMS: usize = 511;
+
 /// Least-squares (discrete Fourier) fit of `s` at the cell centres:
 /// `[a0, a1, b1, …, aK, bK]`.
 #[must_use]
@@ -349,9 +357,10 @@ pub(crate) fn half_width(domain: &Circle) -> f64 {
     0.5 * domain.cell_width() * (1.0 + 1e-9)
 }
 
-/// `(M₂, m)`: the second-derivative bound and the evaluation-error margin
-/// for coefficients `[a0, a1, b1, …]` (module docs).
-pub(crate) fn bounds(coef: &[f64], omega: f64) -> (f64, f64) {
+/// `(Σ k² (|a_k| + |b_k|), m)`: the second-derivative bound without its
+/// factor `ω²` (see [`curvature_term`]) and the evaluation-error margin for
+/// coefficients `[a0, a1, b1, …]` (module docs).
+pub(crate) fn bounds(coef: &[f64]) -> (f64, f64) {
     let terms = coef.len().saturating_sub(1) / 2;
     let mut m2 = 0.0;
     let mut sum = coef.first().map_or(0.0, |a| a.abs());
@@ -360,9 +369,18 @@ pub(crate) fn bounds(coef: &[f64], omega: f64) -> (f64, f64) {
         m2 += (k * k) as f64 * r;
         sum += r;
     }
-    let m2 = m2 * omega * omega * (1.0 + 1e-12);
     let kk = (terms + 2) as f64;
     (m2, 64.0 * kk * kk * f64::EPSILON * sum + f64::MIN_POSITIVE)
+}
+
+/// `M₂ h²/2` (module docs) from `Σ k² (|a_k| + |b_k|)`, with
+/// `M₂ = ω² Σ k² (…)`: `(ω h)²` is formed first (about `(π/N)²`), because
+/// `ω²` alone underflows to 0 for periods above about 10¹⁵⁴ (found by an
+/// independent review: the term vanished and the bound broke at cell
+/// edges).
+pub(crate) fn curvature_term(k2_sum: f64, omega: f64, h: f64) -> f64 {
+    let oh = omega * h;
+    0.5 * k2_sum * oh * oh * (1.0 + 1e-12)
 }
 
 impl TryFrom<HarmonicWire> for HarmonicFunction {
@@ -487,7 +505,8 @@ impl HarmonicFunction {
         let w = d.cell_width();
         let h = half_width(d);
         let coef = self.wire.coeffs.values();
-        let (m2, m) = bounds(&coef, self.omega);
+        let (k2_sum, m) = bounds(&coef);
+        let curvature = curvature_term(k2_sum, self.omega, h);
         let mut g = Vec::with_capacity(n);
         let mut dev = Vec::with_capacity(n);
         for c in 0..n {
@@ -498,7 +517,7 @@ impl HarmonicFunction {
             });
             if self.wire.mode == EvalMode::Continuous {
                 let fp = self.derivative(t);
-                dev.push((fp.abs() * (1.0 + 1e-9)) * h + 0.5 * m2 * h * h + 2.0 * m);
+                dev.push((fp.abs() * (1.0 + 1e-9)) * h + curvature + 2.0 * m);
             } else {
                 dev.push(0.0);
             }

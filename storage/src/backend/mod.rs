@@ -538,7 +538,7 @@ pub(crate) fn fit_offsets(
         None => BlockOffsets::fit(shift, up, down, bits),
         Some(p) => {
             // Slack of cell c is at most offset − req_c + 2 dev_c.
-            let room: Vec<f64> = allowed_slack(p, enc.hi())
+            let room: Vec<f64> = allowed_slack(p, enc)
                 .iter()
                 .zip(dev)
                 .map(|(a, d)| a - 2.0 * d)
@@ -627,8 +627,19 @@ pub(crate) fn scan_eval(
         start = end;
     }
     let mut range = umax - umin;
+    let mut magnitude = umin.abs().max(umax.abs());
     if two_sided {
         range = range.max(dmax - dmin);
+        magnitude = magnitude.max(dmin.abs()).max(dmax.abs());
+    }
+    // The offsets are stored as f32 rounded outward: up to an f32 ulp
+    // (2⁻²³ relative) each, taken twice. Without it a target met with no
+    // margin was estimated as met and then missed by that ulp (found by an
+    // independent review: slack exactly 1 on a 0/1 signal).
+    if magnitude.is_finite() {
+        let f32_rounding = magnitude * 2f64.powi(-22);
+        within += f32_rounding;
+        headroom -= f32_rounding;
     }
     ScanEval {
         within,
@@ -681,17 +692,34 @@ pub(crate) fn requirements(
 }
 
 /// The slack a target allows on each cell.
+///
+/// Each slack is capped at `max(span + max |value|, 1)` (`span = max hi −
+/// min lo`): a constant at the top (or bottom) of the values, rounded to
+/// any grid the backends use, is within that of every cell, so a looser
+/// target asks for nothing more, while an absurd one (`10³⁰⁰`) would
+/// overflow the backends' grids (found by an independent review: every
+/// compressed planner failed a slack of `10³⁰⁰` on values in `[0, 1]`).
+/// Meeting the capped slack meets the asked one.
 #[must_use]
-pub fn allowed_slack(precision: crate::codec::Precision, hi: &[f64]) -> Vec<f64> {
+pub fn allowed_slack(
+    precision: crate::codec::Precision,
+    enc: &crate::Enclosure<Circle>,
+) -> Vec<f64> {
     use crate::codec::Precision;
-    match precision {
+    let hi = enc.hi();
+    let (lo_min, _) = min_max(enc.lo());
+    let (_, hi_max) = min_max(hi);
+    let magnitude = lo_min.abs().max(hi_max.abs());
+    let cap = ((hi_max - lo_min).max(0.0) + magnitude).max(1.0);
+    let raw: Vec<f64> = match precision {
         Precision::Absolute(s) => vec![s; hi.len()],
         Precision::Relative(r) => {
             let (_, m) = min_max(&hi.iter().map(|v| v.abs()).collect::<Vec<_>>());
             let floor = crate::codec::RELATIVE_FLOOR * m.max(0.0);
             hi.iter().map(|v| r * v.abs().max(floor)).collect()
         }
-    }
+    };
+    raw.into_iter().map(|a| a.min(cap)).collect()
 }
 
 /// The signal a compressed backend fits: `hi` for an upper-only function,
@@ -722,16 +750,28 @@ pub(crate) fn verify_cells<F: crate::DirectionalFunction<Domain = Circle>>(
     let d = enc.domain();
     let w = d.cell_width();
     for c in 0..enc.len() {
-        let t = (c as f64 + 0.5) * w;
-        let (u, l) = (f.upper(t), f.lower(t));
-        let ok = u >= enc.hi()[c] && l <= enc.lo()[c] && !(two_sided && l.is_nan());
-        if !ok {
-            return Err(StorageError::BadInput(format!(
-                "internal: encoded function breaks the envelope at cell {c}: \
-                 lower {l} / upper {u} vs [{}, {}]",
-                enc.lo()[c],
-                enc.hi()[c]
-            )));
+        // The centre and both ends of the cell (the last float below the
+        // next edge): continuous evaluators vary inside a cell, and an
+        // independent review found a harmonic one whose bound held at the
+        // centres only. Each probe is judged against the cell it maps to.
+        let end = (c + 1) as f64 * w;
+        let below_end = if end > 0.0 {
+            f64::from_bits(end.to_bits() - 1)
+        } else {
+            end
+        };
+        for t in [(c as f64 + 0.5) * w, c as f64 * w, below_end] {
+            let cc = d.cell_of_angle(t);
+            let (u, l) = (f.upper(t), f.lower(t));
+            let ok = u >= enc.hi()[cc] && l <= enc.lo()[cc] && !(two_sided && l.is_nan());
+            if !ok {
+                return Err(StorageError::BadInput(format!(
+                    "internal: encoded function breaks the envelope at cell {cc} (θ = {t:e}): \
+                     lower {l:e} / upper {u:e} vs [{:e}, {:e}]",
+                    enc.lo()[cc],
+                    enc.hi()[cc]
+                )));
+            }
         }
     }
     Ok(())
