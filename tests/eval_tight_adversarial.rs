@@ -20,10 +20,12 @@ use mrvis::formfactor::beam::Beam;
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::scene::rng::Rng;
-use mrvis::stored::{StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare};
+use mrvis::stored::{
+    Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare,
+};
 use mrvis::{DVec2, Scene, Segment};
-use mrvis_storage::Circle;
 use mrvis_storage::DirectionalFunction;
+use mrvis_storage::{AnyFunction, Circle, Enclosure};
 use proptest::prelude::*;
 use serde::de::DeserializeOwned;
 
@@ -383,6 +385,29 @@ fn stable_unoccluded(s1: Segment, s2: Segment) -> f64 {
 
 /// A short S1 (L1 = 1e-3) facing a unit S2 at distance `d`, and one tiny
 /// occluder in the middle of the beam.
+/// One leaf per occluder on `cells` cells: the store's parameters and its
+/// preparation.
+fn one_leaf_prepared(occ: Vec<Segment>, codec: &str, cells: usize) -> (StoreParams, Prepared) {
+    let scene = Scene { occluders: occ };
+    let mut p = StoreParams::new(codec.parse().unwrap());
+    p.cells = cells;
+    p.leaf_size = 1;
+    let prepared = prepare(&scene, &p, None).unwrap();
+    (p, prepared)
+}
+
+/// [`one_leaf_prepared`] with exact enclosures.
+fn one_leaf_exact(occ: Vec<Segment>, cells: usize) -> StoredHierarchy<Enclosure<Circle>> {
+    let (p, prepared) = one_leaf_prepared(occ, "exact", cells);
+    exact_prepared(&prepared, &p).unwrap()
+}
+
+/// [`one_leaf_prepared`] stored as dense f32 on 64 cells.
+fn one_leaf_f32(occ: Vec<Segment>) -> StoredHierarchy<AnyFunction> {
+    let (p, prepared) = one_leaf_prepared(occ, "dense-f32", 64);
+    encode_prepared(&prepared, &p, None).unwrap()
+}
+
 fn far_pair(d: f64) -> (Segment, Segment, Vec<Segment>) {
     let s1 = seg(0.0, 0.0, 1.0 / 1024.0, 0.0);
     let s2 = seg(1.0, d, 0.0, d);
@@ -410,12 +435,7 @@ fn far_pair_estimate_inherits_the_cancellation_of_crossed_strings() {
             (f0_stable - f0_int).abs() <= 1e-12 * f0_int,
             "judges disagree: {f0_stable:e} vs {f0_int:e}"
         );
-        let scene = Scene { occluders: occ };
-        let mut p = StoreParams::new("exact".parse().unwrap());
-        p.cells = 64;
-        p.leaf_size = 1;
-        let prepared = prepare(&scene, &p, None).unwrap();
-        let exact = exact_prepared(&prepared, &p).unwrap();
+        let exact = one_leaf_exact(occ, 64);
         let b = cluster_bound(&exact, s1, s2, 0, BoundForm::Tight)
             .unwrap()
             .expect("between the supporting lines");
@@ -445,12 +465,7 @@ fn far_pair_evaluate_is_not_honest() {
     // [`far_pair_estimate_inherits_the_cancellation_of_crossed_strings`].
     let (s1, s2, occ) = far_pair(1e5);
     let reference = exact_form_factor(s1, s2, &occ).unwrap();
-    let scene = Scene { occluders: occ };
-    let mut p = StoreParams::new("dense-f32".parse().unwrap());
-    p.cells = 64;
-    p.leaf_size = 1;
-    let prepared = prepare(&scene, &p, None).unwrap();
-    let dense = encode_prepared(&prepared, &p, None).unwrap();
+    let dense = one_leaf_f32(occ);
     let f0 = stable_unoccluded(s1, s2);
     let mut failures = Vec::new();
     for form in [BoundForm::Tight, BoundForm::Paper] {
@@ -535,12 +550,7 @@ fn near_collinear_pair_exceeds_the_tight_bound_relatively() {
             "judges disagree: integrated {:e} vs double-double {f0:e}",
             reference.unoccluded
         );
-        let scene = Scene { occluders: occ };
-        let mut p = StoreParams::new("exact".parse().unwrap());
-        p.cells = 256;
-        p.leaf_size = 1;
-        let prepared = prepare(&scene, &p, None).unwrap();
-        let exact = exact_prepared(&prepared, &p).unwrap();
+        let exact = one_leaf_exact(occ, 256);
         let b = cluster_bound(&exact, s1, s2, 0, BoundForm::Tight)
             .unwrap()
             .expect("between the supporting lines");
@@ -844,14 +854,7 @@ fn offset_leaf_crossing_s1_is_clipped_at_the_offset() {
     let (t1, t2, to) = (shift(s1, x0), shift(s2, x0), shift(o, x0));
     // The shift is exact: the scene at the offset is the same scene.
     assert_eq!(shift(to, -x0), o);
-    let scene = Scene {
-        occluders: vec![to],
-    };
-    let mut p = StoreParams::new("dense-f32".parse().unwrap());
-    p.cells = 64;
-    p.leaf_size = 1;
-    let prepared = prepare(&scene, &p, None).unwrap();
-    let stored = encode_prepared(&prepared, &p, None).unwrap();
+    let stored = one_leaf_f32(vec![to]);
     let at_offset = exact_form_factor(t1, t2, &[to]).unwrap().form_factor;
     let mut failures = Vec::new();
     for form in [BoundForm::Tight, BoundForm::Paper] {
@@ -889,14 +892,7 @@ fn offset_slat_near_s1_is_dropped_by_the_coordinate_tolerance() {
     assert_eq!(exact_form_factor(s1, s2, &[slat]).unwrap().form_factor, 0.0);
     let (t1, t2, to) = (shift(s1, x0), shift(s2, x0), shift(slat, x0));
     assert_eq!(shift(to, -x0), slat);
-    let scene = Scene {
-        occluders: vec![to],
-    };
-    let mut p = StoreParams::new("dense-f32".parse().unwrap());
-    p.cells = 64;
-    p.leaf_size = 1;
-    let prepared = prepare(&scene, &p, None).unwrap();
-    let stored = encode_prepared(&prepared, &p, None).unwrap();
+    let stored = one_leaf_f32(vec![to]);
     let r = evaluate(&stored, t1, t2, &EvalParams::new(1e-3, BoundForm::Tight)).unwrap();
     eprintln!(
         "F = 0; F̂ {:e} bound {:e}; tolerance {:e} ({} exact leaves)",

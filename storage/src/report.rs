@@ -88,7 +88,7 @@ pub fn packed_dense_baseline(
     target: Precision,
     envelope: Envelope,
 ) -> Option<crate::codec::Plan> {
-    let allowed = crate::backend::allowed_slack(target, enc.hi());
+    let allowed = crate::backend::allowed_slack(target, enc);
     for bits in (1..=16u8).chain([0]) {
         let spec = CodecSpec::Dense {
             bits,
