@@ -132,9 +132,9 @@ pub fn sinusoid_range_between(v: DVec2, (cs, ss): (f64, f64), (ce, se): (f64, f6
     let mut lo = fmin(fa, fb);
     let mut hi = fmax(fa, fb);
     if da > 0.0 && db < 0.0 {
-        hi = v.length();
+        hi = norm(v);
     } else if da < 0.0 && db > 0.0 {
-        lo = -v.length();
+        lo = -norm(v);
     }
     (lo, hi)
 }
@@ -233,7 +233,7 @@ impl AngleRange {
     #[inline]
     pub fn sinusoid_range(&self, v: DVec2) -> (f64, f64) {
         if self.full {
-            let l = v.length();
+            let l = norm(v);
             return (-l, l);
         }
         let (mut lo, mut hi) = self.pieces[0].range(v);
@@ -297,10 +297,32 @@ pub fn transmittance_bounds(bo: f64, bi: f64, pmin: f64, pmax: f64) -> (f64, f64
     (lo.min(hi), hi)
 }
 
-/// `g(B, P) = B (P − B)/P`, the opaque R2² (DESIGN.md §2.3).
+/// `g(B, P) = B (P − B)/P`, the opaque R2² (DESIGN.md §2.3), as
+/// `B · ((P − B)/P)`: the quotient lies in `[0, 1]` and is either 0 or at
+/// least `2⁻⁵³` (`P − B ≥ ulp(P)`), so the product rounds by `ε/2`
+/// relative, or, if it underflows, by less than `MIN_POSITIVE`, which
+/// [`up`]/[`down`] add. `B (P − B)` first underflowed for boxes below
+/// ≈ 10⁻¹⁵⁴ (found by an independent review: R2's upper end fell short of
+/// the truth, and D, capped by R2², with it).
 #[inline]
 fn r2_squared(b: f64, p: f64) -> f64 {
-    if p > 0.0 { b * (p - b) / p } else { 0.0 }
+    if p > 0.0 { b * ((p - b) / p) } else { 0.0 }
+}
+
+/// `|v|` without the intermediate underflow (or overflow) of
+/// `√(x² + y²)`, which loses precision below ≈ 10⁻¹⁵⁴ and returns 0 below
+/// ≈ 10⁻¹⁶² (found by an independent review: |P|'s upper end fell below the
+/// truth at cluster sizes of 10⁻¹⁷⁰). Within 1 ulp, like the plain form in
+/// its safe range, where the plain form is kept for speed.
+#[must_use]
+#[inline]
+pub fn norm(v: DVec2) -> f64 {
+    let l = v.length();
+    if l > 1e-150 && l < 1e150 {
+        l
+    } else {
+        v.x.hypot(v.y)
+    }
 }
 
 /// Bounds `[lo, hi]` of R2 = √(B(P − B)/P) given `B ∈ [bi, bo]`,

@@ -56,15 +56,34 @@ pub fn projection_half_width(extent: crate::DVec2, theta: f64) -> f64 {
     0.5 * (n.x.abs() * extent.x + n.y.abs() * extent.y)
 }
 
+/// The projection `P(θ)` of `bbox` in its centred frame: the extremes of
+/// `(corner − c)·n(θ)` over the corners, `c = bbox.center()` as rounded.
+/// Not `[−r, r]`: at large offsets the rounded centre is off the true one by
+/// up to an ulp of the coordinates, and clipping the blocked set to
+/// `[−r, r]` then cut real occluders or kept nothing (found by an
+/// independent review: τ̄ = 1/6 for a box whose truth is 0, at x = 10⁷).
+#[must_use]
+pub fn centred_projection(bbox: &crate::Aabb, theta: f64) -> Interval {
+    let (c, n) = (bbox.center(), normal(theta));
+    let (lo, hi) = bbox
+        .corners()
+        .iter()
+        .map(|&k| (k - c).dot(n))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    Interval::new(lo, hi)
+}
+
 /// The functions of a slice from its centred blocked set `blocked` (an
-/// interval list) and the half-width `r > 0` of `P = [−r, r]`.
+/// interval list) and the box's centred projection `p` ([`centred_projection`],
+/// of positive length).
 ///
 /// Blocked intervals are clipped to `P` first (they lie in it exactly; the
 /// clip only removes rounding).
 #[must_use]
-pub fn values_from_blocked(blocked: &[Interval], r: f64) -> DirectionalValues {
-    let p = Interval::new(-r, r);
-    let plen = 2.0 * r;
+pub fn values_from_blocked(blocked: &[Interval], p: Interval) -> DirectionalValues {
+    let plen = p.len();
     let mut blen = 0.0;
     for iv in blocked {
         blen += iv.intersect(&p).len();
@@ -76,7 +95,7 @@ pub fn values_from_blocked(blocked: &[Interval], r: f64) -> DirectionalValues {
     let r2sq = blen * tbar * tbar + (plen - blen).max(0.0) * (1.0 - tbar) * (1.0 - tbar);
     // D = max G − min G, G(ρ) = ∫_{−r}^{ρ} (τ − τ̄), at the piece ends (DESIGN.md §2.3).
     let (mut g, mut gmax, mut gmin) = (0.0f64, 0.0f64, 0.0f64);
-    let mut pos = -r;
+    let mut pos = p.lo;
     for iv in blocked {
         let c = iv.intersect(&p);
         if c.hi <= c.lo {
@@ -95,8 +114,8 @@ pub fn values_from_blocked(blocked: &[Interval], r: f64) -> DirectionalValues {
         }
         pos = pos.max(c.hi);
     }
-    if r > pos {
-        g += (1.0 - tbar) * (r - pos);
+    if p.hi > pos {
+        g += (1.0 - tbar) * (p.hi - pos);
         gmax = gmax.max(g);
         gmin = gmin.min(g);
     }
@@ -113,9 +132,9 @@ pub fn values_from_blocked(blocked: &[Interval], r: f64) -> DirectionalValues {
 fn degenerate_values(h: &Hierarchy, node: NodeId, theta: f64) -> DirectionalValues {
     let b = &h.node(node).bbox;
     let perp = theta + std::f64::consts::FRAC_PI_2;
-    let r = projection_half_width(b.extent(), perp);
-    let tbar = if r > 0.0 {
-        values_from_blocked(&blocked_set(h.occluders_of(node), b.center(), perp), r).transmittance
+    let p = centred_projection(b, perp);
+    let tbar = if p.len() > 0.0 {
+        values_from_blocked(&blocked_set(h.occluders_of(node), b.center(), perp), p).transmittance
     } else {
         // A box that is a single point cannot hold a segment of positive length.
         1.0
@@ -136,9 +155,9 @@ fn degenerate_values(h: &Hierarchy, node: NodeId, theta: f64) -> DirectionalValu
 /// If `node` is not a node of `h`.
 #[must_use]
 pub fn exact_values(h: &Hierarchy, node: NodeId, theta: f64) -> DirectionalValues {
-    let r = projection_half_width(h.node(node).bbox.extent(), theta);
-    if r > 0.0 {
-        values_from_blocked(&node_blocked_set(h, node, theta), r)
+    let p = centred_projection(&h.node(node).bbox, theta);
+    if p.len() > 0.0 {
+        values_from_blocked(&node_blocked_set(h, node, theta), p)
     } else {
         degenerate_values(h, node, theta)
     }
@@ -152,9 +171,9 @@ pub fn exact_values_all(h: &Hierarchy, theta: f64) -> Vec<DirectionalValues> {
     sets.iter()
         .enumerate()
         .map(|(id, set)| {
-            let r = projection_half_width(h.nodes()[id].bbox.extent(), theta);
-            if r > 0.0 {
-                values_from_blocked(set, r)
+            let p = centred_projection(&h.nodes()[id].bbox, theta);
+            if p.len() > 0.0 {
+                values_from_blocked(set, p)
             } else {
                 degenerate_values(h, id as NodeId, theta)
             }

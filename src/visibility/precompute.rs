@@ -69,7 +69,7 @@ use super::affine::{
     AffineInterval, CellFrame, max_window_at, measure_affine, part_spread, push_inner, push_outer,
 };
 use super::enclosure::{
-    AngleRange, ROUNDING, down, fmax, fmin, r2_bounds, transmittance_bounds, up,
+    AngleRange, ROUNDING, down, fmax, fmin, norm, r2_bounds, transmittance_bounds, up,
 };
 use super::profile::{HalfWidth, ProfileScratch, edge_bounds};
 use crate::hierarchy::Hierarchy;
@@ -679,14 +679,14 @@ fn node_geometry(h: &Hierarchy) -> (Vec<NodeGeom>, Vec<(DVec2, DVec2)>) {
             };
             NodeGeom {
                 extent: nd.bbox.extent(),
-                radius: 0.5 * nd.bbox.extent().length(),
+                radius: 0.5 * norm(nd.bbox.extent()),
                 count: nd.len() as f64,
                 children: nd.children,
                 to_left,
                 to_right,
                 start: nd.range.start as usize,
                 end: nd.range.end as usize,
-                margin: position_margin(c, 0.5 * nd.bbox.extent().length(), ht),
+                margin: position_margin(c, 0.5 * norm(nd.bbox.extent()), ht),
             }
         })
         .collect();
