@@ -112,6 +112,35 @@ fn check_segment(s: &Segment, name: &str) -> Result<(), MrvisError> {
         .map_err(|e| MrvisError::BadGeometry(format!("{name}: {e}")))
 }
 
+/// Refuses a pair that f64 cannot resolve: a segment no longer than 64×
+/// the pair's predicate tolerance ([`REL_TOLERANCE`] of its extent and
+/// coordinates) is a point to every side test, so the pair would read as
+/// collinear or degenerate and `F` come out as 0 or NaN (found by an
+/// independent review: an S1 of length 1 under an S2 of length 2·10¹⁵, and
+/// an S1 of length 10⁻²⁰ or 10⁻²⁰⁰, were all "certified"). Called by the
+/// exact reference and the evaluator on the pair as given, in its
+/// [`LocalFrame`].
+///
+/// # Errors
+/// [`MrvisError::BadGeometry`] naming the segment, its length and the
+/// tolerance.
+pub fn check_resolvable(s1: &Segment, s2: &Segment) -> Result<(), MrvisError> {
+    check_segment(s1, "S1")?;
+    check_segment(s2, "S2")?;
+    let tol = tolerance_of(s1, s2);
+    for (name, s) in [("S1", s1), ("S2", s2)] {
+        let len = s.a.distance(s.b);
+        if len.is_nan() || len <= 64.0 * tol {
+            return Err(MrvisError::BadGeometry(format!(
+                "{name} has length {len:.3e}, not above 64 × the pair's rounding tolerance \
+                 ({:.3e}, 16 ulps of its extent): f64 cannot resolve this pair",
+                64.0 * tol
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn scale_of(s1: &Segment, s2: &Segment) -> f64 {
     let b = s1.bounding_box().union(&s2.bounding_box());
     let e = b.extent();
@@ -313,7 +342,11 @@ fn integrated_unoccluded(
     theta: ArcWindow,
     length1: f64,
 ) -> Result<f64, MrvisError> {
-    let c = (s1.a + s1.b + s2.a + s2.b) * 0.25;
+    // Relative to S1's first end point: S1's own ends are then exact where
+    // Sterbenz applies, so a short S1's window is not the difference of two
+    // O(R) numbers (found by an independent review: with the centroid as
+    // origin the error grew like ε/L1, 1e-11 at L1 = 1e-7).
+    let c = s1.a;
     let pts = [s1.a - c, s1.b - c, s2.a - c, s2.b - c];
     let total = integrate::integrate_pieces(&pts, theta, &[], |_, proj, w| {
         window_weights(proj, w);
@@ -453,11 +486,12 @@ impl Beam {
     }
 
     /// F0 (DESIGN.md §2.2), two-sided: `(1/(2 L1)) ∫_Θ |W(θ)| dθ` by exact
-    /// integration ([`integrate::integrate_pieces`]) of the end points
-    /// centred on their mean (the window weights sum to 0, so centring
+    /// integration ([`integrate::integrate_pieces`]) of the end points taken
+    /// relative to `s1.a` (the window weights sum to 0, so the origin
     /// changes nothing but the rounding). Each piece rounds by a few ulps of
-    /// `R |π|`, `R` the points' distance from the centre, which is the form
-    /// of the evaluator's rounding allowance. Hottel's crossed strings
+    /// `R' |π|`, `R'` the points' distance from `s1.a` (at most twice the
+    /// hull's radius `R`), which is the form of the evaluator's rounding
+    /// allowance. Hottel's crossed strings
     /// ([`Beam::unoccluded_crossed_strings`]) cancel instead: for a pair at
     /// distance `d ≫ L1` their two sums of lengths agree to `≈ L/d`, so
     /// their difference keeps only `≈ log₂(L/d)` fewer bits (found by an

@@ -59,7 +59,7 @@ use mrvis_storage::ArcWindow;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-use crate::formfactor::beam::{Beam, LocalFrame, split_pair};
+use crate::formfactor::beam::{Beam, LocalFrame, check_resolvable, split_pair};
 use crate::formfactor::integrate;
 use crate::{DVec2, MrvisError, Segment};
 
@@ -115,6 +115,7 @@ pub fn exact_form_factor(
     }
     let frame = LocalFrame::of(&s1);
     let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
+    check_resolvable(&s1, &s2)?;
     let occluders: Vec<Segment> = occluders.iter().map(|o| frame.segment(o)).collect();
     let pairs = split_pair(s1, s2)?;
     let mut out = ExactFormFactor {
@@ -304,7 +305,9 @@ impl IntervalUnion {
 impl Frame {
     fn new(beam: &Beam, clipped: &[Segment]) -> Self {
         let (s1, s2) = (beam.s1(), beam.s2());
-        let origin = (s1.a + s1.b + s2.a + s2.b) * 0.25;
+        // S1's first end: a short S1's projections are then not O(R)
+        // numbers differing by O(L1) (see `Beam::unoccluded`).
+        let origin = s1.a;
         let ends: Vec<[DVec2; 2]> = clipped
             .iter()
             .map(|o| [o.a - origin, o.b - origin])
@@ -531,8 +534,10 @@ struct Sweep {
 
 impl Sweep {
     fn new(beam: &Beam, clipped: &[Segment], range: ArcWindow) -> Self {
-        let (s1, s2) = (beam.s1(), beam.s2());
-        let origin = (s1.a + s1.b + s2.a + s2.b) * 0.25;
+        let s1 = beam.s1();
+        // S1's first end: a short S1's projections are then not O(R)
+        // numbers differing by O(L1) (see `Beam::unoccluded`).
+        let origin = s1.a;
         Self::with_origin(beam, clipped, range, origin)
     }
 

@@ -54,7 +54,7 @@ use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::beam::{Beam, BoxPlacement, LocalFrame, split_pair};
+use super::beam::{Beam, BoxPlacement, LocalFrame, check_resolvable, split_pair};
 use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use super::bound_correlation::correlation_piece;
 use super::bound_paper::{
@@ -276,6 +276,7 @@ where
     // Exact parts in the pair's frame, as the exact reference computes them.
     let frame = LocalFrame::of(&s1);
     let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
+    check_resolvable(&s1, &s2)?;
     let mut out = EvalResult {
         form_factor: 0.0,
         bound: 0.0,
@@ -314,6 +315,14 @@ where
         s.paper_partial_coverage += ctx.stats.paper_partial_coverage;
     }
     out.stats.elapsed = start.elapsed();
+    if !(out.form_factor.is_finite() && out.bound >= 0.0) {
+        // Never report a non-finite estimate or a NaN bound as an answer.
+        return Err(MrvisError::BadGeometry(format!(
+            "the evaluation gave F̂ = {:e} with bound {:e}: the pair or scene is beyond \
+             what f64 resolves",
+            out.form_factor, out.bound
+        )));
+    }
     Ok(out)
 }
 
@@ -345,8 +354,9 @@ where
         };
         ctx.round_unit = ctx.rounding_unit();
         // F0 by integration (Beam::unoccluded): two window weights over Θ
-        // and at most 8 pieces (the breaks of 4 points).
-        ctx.charge(2.0, 8.0);
+        // and at most 8 pieces (the breaks of 4 points), each rounding at
+        // `R' ≤ 2R` (points taken from s1.a): charged as 4 weights of `U`.
+        ctx.charge(4.0, 8.0);
         ctx
     }
 
@@ -537,9 +547,10 @@ where
             .filter_map(|o| self.beam.clip(&self.frame.segment(o)))
             .collect();
         let (measure, events) = visible_measure(&self.beam, &clipped);
-        // The reference sweep centres its points too; one weight pair per event and gap.
+        // One weight pair per event and gap; the reference sweep takes its
+        // points from s1.a, at most 2R from any point of the hull: ×2.
         self.charge(
-            2.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0),
+            4.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0),
             0.0,
         );
         measure * self.scale
@@ -664,7 +675,9 @@ where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
     let frame = LocalFrame::of(&s1);
-    let beam = Beam::new(frame.segment(&s1), frame.segment(&s2))?;
+    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
+    check_resolvable(&s1, &s2)?;
+    let beam = Beam::new(s1, s2)?;
     let Some(theta) = beam.theta_range() else {
         return Ok(None);
     };

@@ -214,6 +214,33 @@ fn check_frame<F: DirectionalFunction<Domain = Circle>>(
             return Err(corrupt(format!("node {id}: non-finite occluder")));
         }
     }
+    // Boxes contain what they hold, exactly (they are the min/max of the
+    // coordinates): a leaf its occluders, a node its children in this
+    // frame. A box moved away from its contents would make the evaluator
+    // answer for the wrong geometry (found by an independent review).
+    for (k, n) in nodes.iter().enumerate() {
+        let id = first_id + k;
+        let inside = |p: crate::DVec2| {
+            n.bbox.min.x <= p.x && p.x <= n.bbox.max.x && n.bbox.min.y <= p.y && p.y <= n.bbox.max.y
+        };
+        if n.occluders.iter().any(|s| !(inside(s.a) && inside(s.b))) {
+            return Err(corrupt(format!(
+                "node {id}: an occluder lies outside its box {:?}",
+                n.bbox
+            )));
+        }
+        for c in n.children.into_iter().flatten() {
+            let c = c as usize;
+            if let Some(child) = c.checked_sub(first_id).and_then(|i| nodes.get(i)) {
+                if !n.bbox.contains_box(&child.bbox) {
+                    return Err(corrupt(format!(
+                        "node {id}: box {:?} does not contain its child {c}'s {:?}",
+                        n.bbox, child.bbox
+                    )));
+                }
+            }
+        }
+    }
     Ok(())
 }
 
@@ -580,7 +607,29 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
                 meta.node_count, meta.frame_nodes
             )));
         }
+        if u32::try_from(meta.node_count).is_err() {
+            return Err(corrupt(format!(
+                "header claims {} nodes, more than node ids can number",
+                meta.node_count
+            )));
+        }
         let frames = meta.node_count.div_ceil(meta.frame_nodes);
+        // Every node frame holds exactly its share of the nodes, so the
+        // header's count is the count of records the file really has (an
+        // independent review made `inspect` allocate 8 TB from a header
+        // claiming 2^40 nodes in one frame).
+        for f in 0..frames.min(reader.frame_count() as usize) {
+            let want = meta.frame_nodes.min(meta.node_count - f * meta.frame_nodes);
+            let got = reader
+                .frame_info(f as u32)
+                .map_or(0, |i| i.record_count as usize);
+            if got != want {
+                return Err(corrupt(format!(
+                    "frame {f} holds {got} nodes; {} nodes in frames of {} need {want} there",
+                    meta.node_count, meta.frame_nodes
+                )));
+            }
+        }
         if let Some(p) = &meta.profile {
             p.check(meta.node_count).map_err(corrupt)?;
         }

@@ -83,6 +83,13 @@ pub const R1_LEVELS: usize = 6;
 /// both sides (INTERFACES.md).
 pub const CELL_WIDENING: f64 = 1e-12;
 
+/// The most f64 values [`precompute`] allocates for its results (4 GiB): a
+/// product of cells, R1 levels and clusters above it is refused before
+/// allocating (an independent review asked for 14.5 GB with `--cells
+/// 1048576 --r1-levels 24 --leaf-size 1` on 16 leaves). 10⁵ occluders at
+/// N = 256 need about a third of it.
+pub const MAX_PRECOMPUTE_VALUES: usize = 1 << 29;
+
 /// Parameters of [`precompute`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PrecomputeParams {
@@ -945,10 +952,24 @@ pub fn precompute(
     let width = domain.cell_width();
     // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
     let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
-    let (geom, points) = node_geometry(h);
-    let nn = geom.len();
-    // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and hi over cells.
+    // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and
+    // hi over cells, plus the R1 chain data; refused before allocating.
+    let nn = h.len();
     let slots = 4 + levels;
+    let per_cell = 2 * slots + if levels > 0 { CHAIN_PARTS + 2 } else { 0 };
+    let values = nn.checked_mul(per_cell).and_then(|v| v.checked_mul(n));
+    if values.is_none_or(|v| v > MAX_PRECOMPUTE_VALUES) {
+        return Err(MrvisError::BadParameter {
+            name: "cells",
+            reason: format!(
+                "{nn} clusters × {n} cells × {per_cell} values per cell (with {levels} R1 levels) \
+                 exceed the limit of {MAX_PRECOMPUTE_VALUES} f64 values ({} GiB): use fewer cells \
+                 or R1 levels, or a larger leaf size",
+                (MAX_PRECOMPUTE_VALUES * 8) >> 30
+            ),
+        });
+    }
+    let (geom, points) = node_geometry(h);
     let mut lo: Vec<Vec<Vec<f64>>> = (0..nn)
         .map(|_| (0..slots).map(|_| vec![0.0; n]).collect())
         .collect();
