@@ -129,7 +129,7 @@ pub fn check_resolvable(s1: &Segment, s2: &Segment) -> Result<(), MrvisError> {
     check_segment(s2, "S2")?;
     let tol = tolerance_of(s1, s2);
     for (name, s) in [("S1", s1), ("S2", s2)] {
-        let len = s.a.distance(s.b);
+        let len = crate::visibility::enclosure::norm(s.b - s.a);
         if len.is_nan() || len <= 64.0 * tol {
             return Err(MrvisError::BadGeometry(format!(
                 "{name} has length {len:.3e}, not above 64 × the pair's rounding tolerance \
