@@ -67,11 +67,16 @@ impl Axis {
             } else {
                 (min_pos / 2.0, min_pos * 2.0)
             };
-            // A margin of 8% of the decades shown on each side.
-            let pad = ((hi / lo).log10() * 0.08).max(0.05);
+            // A margin of 8% of the decades shown on each side. The decades
+            // are a difference of logarithms (`hi / lo` overflows for data
+            // spanning more than 308 decades), and the padded ends stay
+            // positive and finite: [f64::MIN_POSITIVE, f64::MAX], widened
+            // only to keep a subnormal datum inside the axis.
+            let pad = ((hi.log10() - lo.log10()) * 0.08).max(0.05);
+            let f = 10f64.powf(pad);
             Ok(Axis {
-                lo: lo / 10f64.powf(pad),
-                hi: hi * 10f64.powf(pad),
+                lo: (lo / f).max(f64::MIN_POSITIVE.min(lo)),
+                hi: (hi * f).min(f64::MAX),
                 log: true,
                 categories: None,
             })
@@ -86,10 +91,15 @@ impl Axis {
             if lo >= 0.0 && lo < 0.3 * hi {
                 lo = 0.0;
             }
-            let pad = (hi - lo) * 0.05;
+            // 5% on each side, without overflow for data near ±f64::MAX.
+            let pad = hi * 0.05 - lo * 0.05;
             Ok(Axis {
-                lo: if lo == 0.0 { 0.0 } else { lo - pad },
-                hi: hi + pad,
+                lo: if lo == 0.0 {
+                    0.0
+                } else {
+                    (lo - pad).max(-f64::MAX)
+                },
+                hi: (hi + pad).min(f64::MAX),
                 log: false,
                 categories: None,
             })
@@ -130,7 +140,8 @@ impl Axis {
             }
             (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
         } else {
-            (v - self.lo) / (self.hi - self.lo)
+            // Halved first: hi − lo overflows for data near ±f64::MAX.
+            (0.5 * v - 0.5 * self.lo) / (0.5 * self.hi - 0.5 * self.lo)
         }
     }
 
@@ -140,13 +151,16 @@ impl Axis {
             return (0..n).map(|i| i as f64 + 0.5).collect();
         }
         if self.log {
-            let first = self.lo.log10().ceil() as i32;
-            let last = self.hi.log10().floor() as i32;
-            let decades: Vec<i32> = (first..=last).collect();
+            // Decade exponents, clamped to the range of f64 (−324 ..= 308)
+            // whatever the ends are, so at most ~630 decades are looked at.
+            let exponent = |v: f64| v.log10().clamp(-330.0, 310.0);
+            let first = exponent(self.lo).ceil() as i32;
+            let last = exponent(self.hi).floor() as i32;
+            let decades = (last - first + 1).max(0) as usize;
             let mut out = Vec::new();
-            if decades.len() < 3 {
+            if decades < 3 {
                 // Few decades: add 2× and 5× ticks.
-                let lo_e = self.lo.log10().floor() as i32;
+                let lo_e = exponent(self.lo).floor() as i32;
                 for e in lo_e..=last {
                     for m in [1.0, 2.0, 5.0] {
                         let v = m * 10f64.powi(e);
@@ -156,16 +170,16 @@ impl Axis {
                     }
                 }
             } else {
-                let step = decades.len().div_ceil(max_points).max(1);
-                out = decades
-                    .iter()
+                // At most `max_points` ticks, never a list of every decade.
+                let step = decades.div_ceil(max_points).max(1);
+                out = (first..=last)
                     .step_by(step)
-                    .map(|&e| 10f64.powi(e))
+                    .map(|e| 10f64.powi(e))
                     .collect();
             }
             out
         } else {
-            let span = self.hi - self.lo;
+            let span = self.hi - self.lo; // inf near ±f64::MAX: the ends are the ticks
             let raw = span / max_points.min(10) as f64;
             let mag = 10f64.powf(raw.log10().floor());
             let step = [1.0, 2.0, 5.0, 10.0]
@@ -173,11 +187,23 @@ impl Axis {
                 .map(|m| m * mag)
                 .find(|&s| s >= raw)
                 .unwrap_or(10.0 * mag);
-            let mut v = (self.lo / step).ceil() * step;
-            let mut out = Vec::new();
-            while v <= self.hi + step * 1e-9 {
-                out.push(if v.abs() < step * 1e-9 { 0.0 } else { v });
-                v += step;
+            if !(step.is_finite() && step > 0.0) {
+                return vec![self.lo, self.hi];
+            }
+            // Ticks k·step from the first multiple of `step` in range; at
+            // most 2·max_points + 2 of them (a step below the resolution of
+            // the ends' doubles would otherwise never advance).
+            let k0 = (self.lo / step).ceil();
+            let mut out: Vec<f64> = Vec::new();
+            for i in 0..(2 * max_points.min(10) + 2) {
+                let v = (k0 + i as f64) * step;
+                if v > self.hi + step * 1e-9 {
+                    break;
+                }
+                let v = if v.abs() < step * 1e-9 { 0.0 } else { v };
+                if out.last() != Some(&v) {
+                    out.push(v);
+                }
             }
             out
         }
@@ -282,6 +308,34 @@ mod tests {
                 t.iter()
                     .all(|v| *v >= r.start && *v <= r.end * (1.0 + 1e-9))
             );
+        }
+    }
+
+    #[test]
+    fn extreme_ranges_give_finite_ends_and_few_ticks() {
+        for (vals, scale) in [
+            (vec![1e-303, 1.0], Scale::Log),
+            (vec![5e-324, 1e308], Scale::Log),
+            (vec![f64::MIN_POSITIVE, f64::MAX], Scale::Auto),
+            (vec![-f64::MAX, f64::MAX], Scale::Linear),
+            (
+                vec![1e300, 1e300 * (1.0 + 4.0 * f64::EPSILON)],
+                Scale::Linear,
+            ),
+        ] {
+            let ax = Axis::fit(vals.clone(), scale).unwrap();
+            let r = ax.range();
+            assert!(r.start.is_finite() && r.end.is_finite(), "{vals:?}: {r:?}");
+            if ax.is_log() {
+                assert!(r.start > 0.0, "{vals:?}: {r:?}");
+            }
+            for v in &vals {
+                let t = ax.fraction(*v);
+                assert!((-1e-9..=1.0 + 1e-9).contains(&t), "{vals:?}: {v} -> {t}");
+            }
+            let t = ax.ticks(10);
+            assert!(t.len() <= 22, "{vals:?}: {} ticks", t.len());
+            assert!(t.windows(2).all(|w| w[0] < w[1]), "{vals:?}: {t:?}");
         }
     }
 
