@@ -90,9 +90,22 @@ fn breaks_lower(stored: f64, required: f64) -> bool {
 /// The angles at which point laws are checked: every cell's centre, both
 /// edges, the edges' immediate floating-point neighbours and ±1e-13 rad, the
 /// wrap-around (0, π and just below π), plus `random` seeded angles.
+///
+/// Memory is that of the angles returned: `11 · cells + 4 + random` values
+/// (nothing is reserved for `random` up front, so a huge count costs only
+/// what is actually produced; callers bound it, `mrvis validate` to 10^6).
 #[must_use]
 pub fn probe_angles(domain: &Circle, random: usize, seed: u64) -> Vec<f64> {
-    let mut out = Vec::with_capacity(domain.cells() * 6 + random + 4);
+    let mut out = fixed_probe_angles(domain);
+    for theta in random_angles(domain, random, seed) {
+        out.push(theta);
+    }
+    out
+}
+
+/// The deterministic probes of [`probe_angles`]: 11 per cell and 4 at the wrap-around.
+fn fixed_probe_angles(domain: &Circle) -> Vec<f64> {
+    let mut out = Vec::with_capacity(domain.cells().saturating_mul(11).saturating_add(4));
     for c in 0..domain.cells() {
         let (a, b) = domain.cell_range(c);
         out.push(0.5 * (a + b));
@@ -102,9 +115,14 @@ pub fn probe_angles(domain: &Circle, random: usize, seed: u64) -> Vec<f64> {
     }
     let p = domain.period();
     out.extend([0.0, p, ulp_down(p), -1e-15]);
-    let mut rng = SplitMix64::new(seed);
-    out.extend((0..random).map(|_| rng.next_f64() * p));
     out
+}
+
+/// `count` seeded uniform angles on the period, produced lazily.
+fn random_angles(domain: &Circle, count: usize, seed: u64) -> impl Iterator<Item = f64> {
+    let p = domain.period();
+    let mut rng = SplitMix64::new(seed);
+    (0..count).map(move |_| rng.next_f64() * p)
 }
 
 /// Checks the four laws of `f` against `exact` and returns every violation
@@ -126,7 +144,11 @@ pub fn check_function<F: DirectionalFunction<Domain = Circle>>(
     let d = *exact.domain();
     let (lo, hi) = (exact.lo(), exact.hi());
     let mut bad = Vec::new();
-    for theta in probe_angles(&d, random, seed) {
+    // Lazily: memory stays O(cells) whatever `random` and `windows` are.
+    for theta in fixed_probe_angles(&d)
+        .into_iter()
+        .chain(random_angles(&d, random, seed))
+    {
         let c = d.cell_of_angle(theta);
         let up = f.upper(theta);
         if breaks_upper(up, hi[c]) {
@@ -149,19 +171,17 @@ pub fn check_function<F: DirectionalFunction<Domain = Circle>>(
     }
     let w = d.cell_width();
     let mut rng = SplitMix64::new(seed ^ 0x5EED);
-    let mut wins: Vec<ArcWindow> = (0..d.cells())
-        .flat_map(|c| {
-            let a = c as f64 * w;
-            [ArcWindow::new(a, a + w), ArcWindow::new(a, a + 2.0 * w)]
-        })
-        .collect();
-    wins.extend((0..windows).map(|_| {
+    let fixed = (0..d.cells()).flat_map(|c| {
+        let a = c as f64 * w;
+        [ArcWindow::new(a, a + w), ArcWindow::new(a, a + 2.0 * w)]
+    });
+    let random_windows = (0..windows).map(|_| {
         let start = rng.next_f64() * d.period();
         // Log-uniform lengths from 1e-3 cell to the whole period.
         let len = w * 1e-3 * (d.period() / (w * 1e-3)).powf(rng.next_f64());
         ArcWindow::new(start, start + len)
-    }));
-    for win in wins {
+    });
+    for win in fixed.chain(random_windows) {
         let span = d.span(win);
         let need_hi = span
             .cells(d.cells())
