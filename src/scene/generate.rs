@@ -102,7 +102,12 @@ impl CanopyParams {
     pub fn validate(&self) -> Result<(), MrvisError> {
         check_count(self.count, "count")?;
         let e = self.region.extent();
-        if !(self.region.min.is_finite() && self.region.max.is_finite() && e.x > 0.0 && e.y > 0.0) {
+        if !(self.region.min.is_finite()
+            && self.region.max.is_finite()
+            && e.is_finite()
+            && e.x > 0.0
+            && e.y > 0.0)
+        {
             return Err(bad(
                 "region",
                 format!(
@@ -161,7 +166,9 @@ impl CanopyParams {
 /// centre) if it is longer than the box allows, so every leaf lies in `region`.
 ///
 /// # Errors
-/// [`MrvisError::BadParameter`] for invalid parameters ([`CanopyParams::validate`]).
+/// [`MrvisError::BadParameter`] for invalid parameters ([`CanopyParams::validate`]),
+/// and `leaf_length` when a leaf rounds to a point (a leaf length too small
+/// for the magnitude of the box's coordinates): never fewer leaves than asked.
 pub fn canopy(p: &CanopyParams) -> Result<Scene, MrvisError> {
     p.validate()?;
     let mut rng = Rng::new(p.seed);
@@ -205,9 +212,25 @@ pub fn canopy(p: &CanopyParams) -> Result<Scene, MrvisError> {
         );
         // Clamp the ends too: c ± h may round out of the box by an ulp.
         let (a, b) = ((c - h).clamp(lo, hi), (c + h).clamp(lo, hi));
-        if a != b {
-            occluders.push(Segment::new(a, b));
+        if a == b {
+            // The leaf rounds to a point: asked for `count` leaves, the
+            // scene would silently hold fewer (or none).
+            let magnitude = lo.abs().max(hi.abs()).max_element();
+            return Err(bad(
+                "leaf_length",
+                format!(
+                    "leaf {} of length {len:e} rounds to a point at coordinates of magnitude \
+                     {magnitude:e} (box {:?},{:?},{:?},{:?}); use a longer leaf length or a box \
+                     nearer the origin",
+                    occluders.len() + 1,
+                    lo.x,
+                    lo.y,
+                    hi.x,
+                    hi.y
+                ),
+            ));
         }
+        occluders.push(Segment::new(a, b));
     }
     Ok(Scene { occluders })
 }
@@ -337,6 +360,8 @@ pub struct PaperSetup {
 /// # Errors
 /// [`MrvisError::BadParameter`] for invalid parameters.
 pub fn paper(p: &PaperParams) -> Result<PaperSetup, MrvisError> {
+    // Named as the caller knows it (the canopy would say `count`).
+    check_count(p.leaves, "leaves")?;
     let params = CanopyParams {
         seed: p.seed,
         count: p.leaves,
@@ -401,6 +426,35 @@ mod tests {
         for s in canopy(&p).unwrap().occluders {
             assert!(p.region.contains_box(&s.bounding_box()));
         }
+    }
+
+    #[test]
+    fn leaves_that_round_to_points_are_an_error_naming_leaf_length() {
+        for p in [
+            CanopyParams {
+                count: 3,
+                region: Aabb::new(DVec2::ZERO, DVec2::splat(1e300)),
+                ..CanopyParams::default()
+            },
+            CanopyParams {
+                count: 3,
+                leaf_length: 1e-320,
+                ..CanopyParams::default()
+            },
+        ] {
+            match canopy(&p) {
+                Err(MrvisError::BadParameter { name, .. }) => assert_eq!(name, "leaf_length"),
+                other => panic!("{p:?}: {other:?}"),
+            }
+        }
+        let e = paper(&PaperParams {
+            leaves: 0,
+            ..PaperParams::default()
+        });
+        assert!(
+            matches!(e, Err(MrvisError::BadParameter { name: "leaves", .. })),
+            "{e:?}"
+        );
     }
 
     #[test]
