@@ -93,7 +93,8 @@ fn bad_scene_files_name_the_file_and_line() {
         "--codecs",
         "exact,zip",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    // A malformed codec is a usage error (2), like `precompute --codec bogus`.
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("zip"), "{}", stderr(&o));
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -16,6 +16,8 @@ use mrvis::scene::Scene;
 use mrvis::stored::{StoreParams, prepare};
 use mrvis_storage::codec::CodecSpec;
 
+use super::common::{ensure_dir, output_path, parse_codec};
+
 /// Which configurations to measure and on what hierarchy (shared by
 /// `compare` and `choose`).
 #[derive(Args, Debug, Clone)]
@@ -31,7 +33,7 @@ pub struct LadderArgs {
     pub leaf_size: usize,
     /// Comma-separated `--codec` values to measure instead of the full ladder
     /// (e.g. `exact,dense:8,haar:0.004`).
-    #[arg(long, value_delimiter = ',', conflicts_with = "quick")]
+    #[arg(long, value_delimiter = ',', conflicts_with = "quick", value_parser = parse_codec)]
     pub codecs: Option<Vec<String>>,
     /// Measure one configuration per backend (exact, dense f32/8/4 bits,
     /// dense-rice, haar, d4 and harmonic at slack 0.004) instead of the full ladder.
@@ -133,40 +135,13 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-/// Creates `dir` if needed.
-///
-/// # Errors
-/// [`MrvisError::Io`] naming the folder.
-pub fn ensure_dir(dir: &Path) -> Result<(), MrvisError> {
-    std::fs::create_dir_all(dir).map_err(|source| MrvisError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })
-}
-
-/// `dir/name`, refusing a path that is one of the `inputs` (outputs never
-/// replace an input file).
-///
-/// # Errors
-/// [`MrvisError::BadParameter`] when the output would be an input.
-pub fn output_path(dir: &Path, name: &str, inputs: &[&Path]) -> Result<PathBuf, MrvisError> {
-    let out = dir.join(name);
-    let canon = |p: &Path| std::fs::canonicalize(p).ok();
-    if let Some(o) = canon(&out) {
-        for i in inputs {
-            if canon(i).as_ref() == Some(&o) {
-                return Err(MrvisError::BadParameter {
-                    name: "out",
-                    reason: format!(
-                        "{} is an input file; choose another output folder",
-                        out.display()
-                    ),
-                });
-            }
-        }
-    }
-    Ok(out)
-}
+/// The files [`write_comparison`] writes into its folder.
+pub const COMPARISON_FILES: [&str; 4] = [
+    "comparison.csv",
+    "comparison.txt",
+    "access-vs-memory.svg",
+    "inflation-vs-bytes.svg",
+];
 
 /// Writes the table, CSV and charts (a), (b) of a comparison into `dir`.
 ///
@@ -179,18 +154,19 @@ pub fn write_comparison(
     inputs: &[&Path],
 ) -> Result<Vec<PathBuf>, MrvisError> {
     ensure_dir(dir)?;
+    let [csv, txt, access, inflation] = COMPARISON_FILES;
     let table = comparison_table(rows);
     let mut written = Vec::new();
-    let p = output_path(dir, "comparison.csv", inputs)?;
+    let p = output_path(dir, csv, inputs)?;
     table.write_csv(&p)?;
     written.push(p);
-    let p = output_path(dir, "comparison.txt", inputs)?;
+    let p = output_path(dir, txt, inputs)?;
     mrvis::report::write_text(&p, &table.render())?;
     written.push(p);
-    let p = output_path(dir, "access-vs-memory.svg", inputs)?;
+    let p = output_path(dir, access, inputs)?;
     access_chart(rows, scene_name).write_svg(&p)?;
     written.push(p);
-    let p = output_path(dir, "inflation-vs-bytes.svg", inputs)?;
+    let p = output_path(dir, inflation, inputs)?;
     inflation_chart(rows, scene_name).write_svg(&p)?;
     written.push(p);
     Ok(written)
@@ -210,6 +186,12 @@ pub fn display_name(p: &Path) -> String {
 /// Scene, parameter, codec, evaluator, storage and I/O errors.
 pub fn run(args: &CompareArgs) -> Result<(), MrvisError> {
     let a = &args.ladder;
+    // Before any work: no output may replace the scene.
+    if let Some(dir) = &args.out {
+        for name in COMPARISON_FILES {
+            output_path(dir, name, &[&a.scene])?;
+        }
+    }
     let scene = mrvis::scene::load_scene(&a.scene)?;
     let queries = default_queries(&scene)?;
     let rows = run_ladder(

@@ -15,7 +15,8 @@ use mrvis::scene::generate::{PaperParams, paper};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use mrvis_storage::codec::CodecSpec;
 
-use super::compare::{ensure_dir, output_path, progress, run_ladder, write_comparison};
+use super::common::{ensure_dir, output_path};
+use super::compare::{progress, run_ladder, write_comparison};
 use super::sweep::{eps_ladder, forms, sweep_rows};
 
 /// Arguments of `mrvis demo`.

@@ -5,10 +5,27 @@ use std::path::PathBuf;
 use clap::Args;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, EvalResult, evaluate};
 use mrvis::stored::{StoredHierarchy, build_stored};
-use mrvis::{DVec2, MrvisError, Segment};
+use mrvis::{MrvisError, Segment};
 use mrvis_storage::codec::AnyFunction;
 
+use super::common::{Eps, check_pair, load_stored, naming_storage, parse_bound, parse_segment};
 use super::precompute::CodecArgs;
+
+/// The ids of the options in [`CodecArgs`] (building a hierarchy from
+/// `--scene`): meaningless with `--vis`, so refused with it.
+const CODEC_OPTIONS: [&str; 11] = [
+    "codec",
+    "slack",
+    "upper_relative",
+    "cells",
+    "leaf_size",
+    "r1_levels",
+    "refine_top",
+    "refine_factor",
+    "profile_top",
+    "profile_bins",
+    "profile_factor",
+];
 
 /// Arguments of `mrvis eval`.
 #[derive(Args, Debug)]
@@ -17,80 +34,27 @@ pub struct EvalArgs {
     /// codec options). Exactly one of --scene and --vis.
     #[arg(long, conflicts_with = "vis", required_unless_present = "vis")]
     pub scene: Option<PathBuf>,
-    /// A stored hierarchy written by `mrvis precompute`.
-    #[arg(long)]
+    /// A stored hierarchy written by `mrvis precompute` (its own codec and
+    /// parameters are used: the codec options are refused with it).
+    #[arg(long, conflicts_with_all = CODEC_OPTIONS)]
     pub vis: Option<PathBuf>,
     #[command(flatten)]
     pub codec: CodecArgs,
     /// The first segment, `x0,y0,x1,y1` (the form factor is normalised by its length).
-    #[arg(long, allow_hyphen_values = true)]
-    pub s1: String,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    pub s1: Segment,
     /// The second segment, `x0,y0,x1,y1`.
-    #[arg(long, allow_hyphen_values = true)]
-    pub s2: String,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    pub s2: Segment,
     /// The requested absolute error bound ε > 0 (a `%` suffix: percent of F0).
     #[arg(long, allow_hyphen_values = true)]
-    pub eps: String,
+    pub eps: Eps,
     /// The bound form of the refinement test: `tight` (ours, default) or `paper`.
-    #[arg(long, default_value = "tight")]
-    pub bound: String,
+    #[arg(long, default_value = "tight", value_parser = parse_bound)]
+    pub bound: BoundForm,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Parses `x0,y0,x1,y1` into a segment.
-///
-/// # Errors
-/// [`MrvisError::BadParameter`] naming the option for anything else.
-pub fn parse_segment(name: &'static str, s: &str) -> Result<Segment, MrvisError> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| MrvisError::BadParameter {
-            name,
-            reason: format!("expected x0,y0,x1,y1, found `{s}` ({e})"),
-        })?;
-    if v.len() != 4 {
-        return Err(MrvisError::BadParameter {
-            name,
-            reason: format!(
-                "expected 4 comma-separated numbers, found {} in `{s}`",
-                v.len()
-            ),
-        });
-    }
-    Segment::try_new(DVec2::new(v[0], v[1]), DVec2::new(v[2], v[3])).map_err(|e| {
-        MrvisError::BadParameter {
-            name,
-            reason: e.to_string(),
-        }
-    })
-}
-
-/// ε as given: absolute, or `P%` of `f0`.
-///
-/// # Errors
-/// [`MrvisError::BadParameter`] if it does not parse or is not positive.
-pub fn parse_eps(s: &str, f0: f64) -> Result<f64, MrvisError> {
-    let bad = |reason: String| MrvisError::BadParameter {
-        name: "eps",
-        reason,
-    };
-    let t = s.trim();
-    let eps = if let Some(p) = t.strip_suffix('%') {
-        let p: f64 = p.trim().parse().map_err(|e| bad(format!("`{s}`: {e}")))?;
-        p / 100.0 * f0
-    } else {
-        t.parse().map_err(|e| bad(format!("`{s}`: {e}")))?
-    };
-    if !(eps.is_finite() && eps > 0.0) {
-        return Err(bad(format!(
-            "must be finite and positive, found `{s}` = {eps}"
-        )));
-    }
-    Ok(eps)
 }
 
 /// The JSON object printed by `mrvis eval --json`.
@@ -125,7 +89,7 @@ fn print_unoccluded(
 ) -> Result<(), MrvisError> {
     let start = std::time::Instant::now();
     let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
-    let eps = parse_eps(&args.eps, f0)?;
+    let eps = args.eps.resolve(f0)?;
     let r = EvalResult {
         form_factor: f0,
         bound: 0.0,
@@ -149,9 +113,8 @@ fn print_unoccluded(
 /// # Errors
 /// Parameter, scene, storage and geometry errors.
 pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
-    let s1 = parse_segment("s1", &args.s1)?;
-    let s2 = parse_segment("s2", &args.s2)?;
-    let bound: BoundForm = args.bound.parse()?;
+    let (s1, s2, bound) = (args.s1, args.s2, args.bound);
+    check_pair(&s1, &s2)?;
     let stored: StoredHierarchy<AnyFunction> = match (&args.scene, &args.vis) {
         (Some(scene), None) => {
             let scene = mrvis::scene::load_scene(scene)?;
@@ -161,7 +124,7 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
             }
             build_stored(&scene, &args.codec.store_params()?, None)?
         }
-        (None, Some(vis)) => StoredHierarchy::load(vis)?,
+        (None, Some(vis)) => load_stored(vis)?,
         _ => {
             return Err(MrvisError::BadParameter {
                 name: "scene",
@@ -171,8 +134,12 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
     };
     // F0 for a relative ε (integrated; split pairs sum to the same).
     let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
-    let eps = parse_eps(&args.eps, f0)?;
-    let r = evaluate(&stored, s1, s2, &EvalParams::new(eps, bound))?;
+    let eps = args.eps.resolve(f0)?;
+    let r =
+        evaluate(&stored, s1, s2, &EvalParams::new(eps, bound)).map_err(|e| match &args.vis {
+            Some(vis) => naming_storage(vis, e),
+            None => e,
+        })?;
     let backend = stored.meta().backend.clone();
     if args.json {
         println!("{}", result_json(&r, eps, bound, &backend));

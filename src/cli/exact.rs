@@ -4,7 +4,9 @@ use clap::Args;
 use std::path::PathBuf;
 
 use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::{DVec2, MrvisError, Segment};
+use mrvis::{MrvisError, Segment};
+
+use super::common::{check_pair, parse_segment};
 
 /// Arguments of `mrvis exact`.
 #[derive(Args, Debug)]
@@ -23,30 +25,9 @@ pub struct ExactArgs {
     json: bool,
 }
 
-/// Parses `x0,y0,x1,y1` (finite numbers, non-zero length); negative numbers
-/// work as written (`-1,0,-1,2`).
-pub fn parse_segment(s: &str) -> Result<Segment, String> {
-    let v: Vec<&str> = s.split(',').map(str::trim).collect();
-    if v.len() != 4 {
-        return Err(format!(
-            "expected x0,y0,x1,y1 (4 numbers), found {} in \"{s}\"",
-            v.len()
-        ));
-    }
-    let mut x = [0.0; 4];
-    for (k, f) in v.iter().enumerate() {
-        x[k] = f
-            .parse::<f64>()
-            .map_err(|_| format!("\"{f}\" is not a number"))?;
-        if !x[k].is_finite() {
-            return Err(format!("\"{f}\" is not finite"));
-        }
-    }
-    Segment::try_new(DVec2::new(x[0], x[1]), DVec2::new(x[2], x[3])).map_err(|e| e.to_string())
-}
-
 /// Runs the command.
 pub fn run(args: &ExactArgs) -> Result<(), MrvisError> {
+    check_pair(&args.s1, &args.s2)?;
     let (occluders, scene_name) = match &args.scene {
         Some(p) => (
             mrvis::scene::load_scene(p)?.occluders,

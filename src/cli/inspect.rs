@@ -12,6 +12,8 @@ use mrvis::stored::{CONTAINER_KIND, StoredHierarchy};
 use mrvis_storage::DirectionalFunction;
 use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::container::{ContainerReader, Limits};
+
+use super::common::{load_stored, naming};
 use serde_json::json;
 
 /// Arguments of `mrvis inspect`.
@@ -85,6 +87,11 @@ pub fn walk(
 /// # Errors
 /// I/O, corrupt-file and limit errors naming the file.
 pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
+    // Everything inspect reports on is the file: every error names it.
+    run_on_file(args).map_err(|e| naming(&args.file, e))
+}
+
+fn run_on_file(args: &InspectArgs) -> Result<(), MrvisError> {
     // The container's errors name the file and the byte offset.
     let reader = ContainerReader::open(&args.file, Limits::default())?;
     reader.verify_checksums()?;
@@ -144,7 +151,7 @@ pub fn run(args: &InspectArgs) -> Result<(), MrvisError> {
         "checksums       ok".to_string(),
     ];
     if h.kind == CONTAINER_KIND {
-        let stored: StoredHierarchy<AnyFunction> = StoredHierarchy::load(&args.file)?;
+        let stored: StoredHierarchy<AnyFunction> = load_stored(&args.file)?;
         let (depth, leaves, leaf_occluders, kb) = walk(&stored)?;
         let meta = stored.meta();
         let total = kb.transmittance + kb.r2 + kb.discrepancy + kb.r1;

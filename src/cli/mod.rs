@@ -1,6 +1,7 @@
 //! Command-line interface: one file per command.
 
 mod choose;
+mod common;
 mod compare;
 mod demo;
 mod eval;

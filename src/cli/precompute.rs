@@ -11,6 +11,8 @@ use mrvis::visibility::profile::ProfileParams;
 use mrvis::visibility::refine::RefineParams;
 use mrvis_storage::codec::{CodecSpec, Precision, Target};
 
+use super::common::{parse_codec, refuse_input};
+
 /// Arguments of `mrvis precompute`.
 #[derive(Args, Debug)]
 pub struct PrecomputeArgs {
@@ -31,7 +33,7 @@ pub struct CodecArgs {
     /// dense-arith, haar, daubechies (d4, d6), harmonic, harmonic-continuous;
     /// `name:value` sets the bits (dense) or the absolute slack of τ̄ (the
     /// others). Default: dense (8-bit codes, outward rounded).
-    #[arg(long, default_value = "dense")]
+    #[arg(long, default_value = "dense", value_parser = parse_codec)]
     pub codec: String,
     /// Absolute slack target of τ̄ for compressed codecs (overrides `name:value`).
     #[arg(long)]
@@ -136,6 +138,8 @@ pub fn progress_bar() -> ProgressBar {
 /// # Errors
 /// Scene, codec, precomputation and I/O errors.
 pub fn run(args: &PrecomputeArgs) -> Result<(), MrvisError> {
+    // Before any work: the output must never replace the scene it reads.
+    refuse_input(&args.out, &[&args.scene])?;
     let scene = mrvis::scene::load_scene(&args.scene)?;
     let params = args.codec.store_params()?;
     let bar = progress_bar();

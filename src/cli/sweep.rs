@@ -13,8 +13,8 @@ use mrvis::{MrvisError, Segment};
 use mrvis_storage::codec::AnyFunction;
 use serde::de::DeserializeOwned;
 
-use super::compare::{display_name, ensure_dir, output_path, progress};
-use super::eval::parse_segment;
+use super::common::{check_pair, ensure_dir, output_path, parse_segment};
+use super::compare::{display_name, progress};
 use super::precompute::CodecArgs;
 
 /// Arguments of `mrvis sweep`.
@@ -24,11 +24,11 @@ pub struct SweepArgs {
     #[arg(long)]
     pub scene: PathBuf,
     /// The first segment, `x0,y0,x1,y1` (the form factor is normalised by its length).
-    #[arg(long, allow_hyphen_values = true)]
-    pub s1: String,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    pub s1: Segment,
     /// The second segment, `x0,y0,x1,y1`.
-    #[arg(long, allow_hyphen_values = true)]
-    pub s2: String,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
+    pub s2: Segment,
     #[command(flatten)]
     pub codec: CodecArgs,
     /// Bound form(s) of the refinement test: tight, paper or both.
@@ -144,8 +144,12 @@ pub fn forms(bound: &str) -> Vec<BoundForm> {
 /// # Errors
 /// Scene, parameter, codec, evaluator, storage and I/O errors.
 pub fn run(args: &SweepArgs) -> Result<(), MrvisError> {
-    let s1 = parse_segment("s1", &args.s1)?;
-    let s2 = parse_segment("s2", &args.s2)?;
+    let (s1, s2) = (args.s1, args.s2);
+    check_pair(&s1, &s2)?;
+    // Before any work: no output may replace the scene.
+    for name in ["sweep.csv", "sweep.svg"] {
+        output_path(&args.out, name, &[&args.scene])?;
+    }
     let params = args.codec.store_params()?;
     let scene = mrvis::scene::load_scene(&args.scene)?;
     let truth = exact_form_factor(s1, s2, &scene.occluders)?;

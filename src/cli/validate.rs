@@ -28,9 +28,69 @@ use mrvis::report::check::{SplitMix64, Violation, check_function};
 use mrvis::report::measure::{Query, default_queries, scene_box};
 use mrvis::stored::{StoreParams, StoredHierarchy, prepare};
 use mrvis::{DVec2, MrvisError, Scene, Segment};
+use mrvis_storage::DirectionalFunction;
 use mrvis_storage::codec::{AnyFunction, CodecSpec};
 
+use super::common::{load_stored, naming, naming_storage};
 use super::compare::progress;
+
+/// Checks that the root's stored functions are on the header's cells and
+/// hold the header's R1 ladder, so that a file claiming (say) 2^20 cells
+/// over functions on 64 is refused before anything is recomputed.
+///
+/// # Errors
+/// [`MrvisError::Io`]-style errors naming `path` for a mismatch or an
+/// undecodable root.
+fn check_header_against_root(
+    path: &std::path::Path,
+    stored: &StoredHierarchy<AnyFunction>,
+) -> Result<(), MrvisError> {
+    let meta = stored.meta();
+    if stored.is_empty() {
+        return Err(naming(
+            path,
+            MrvisError::Validation("the file holds no cluster".into()),
+        ));
+    }
+    let root = stored.node(0).map_err(|e| naming(path, e))?;
+    let f = &root.functions;
+    let inconsistent = |what: String| {
+        naming(
+            path,
+            MrvisError::Validation(format!("the header does not match frame 0: {what}")),
+        )
+    };
+    for (name, g) in [
+        ("τ̄", &f.transmittance),
+        ("R2", &f.r2),
+        ("D", &f.discrepancy),
+    ]
+    .into_iter()
+    .chain(f.r1.iter().map(|g| ("R1", g)))
+    {
+        let cells = g.domain().cells();
+        if cells != meta.cells {
+            return Err(inconsistent(format!(
+                "the header claims {} cells, the root's {name} is stored on {cells}",
+                meta.cells
+            )));
+        }
+    }
+    if f.r1.len() != meta.r1_deltas.len() {
+        return Err(inconsistent(format!(
+            "the header claims {} R1 widths, the root stores {}",
+            meta.r1_deltas.len(),
+            f.r1.len()
+        )));
+    }
+    Ok(())
+}
+
+/// Most `--angles` and `--windows` (each costs one lookup per function).
+pub const MAX_PROBES: i64 = 1_000_000;
+
+/// Most `--queries` (each costs an exact reference and two evaluations).
+pub const MAX_QUERIES: i64 = 100_000;
 
 /// Tolerance of |F̃ − F| ≤ bound: the exact reference's accuracy.
 pub const REFERENCE_TOLERANCE: f64 = 1e-12;
@@ -44,16 +104,19 @@ pub struct ValidateArgs {
     /// The scene the file was built from.
     #[arg(long)]
     pub scene: PathBuf,
-    /// Seeded random angles per function, on top of every cell's centre and edges.
-    #[arg(long, default_value_t = 256)]
-    pub angles: usize,
-    /// Seeded random windows per function, on top of every one- and two-cell window.
-    #[arg(long, default_value_t = 256)]
-    pub windows: usize,
+    /// Seeded random angles per function, on top of every cell's centre and
+    /// edges (at most 10^6).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(0..=MAX_PROBES))]
+    pub angles: u32,
+    /// Seeded random windows per function, on top of every one- and
+    /// two-cell window (at most 10^6).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(0..=MAX_PROBES))]
+    pub windows: u32,
     /// Seeded random query pairs evaluated against the exact reference
-    /// (plus six fixed ones around the scene), each with both bound forms.
-    #[arg(long, default_value_t = 24)]
-    pub queries: usize,
+    /// (plus six fixed ones around the scene), each with both bound forms
+    /// (at most 10^5).
+    #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(0..=MAX_QUERIES))]
+    pub queries: u32,
     /// Seed of the random angles, windows and queries.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -71,7 +134,8 @@ pub fn random_queries(scene: &Scene, count: usize, seed: u64) -> Result<Vec<Quer
     let e = b.extent();
     let (w, h) = (e.x.max(e.y * 0.1).max(1e-6), e.y.max(e.x * 0.1).max(1e-6));
     let mut rng = SplitMix64::new(seed ^ 0x0051_EEDE);
-    let mut out = Vec::with_capacity(count);
+    // Nothing reserved up front: a caller's count costs only what is made.
+    let mut out = Vec::new();
     while out.len() < count {
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
         let gy = b.min.y - r(0.05, 1.0) * h;
@@ -104,9 +168,13 @@ fn fmt_seg(s: &Segment) -> String {
 /// check fails (the report is on stdout).
 pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     let start = Instant::now();
-    let stored: StoredHierarchy<AnyFunction> = StoredHierarchy::load(&args.vis)?;
-    let scene = mrvis::scene::load_scene(&args.scene)?;
+    let stored: StoredHierarchy<AnyFunction> = load_stored(&args.vis)?;
     let meta = stored.meta().clone();
+    // Before rebuilding anything with the header's parameters (the cost of
+    // `prepare` grows with the claimed cells and R1 levels), check that
+    // the functions the file actually holds are on those cells.
+    check_header_against_root(&args.vis, &stored)?;
+    let scene = mrvis::scene::load_scene(&args.scene)?;
     let mismatch = |what: String| {
         MrvisError::Validation(format!(
             "{} was not built from {}: {what}",
@@ -148,7 +216,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
     let mut violations: Vec<(String, Violation)> = Vec::new();
     let mut checked = 0usize;
     for id in 0..stored.len() as u32 {
-        let node = stored.node(id)?;
+        let node = stored.node(id).map_err(|e| naming(&args.vis, e))?;
         let hnode = prepared.hierarchy.node(id);
         if node.bbox != hnode.bbox {
             return Err(mismatch(format!("cluster {id} has another box")));
@@ -176,7 +244,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
         }
         for (name, g, e) in pairs {
             let seed = args.seed ^ (u64::from(id) << 8) ^ checked as u64;
-            for v in check_function(g, e, args.angles, args.windows, seed) {
+            for v in check_function(g, e, args.angles as usize, args.windows as usize, seed) {
                 violations.push((format!("cluster {id} {name}"), v));
             }
             checked += 1;
@@ -189,7 +257,8 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
         let mut rng = SplitMix64::new(args.seed ^ 0x9F0);
         for p in recomputed {
             let s = stored
-                .profile(p.node)?
+                .profile(p.node)
+                .map_err(|e| naming(&args.vis, e))?
                 .ok_or_else(|| mismatch(format!("cluster {} has no stored profile", p.node)))?;
             if (s.cells, s.bins) != (p.cells, p.bins) {
                 return Err(mismatch(format!(
@@ -245,7 +314,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
 
     // 2. Random configurations against the exact reference.
     let mut queries = default_queries(&scene)?;
-    queries.extend(random_queries(&scene, args.queries, args.seed)?);
+    queries.extend(random_queries(&scene, args.queries as usize, args.seed)?);
     let mut rng = SplitMix64::new(args.seed ^ 0xE95);
     let (mut evals, mut worst, mut eval_bad) = (0usize, 0.0f64, Vec::new());
     for q in &queries {
@@ -256,7 +325,8 @@ pub fn run(args: &ValidateArgs) -> Result<(), MrvisError> {
             continue;
         }
         for form in [BoundForm::Tight, BoundForm::Paper] {
-            let r = evaluate(&stored, q.s1, q.s2, &EvalParams::new(eps, form))?;
+            let r = evaluate(&stored, q.s1, q.s2, &EvalParams::new(eps, form))
+                .map_err(|e| naming_storage(&args.vis, e))?;
             evals += 1;
             let err = (r.form_factor - truth.form_factor).abs();
             if r.bound > 0.0 {
