@@ -735,6 +735,11 @@ fn validate_violation_file_claiming_huge_cells_aborts() {
         stderr(&o).lines().next().unwrap_or("")
     );
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("claims-2^20-cells.mrvis") && stderr(&o).contains("cells"),
+        "names the file and what is inconsistent: {}",
+        stderr(&o)
+    );
 }
 
 /// A file whose root box lies far from everything it holds (children and
@@ -828,6 +833,47 @@ fn message_violation_errors_about_a_vis_file_do_not_name_it() {
                 stderr(&o)
             );
         }
+    }
+}
+
+/// The reviewer's side notes: `generate paper --leaves 0` names `leaves`
+/// (it said `count`, a parameter `paper` does not have), and codec or
+/// precompute options given with `eval --vis` are refused (they were
+/// silently ignored: the file's own parameters are used).
+#[test]
+fn side_notes_leaves_named_and_codec_options_with_vis_refused() {
+    let d = Scratch::new("side-notes");
+    let out = d.join("p.txt");
+    let o = mrvis(&["generate", "paper", "--leaves", "0", "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("leaves"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let vis = tiny_vis(d.path(), "dense", "t.mrvis");
+    for extra in [
+        ["--codec", "haar"],
+        ["--cells", "128"],
+        ["--slack", "0.01"],
+        ["--leaf-size", "2"],
+    ] {
+        let mut args = vec![
+            "eval",
+            "--vis",
+            s(&vis),
+            "--s1",
+            "0,0,1,0",
+            "--s2",
+            "0,1,1,1",
+            "--eps",
+            "1%",
+        ];
+        args.extend(extra);
+        let o = mrvis(&args);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--vis") && stderr(&o).contains(extra[0]),
+            "{extra:?}: {}",
+            stderr(&o)
+        );
     }
 }
 
