@@ -82,7 +82,8 @@ fn precompute_then_eval_json() {
         let e = v["eps"].as_f64().unwrap();
         assert!((f - truth).abs() <= b + 1e-12 && b <= e, "{v} vs {truth}");
     }
-    // Bad usage: a segment with three numbers fails with exit code 1 and a message.
+    // Bad usage: a segment with three numbers is a usage error (exit code 2,
+    // as for every malformed argument) with a message.
     let out = bin()
         .arg("eval")
         .arg("--vis")
@@ -90,7 +91,7 @@ fn precompute_then_eval_json() {
         .args(["--s1", "0,0,1", "--s2", "0,1,1,1", "--eps", "0.01"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("s1"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -534,6 +534,49 @@ impl Beam {
         if self.theta.is_none() || !(seg.a.is_finite() && seg.b.is_finite()) {
             return None;
         }
+        let (a, b) = if self.is_long(seg) {
+            let inside = |p: DVec2| {
+                let n = self.hull.len();
+                (0..n).all(|i| {
+                    let v = self.hull[i];
+                    (self.hull[(i + 1) % n] - v).perp_dot(p - v) >= 0.0
+                })
+            };
+            super::clip_long::clip_long(&self.hull, seg.a, seg.b, inside)?
+        } else {
+            self.clip_parametric(seg)?
+        };
+        if a == b {
+            return None;
+        }
+        let n = self.hull.len();
+        let tol = self.tolerance();
+        for i in 0..n {
+            let (v, w) = (self.hull[i], self.hull[(i + 1) % n]);
+            if side(v, w, a).abs() <= tol && side(v, w, b).abs() <= tol {
+                return None;
+            }
+        }
+        Some(Segment::new(a, b))
+    }
+
+    /// Whether `seg` reaches more than 64 hull sizes beyond the hull's
+    /// coordinates: Cyrus–Beck's parameter then no longer resolves the hull
+    /// ([`super::clip_long`]).
+    fn is_long(&self, seg: &Segment) -> bool {
+        let reach = |p: DVec2| p.x.abs().max(p.y.abs());
+        let hull = self
+            .hull
+            .iter()
+            .copied()
+            .map(reach)
+            .fold(self.scale, f64::max);
+        reach(seg.a).max(reach(seg.b)) > 64.0 * hull
+    }
+
+    /// Cyrus–Beck clipping of `seg` to the hull: its ends, or `None` if it
+    /// misses.
+    fn clip_parametric(&self, seg: &Segment) -> Option<(DVec2, DVec2)> {
         let d = seg.b - seg.a;
         let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
         let n = self.hull.len();
@@ -561,17 +604,7 @@ impl Beam {
         }
         let a = if t0 == 0.0 { seg.a } else { seg.a + d * t0 };
         let b = if t1 == 1.0 { seg.b } else { seg.a + d * t1 };
-        if a == b {
-            return None;
-        }
-        let tol = self.tolerance();
-        for i in 0..n {
-            let (v, w) = (self.hull[i], self.hull[(i + 1) % n]);
-            if side(v, w, a).abs() <= tol && side(v, w, b).abs() <= tol {
-                return None;
-            }
-        }
-        Some(Segment::new(a, b))
+        Some((a, b))
     }
 
     /// Where `bbox` lies relative to the hull (see [`BoxPlacement`]).
@@ -708,6 +741,41 @@ mod tests {
         assert_eq!(col.unoccluded(), 0.0);
         assert!(col.theta_range().is_none());
         assert!(Beam::new(seg(0.0, 0.0, 0.0, 0.0), seg(0.0, 1.0, 1.0, 1.0)).is_err());
+    }
+
+    #[test]
+    fn long_and_parametric_clips_agree_where_both_resolve() {
+        // Segments 100–3000 hull sizes long through the beam of two facing
+        // unit plates: Cyrus–Beck resolves them to ~1e-13, so the long
+        // path's ends must agree to that.
+        let b = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(1.0, 1.0, 0.0, 1.0)).unwrap();
+        let mut r = crate::scene::rng::Rng::new(5);
+        let mut checked = 0;
+        for _ in 0..500 {
+            let c = DVec2::new(r.uniform(0.05, 0.95), r.uniform(0.05, 0.95));
+            let phi = r.uniform(0.0, PI);
+            let half = r.uniform(100.0, 3000.0);
+            let d = DVec2::new(phi.cos(), phi.sin()) * half;
+            let s = Segment::new(c - d, c + d);
+            assert!(b.is_long(&s));
+            let hull = b.hull().to_vec();
+            let inside = |p: DVec2| {
+                (0..hull.len())
+                    .all(|i| (hull[(i + 1) % hull.len()] - hull[i]).perp_dot(p - hull[i]) >= 0.0)
+            };
+            let long = super::super::clip_long::clip_long(&hull, s.a, s.b, inside);
+            let para = b.clip_parametric(&s);
+            let (Some(l), Some(p)) = (long, para) else {
+                panic!("{s:?}: long {long:?}, parametric {para:?}");
+            };
+            let tol = 1e-12 * half;
+            assert!(
+                (l.0 - p.0).length() <= tol && (l.1 - p.1).length() <= tol,
+                "{s:?}: long {l:?} vs parametric {p:?}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, 500);
     }
 
     #[test]

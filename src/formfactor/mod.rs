@@ -1,6 +1,7 @@
 //! Form factors between two segments through occluders (DESIGN.md §2.2, §2.4–2.9).
 
 pub mod beam;
+mod clip_long;
 pub mod exact;
 pub mod integrate;
 
