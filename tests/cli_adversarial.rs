@@ -55,6 +55,22 @@ impl Drop for Scratch {
     }
 }
 
+/// `mrvis eval --vis VIS` for the unit pair (0,0)–(1,0), (0,1)–(1,1) at
+/// ε = 1 % of F0.
+fn eval_unit_pair(vis: &Path) -> Output {
+    mrvis(&[
+        "eval",
+        "--vis",
+        s(vis),
+        "--s1",
+        "0,0,1,0",
+        "--s2",
+        "0,1,1,1",
+        "--eps",
+        "1%",
+    ])
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -346,17 +362,7 @@ fn precompute_violation_16384_cells_writes_a_file_it_cannot_read() {
             "--cells {cells} --r1-levels {levels}: precompute's own file: {}",
             stderr(&o)
         );
-        let o = mrvis(&[
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            "1%",
-        ]);
+        let o = eval_unit_pair(&vis);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     }
 }
@@ -1332,17 +1338,7 @@ fn truncated_vis_files_through_eval_and_inspect() {
         );
         assert!(stdout(&o).is_empty(), "cut {cut}: no partial output");
     }
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        s(&vis),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-        "--eps",
-        "1%",
-    ]);
+    let o = eval_unit_pair(&vis);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
 
@@ -1353,17 +1349,7 @@ fn files_of_the_wrong_kind() {
     let d = Scratch::new("wrong-kind");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     let scene = d.join("scene.txt");
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        s(&scene),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-        "--eps",
-        "1%",
-    ]);
+    let o = eval_unit_pair(&scene);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("scene.txt") && stderr(&o).contains("not an mrvis container"),
