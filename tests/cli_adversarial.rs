@@ -1413,3 +1413,33 @@ fn concurrent_writers_of_one_output() {
     left.sort();
     assert_eq!(left, ["scene.txt", "shared.mrvis"]);
 }
+
+/// An ε below the rounding allowance is answered with a larger, proven
+/// bound; the output must say that ε was not met (reviewer's side note:
+/// "certified" alone hid it).
+#[test]
+fn eps_below_the_allowance_is_reported_as_not_met() {
+    let d = Scratch::new("eps-met");
+    let vis = tiny_vis(d.path(), "dense", "t.mrvis");
+    for (eps, met) in [("1e-300", false), ("1%", true)] {
+        let o = mrvis(&[
+            "eval",
+            "--vis",
+            s(&vis),
+            "--s1",
+            "0,0,1,0",
+            "--s2",
+            "0,1,1,1",
+            "--eps",
+            eps,
+            "--json",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+        assert_eq!(v["eps_met"].as_bool(), Some(met), "ε = {eps}: {v}");
+        assert_eq!(
+            v["bound"].as_f64().unwrap() <= v["eps"].as_f64().unwrap(),
+            met
+        );
+    }
+}

@@ -66,6 +66,7 @@ pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) ->
         "unoccluded": r.unoccluded,
         "certified": r.certified,
         "eps": eps,
+        "eps_met": r.bound <= eps,
         "bound_form": bound.to_string(),
         "backend": backend,
         "clusters_visited": r.stats.clusters_visited,
@@ -155,6 +156,12 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
                 "ESTIMATE, not certified"
             }
         );
+        if r.bound > eps {
+            println!(
+                "note          the bound exceeds the requested ε: ε is below the \
+                 floating-point rounding allowance of this query"
+            );
+        }
         println!("unoccluded F0 {:.12}", r.unoccluded);
         println!(
             "clusters {}  accepted {}  profile forms {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
