@@ -256,7 +256,14 @@ mod tests {
     #[test]
     fn huge_coordinates_are_blamed_on_their_segment() {
         let s = |t: &str| parse_segment(t).unwrap();
-        assert!(check_pair(&s("0,0,1,0"), &s("-1e20,1,1e20,1")).is_ok());
+        // Large but resolvable: a pair of size 1e20 far from nothing.
+        assert!(check_pair(&s("0,0,1e20,0"), &s("0,1e20,1e20,1e20")).is_ok());
+        // A unit S1 under an S2 of 2e20 is within the pair's rounding
+        // tolerance: refused, against the options.
+        match check_pair(&s("0,0,1,0"), &s("-1e20,1,1e20,1")) {
+            Err(MrvisError::BadParameter { name, .. }) => assert_eq!(name, "s1/s2"),
+            other => panic!("{other:?}"),
+        }
         match check_pair(&s("0,0,1,0"), &s("0,1e308,1,1e308")) {
             Err(MrvisError::BadParameter { name, .. }) => assert_eq!(name, "s2"),
             other => panic!("{other:?}"),
