@@ -90,6 +90,12 @@ pub const CELL_WIDENING: f64 = 1e-12;
 /// N = 256 need about a third of it.
 pub const MAX_PRECOMPUTE_VALUES: usize = 1 << 29;
 
+/// The largest scene coordinate [`precompute`] accepts: its enclosures
+/// multiply coordinates (projections, squared lengths, products of
+/// measures), which overflow just above 10¹⁵⁴ (found by an independent review:
+/// "non-finite bound [0, inf]" at scales of 10¹⁵⁵).
+pub const MAX_SCENE_COORDINATE: f64 = 1e154;
+
 /// Parameters of [`precompute`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PrecomputeParams {
@@ -927,8 +933,10 @@ pub(crate) fn profile_rows(
 ///
 /// # Errors
 /// [`MrvisError::BadParameter`] if `cells` is not a power of two in
-/// `1..=2^20` or `r1_levels > 24`; [`MrvisError::Storage`] if an enclosure
-/// fails its checks (a bug: never expected).
+/// `1..=2^20` or `r1_levels > 24`; [`MrvisError::BadGeometry`] if the
+/// scene's coordinates exceed [`MAX_SCENE_COORDINATE`];
+/// [`MrvisError::Storage`] if an enclosure fails its checks (a bug: never
+/// expected).
 pub fn precompute(
     h: &Hierarchy,
     params: PrecomputeParams,
@@ -946,6 +954,16 @@ pub fn precompute(
             name: "r1_levels",
             reason: format!("must be at most 24, found {}", params.r1_levels),
         });
+    }
+    let root = h.node(h.root()).bbox;
+    let reach = [root.min.x, root.min.y, root.max.x, root.max.y]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(reach <= MAX_SCENE_COORDINATE) {
+        return Err(MrvisError::BadGeometry(format!(
+            "the scene reaches coordinate {reach:e}, beyond {MAX_SCENE_COORDINATE:e}: the \
+             enclosures' products of coordinates would overflow; scale the scene down"
+        )));
     }
     let levels = params.r1_levels;
     let domain = Circle::half_turn(n)?;
