@@ -959,7 +959,7 @@ pub fn precompute(
     let reach = [root.min.x, root.min.y, root.max.x, root.max.y]
         .iter()
         .fold(0.0f64, |m, v| m.max(v.abs()));
-    if !(reach <= MAX_SCENE_COORDINATE) {
+    if reach.is_nan() || reach > MAX_SCENE_COORDINATE {
         return Err(MrvisError::BadGeometry(format!(
             "the scene reaches coordinate {reach:e}, beyond {MAX_SCENE_COORDINATE:e}: the \
              enclosures' products of coordinates would overflow; scale the scene down"
