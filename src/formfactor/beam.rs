@@ -112,14 +112,20 @@ fn check_segment(s: &Segment, name: &str) -> Result<(), MrvisError> {
         .map_err(|e| MrvisError::BadGeometry(format!("{name}: {e}")))
 }
 
-/// Refuses a pair that f64 cannot resolve: a segment no longer than 64×
-/// the pair's predicate tolerance ([`REL_TOLERANCE`] of its extent and
-/// coordinates) is a point to every side test, so the pair would read as
-/// collinear or degenerate and `F` come out as 0 or NaN (found by an
-/// independent review: an S1 of length 1 under an S2 of length 2·10¹⁵, and
-/// an S1 of length 10⁻²⁰ or 10⁻²⁰⁰, were all "certified"). Called by the
-/// exact reference and the evaluator on the pair as given, in its
-/// [`LocalFrame`].
+/// The margin of [`check_resolvable`] over the predicate tolerance: 4, so a
+/// segment is refused only where it is within a few tolerances of a point.
+/// 64 refused a unit plate under a plate of 10¹³, which the side tests
+/// still resolve with a margin of 30 (found by an independent review).
+pub const RESOLVABLE_FACTOR: f64 = 4.0;
+
+/// Refuses a pair that f64 cannot resolve: a segment no longer than
+/// [`RESOLVABLE_FACTOR`]× the pair's predicate tolerance ([`REL_TOLERANCE`]
+/// of its extent and coordinates) is a point to every side test, so the
+/// pair would read as collinear or degenerate and `F` come out as 0 or NaN
+/// (found by an independent review: an S1 of length 1 under an S2 of
+/// length 2·10¹⁵, and an S1 of length 10⁻²⁰ or 10⁻²⁰⁰, were all
+/// "certified"). Called by the exact reference and the evaluator on the
+/// pair as given, in its [`LocalFrame`].
 ///
 /// # Errors
 /// [`MrvisError::BadGeometry`] naming the segment, its length and the
@@ -130,11 +136,11 @@ pub fn check_resolvable(s1: &Segment, s2: &Segment) -> Result<(), MrvisError> {
     let tol = tolerance_of(s1, s2);
     for (name, s) in [("S1", s1), ("S2", s2)] {
         let len = crate::visibility::enclosure::norm(s.b - s.a);
-        if len.is_nan() || len <= 64.0 * tol {
+        if len.is_nan() || len <= RESOLVABLE_FACTOR * tol {
             return Err(MrvisError::BadGeometry(format!(
-                "{name} has length {len:.3e}, not above 64 × the pair's rounding tolerance \
+                "{name} has length {len:.3e}, not above {RESOLVABLE_FACTOR} × the pair's rounding tolerance \
                  ({:.3e}, 16 ulps of its extent): f64 cannot resolve this pair",
-                64.0 * tol
+                RESOLVABLE_FACTOR * tol
             )));
         }
     }
@@ -531,10 +537,28 @@ impl Beam {
     /// `None` for collinear S1, S2.
     #[must_use]
     pub fn clip(&self, seg: &Segment) -> Option<Segment> {
+        self.clip_from(DVec2::ZERO, seg)
+    }
+
+    /// [`Beam::clip`] for a segment given in the original coordinates of a
+    /// beam built in `frame` ([`LocalFrame`]): the result is in the frame.
+    /// A long segment is translated inside the exact arithmetic of its clip
+    /// ([`super::clip_long`]), so its far ends never round at their own
+    /// scale; a short one is translated first (its ends are within 64 hull
+    /// sizes, so they round at the pair's scale).
+    #[must_use]
+    pub fn clip_in(&self, frame: &LocalFrame, seg: &Segment) -> Option<Segment> {
+        self.clip_from(frame.origin(), seg)
+    }
+
+    /// The clip of `seg` (original coordinates) for a beam whose frame has
+    /// its origin at `origin`.
+    fn clip_from(&self, origin: DVec2, seg: &Segment) -> Option<Segment> {
         if self.theta.is_none() || !(seg.a.is_finite() && seg.b.is_finite()) {
             return None;
         }
-        let (a, b) = if self.is_long(seg) {
+        let local = Segment::new(seg.a - origin, seg.b - origin);
+        let (a, b) = if self.is_long(&local) {
             let inside = |p: DVec2| {
                 let n = self.hull.len();
                 (0..n).all(|i| {
@@ -542,9 +566,9 @@ impl Beam {
                     (self.hull[(i + 1) % n] - v).perp_dot(p - v) >= 0.0
                 })
             };
-            super::clip_long::clip_long(&self.hull, seg.a, seg.b, inside)?
+            super::clip_long::clip_long(&self.hull, seg.a, seg.b, origin, inside)?
         } else {
-            self.clip_parametric(seg)?
+            self.clip_parametric(&local)?
         };
         if a == b {
             return None;
@@ -763,7 +787,7 @@ mod tests {
                 (0..hull.len())
                     .all(|i| (hull[(i + 1) % hull.len()] - hull[i]).perp_dot(p - hull[i]) >= 0.0)
             };
-            let long = super::super::clip_long::clip_long(&hull, s.a, s.b, inside);
+            let long = super::super::clip_long::clip_long(&hull, s.a, s.b, DVec2::ZERO, inside);
             let para = b.clip_parametric(&s);
             let (Some(l), Some(p)) = (long, para) else {
                 panic!("{s:?}: long {long:?}, parametric {para:?}");

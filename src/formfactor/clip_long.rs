@@ -53,6 +53,16 @@ fn diff(p: DVec2, q: DVec2) -> Dd2 {
     [two_sum(p.x, -q.x), two_sum(p.y, -q.y)]
 }
 
+/// `(p − o) − v` as a double-double: `p − o` exactly, then `v` taken off
+/// its high part exactly; the two low parts add with one rounding, at the
+/// scale of the low parts (`ε²` of the whole).
+fn diff_from(p: DVec2, o: DVec2, v: DVec2) -> Dd2 {
+    let [(x, xl), (y, yl)] = diff(p, o);
+    let (hx, lx) = two_sum(x, -v.x);
+    let (hy, ly) = two_sum(y, -v.y);
+    [(hx, lx + xl), (hy, ly + yl)]
+}
+
 /// `u × w = u.x w.y − u.y w.x` of double-double vectors, to a few ulps of
 /// the result plus `≈ 4ε²|u||w|` (module docs).
 fn cross(u: Dd2, w: Dd2) -> f64 {
@@ -71,14 +81,25 @@ fn cross(u: Dd2, w: Dd2) -> f64 {
 /// `None` if the segment misses it or meets it in a single point. For
 /// segments much longer than the polygon (module docs); ends inside the
 /// polygon are tested with `inside`.
+///
+/// `a` and `b` are in the original coordinates and `hull` in the frame of
+/// origin `origin` (`hull` ≈ its points `− origin`): the segment is
+/// translated inside the double-double arithmetic, so its far ends never
+/// round at their own scale (an independent review found that translating
+/// them first moved a long diagonal's line next to the pair by up to an
+/// ulp of its ends, 0.16 of F). The ends returned are in the hull's frame.
 pub(crate) fn clip_long(
     hull: &[DVec2],
     a: DVec2,
     b: DVec2,
+    origin: DVec2,
     inside: impl Fn(DVec2) -> bool,
 ) -> Option<(DVec2, DVec2)> {
     let d = diff(b, a);
     let dir = b - a;
+    // The ends in the hull's frame (rounded: only compared, or used where
+    // they are near the hull, where the rounding is at the hull's scale).
+    let (la, lb) = (a - origin, b - origin);
     let n = hull.len();
     // Candidate points with their position along the segment measured from
     // a hull vertex, `(q − r)·d`: every candidate is near the hull, so the
@@ -93,18 +114,18 @@ pub(crate) fn clip_long(
         if den == 0.0 || !den.is_finite() {
             continue;
         }
-        let s = cross(d, diff(a, v)) / den;
+        let s = cross(d, diff_from(a, origin, v)) / den;
         if !(0.0..=1.0).contains(&s) {
             continue;
         }
         let q = v + e * s;
         // Within the segment (its ends are tested below): each test is
         // accurate where its end is near and cannot fail where it is far.
-        if (q - a).dot(dir) >= 0.0 && (b - q).dot(dir) >= 0.0 {
+        if (q - la).dot(dir) >= 0.0 && (lb - q).dot(dir) >= 0.0 {
             pts.push(((q - r).dot(dir), q));
         }
     }
-    for p in [a, b] {
+    for p in [la, lb] {
         if inside(p) {
             pts.push(((p - r).dot(dir), p));
         }
@@ -138,7 +159,7 @@ mod tests {
             (DVec2::new(-1e17, 0.25), DVec2::new(1e17, 0.25)),
             (DVec2::new(1e16, 1e16), DVec2::new(-1e16, -1e16)),
         ] {
-            let (p, q) = clip_long(&square(), a, b, in_square).expect("crosses");
+            let (p, q) = clip_long(&square(), a, b, DVec2::ZERO, in_square).expect("crosses");
             // The ends lie on the square's boundary, on the wall's line.
             for r in [p, q] {
                 let on_edge = r.x.abs() < 1e-15
@@ -166,6 +187,7 @@ mod tests {
                 &square(),
                 DVec2::new(-1e16, 2.0),
                 DVec2::new(1e16, 2.0),
+                DVec2::ZERO,
                 in_square
             )
             .is_none()
@@ -175,6 +197,7 @@ mod tests {
                 &square(),
                 DVec2::new(-1e16, 0.0),
                 DVec2::new(-1e16 + 1.0, 1e16),
+                DVec2::ZERO,
                 in_square
             )
             .is_none()
@@ -184,10 +207,34 @@ mod tests {
             &square(),
             DVec2::new(-1e16, 0.5),
             DVec2::new(0.5, 0.5),
+            DVec2::ZERO,
             in_square,
         )
         .expect("enters");
         assert_eq!((p, q), (DVec2::new(0.0, 0.5), DVec2::new(0.5, 0.5)));
+    }
+
+    #[test]
+    fn the_translation_happens_inside_the_exact_arithmetic() {
+        // The diagonal y = 2x with exact ends ±(2^52 + 1)·(1, 2), the square
+        // [0.1, 1.1]² seen from the origin (0.1, 0.1): translating the ends
+        // first would round them by units and move the line by ~1 here.
+        let k = 2f64.powi(52) + 1.0;
+        let (a, b) = (DVec2::new(-k, -2.0 * k), DVec2::new(k, 2.0 * k));
+        let o = DVec2::new(0.1, 0.1);
+        let hull: Vec<DVec2> = square().iter().map(|&v| v).collect();
+        let (p, q) = clip_long(&hull, a, b, o, in_square).expect("crosses");
+        // In the frame, the line is y + 0.1 = 2 (x + 0.1), i.e. y = 2x + 0.1.
+        for r in [p, q] {
+            assert!(
+                (r.y - (2.0 * r.x + 0.1)).abs() < 1e-15,
+                "{r:?} off the line"
+            );
+        }
+        // It enters at y = 0 (x = −0.05, outside) → at x = 0, y = 0.1, and
+        // leaves through y = 1 at x = 0.45.
+        assert!((p - DVec2::new(0.0, 0.1)).length() < 1e-15, "{p:?}");
+        assert!((q - DVec2::new(0.45, 1.0)).length() < 1e-15, "{q:?}");
     }
 
     #[test]

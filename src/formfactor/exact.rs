@@ -116,7 +116,6 @@ pub fn exact_form_factor(
     let frame = LocalFrame::of(&s1);
     let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
     check_resolvable(&s1, &s2)?;
-    let occluders: Vec<Segment> = occluders.iter().map(|o| frame.segment(o)).collect();
     let pairs = split_pair(s1, s2)?;
     let mut out = ExactFormFactor {
         form_factor: 0.0,
@@ -129,7 +128,10 @@ pub fn exact_form_factor(
     let l1 = s1.length();
     for (p1, p2) in pairs {
         let beam = Beam::new(p1, p2)?;
-        let clipped: Vec<Segment> = occluders.iter().filter_map(|o| beam.clip(o)).collect();
+        let clipped: Vec<Segment> = occluders
+            .iter()
+            .filter_map(|o| beam.clip_in(&frame, o))
+            .collect();
         let (measure, events) = visible_measure(&beam, &clipped);
         // Line measures add over the pieces of S1; F = measure / (2 L1) (DESIGN.md §2.2).
         let w = beam.length1() / l1;

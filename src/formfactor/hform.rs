@@ -68,7 +68,7 @@ where
                 let segments: Vec<Segment> = node
                     .occluders
                     .iter()
-                    .filter_map(|o| self.beam.clip(&self.frame.segment(o)))
+                    .filter_map(|o| self.beam.clip_in(&self.frame, o))
                     .collect();
                 if !segments.is_empty() {
                     cut.push(Member::Exact { segments });

@@ -544,7 +544,7 @@ where
     pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
         let clipped: Vec<Segment> = occluders
             .iter()
-            .filter_map(|o| self.beam.clip(&self.frame.segment(o)))
+            .filter_map(|o| self.beam.clip_in(&self.frame, o))
             .collect();
         let (measure, events) = visible_measure(&self.beam, &clipped);
         // One weight pair per event and gap; the reference sweep takes its
