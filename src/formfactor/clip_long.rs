@@ -222,7 +222,7 @@ mod tests {
         let k = 2f64.powi(52) + 1.0;
         let (a, b) = (DVec2::new(-k, -2.0 * k), DVec2::new(k, 2.0 * k));
         let o = DVec2::new(0.1, 0.1);
-        let hull: Vec<DVec2> = square().iter().map(|&v| v).collect();
+        let hull = square();
         let (p, q) = clip_long(&hull, a, b, o, in_square).expect("crosses");
         // In the frame, the line is y + 0.1 = 2 (x + 0.1), i.e. y = 2x + 0.1.
         for r in [p, q] {
