@@ -6,7 +6,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use mrvis::formfactor::beam::{LocalFrame, check_resolvable};
+use mrvis::formfactor::beam::LocalFrame;
 use mrvis::formfactor::recursive::BoundForm;
 use mrvis::stored::StoredHierarchy;
 use mrvis::{DVec2, MrvisError, Segment};
@@ -67,11 +67,12 @@ pub fn check_pair(s1: &Segment, s2: &Segment) -> Result<(), MrvisError> {
     }
     // The library's resolvability check (a segment within the pair's
     // rounding tolerance), reported against the options.
-    let frame = LocalFrame::of(s1);
-    check_resolvable(&frame.segment(s1), &frame.segment(s2)).map_err(|e| MrvisError::BadParameter {
-        name: "s1/s2",
-        reason: e.to_string(),
-    })
+    LocalFrame::pair(s1, s2)
+        .map(|_| ())
+        .map_err(|e| MrvisError::BadParameter {
+            name: "s1/s2",
+            reason: e.to_string(),
+        })
 }
 
 /// ε as written on the command line: absolute, or `P%` of F0. Parsed by

@@ -312,6 +312,19 @@ impl LocalFrame {
         Self { origin: s.a }
     }
 
+    /// The frame of the pair `(s1, s2)` and the pair in it, refused if f64
+    /// cannot resolve it there ([`check_resolvable`]): how the exact
+    /// reference and the evaluator take every pair.
+    ///
+    /// # Errors
+    /// As [`check_resolvable`].
+    pub fn pair(s1: &Segment, s2: &Segment) -> Result<(Self, Segment, Segment), MrvisError> {
+        let frame = Self::of(s1);
+        let (a, b) = (frame.segment(s1), frame.segment(s2));
+        check_resolvable(&a, &b)?;
+        Ok((frame, a, b))
+    }
+
     /// The origin, in the original coordinates.
     #[must_use]
     pub fn origin(&self) -> DVec2 {

@@ -59,7 +59,7 @@ use mrvis_storage::ArcWindow;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-use crate::formfactor::beam::{Beam, LocalFrame, check_resolvable, split_pair};
+use crate::formfactor::beam::{Beam, LocalFrame, split_pair};
 use crate::formfactor::integrate;
 use crate::{DVec2, MrvisError, Segment};
 
@@ -113,9 +113,7 @@ pub fn exact_form_factor(
             o.a.x, o.a.y, o.b.x, o.b.y
         )));
     }
-    let frame = LocalFrame::of(&s1);
-    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
-    check_resolvable(&s1, &s2)?;
+    let (frame, s1, s2) = LocalFrame::pair(&s1, &s2)?;
     let pairs = split_pair(s1, s2)?;
     let mut out = ExactFormFactor {
         form_factor: 0.0,

@@ -54,7 +54,7 @@ use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::beam::{Beam, BoxPlacement, LocalFrame, check_resolvable, split_pair};
+use super::beam::{Beam, BoxPlacement, LocalFrame, split_pair};
 use super::bound::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use super::bound_correlation::correlation_piece;
 use super::bound_paper::{
@@ -274,9 +274,7 @@ where
     }
     let l1 = s1.length();
     // Exact parts in the pair's frame, as the exact reference computes them.
-    let frame = LocalFrame::of(&s1);
-    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
-    check_resolvable(&s1, &s2)?;
+    let (frame, s1, s2) = LocalFrame::pair(&s1, &s2)?;
     let mut out = EvalResult {
         form_factor: 0.0,
         bound: 0.0,
@@ -674,9 +672,7 @@ fn single_pair_ctx<F>(
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let frame = LocalFrame::of(&s1);
-    let (s1, s2) = (frame.segment(&s1), frame.segment(&s2));
-    check_resolvable(&s1, &s2)?;
+    let (frame, s1, s2) = LocalFrame::pair(&s1, &s2)?;
     let beam = Beam::new(s1, s2)?;
     let Some(theta) = beam.theta_range() else {
         return Ok(None);
