@@ -1,6 +1,7 @@
 //! Bad files and bad inputs: exit 1 with a message naming the file and the
 //! problem; outputs never replace inputs, and writes are atomic.
 
+#[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{files, mrvis, scratch, stderr, stdout, tiny_scene, tiny_vis};
 use mrvis::stored::{StoredHierarchy, StoredMeta, encode_enclosures};

@@ -1,6 +1,7 @@
 //! The command line as a user meets it: help for every command, usage
 //! errors exit 2 with a message.
 
+#[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{mrvis, stderr, stdout};
 

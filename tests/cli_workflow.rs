@@ -1,5 +1,6 @@
 //! Each command's happy path on tiny generated and hand-written inputs.
 
+#[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{files, mrvis, mrvis_in, scratch, stderr, stdout, tiny_scene, tiny_vis};
 

@@ -7,7 +7,7 @@
 //! library must agree with it to 1e-9 on every case family of issue 2's
 //! "How this will be checked".
 
-#[path = "independent/reference.rs"]
+#[path = "support/reference.rs"]
 mod reference;
 
 use mrvis::formfactor::exact::exact_form_factor;

@@ -9,6 +9,7 @@
 //! fix). The others pin behaviour that held under attack, so a regression
 //! fails them.
 
+#[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{mrvis, mrvis_in, stderr, stdout, tiny_scene, tiny_vis};
 
