@@ -6,22 +6,11 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{KINDS, case};
+use eval_support::{BACKENDS, KINDS, case};
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, cluster_bound};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
-
-const BACKENDS: [&str; 8] = [
-    "dense",
-    "dense-f32",
-    "dense-rice",
-    "dense-arith",
-    "haar",
-    "daubechies",
-    "harmonic",
-    "harmonic-continuous",
-];
 
 fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
     let (scene, s1, s2) = case(KINDS[kind], seed, n);

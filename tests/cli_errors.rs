@@ -3,7 +3,10 @@
 
 #[path = "support/cli.rs"]
 mod cli_common;
-use cli_common::{files, mrvis, scratch, stderr, stdout, tiny_scene, tiny_vis};
+use cli_common::{
+    UNIT_S1, UNIT_S2, arg, compare, files, mrvis, scratch, stderr, stdout, tiny_scene, tiny_vis,
+    validate,
+};
 use mrvis::stored::{StoredHierarchy, StoredMeta, encode_enclosures};
 use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
@@ -33,13 +36,7 @@ fn truncated_and_flipped_files_are_refused_by_inspect_and_validate() {
             "inspect {name}: message names the file: {}",
             stderr(&o)
         );
-        let o = mrvis(&[
-            "validate",
-            "--vis",
-            p.to_str().unwrap(),
-            "--scene",
-            scene.to_str().unwrap(),
-        ]);
+        let o = validate(&p, &scene, &[]);
         assert_eq!(o.status.code(), Some(1), "validate {name}");
         assert!(stderr(&o).contains("mrvis: error:"), "{}", stderr(&o));
     }
@@ -72,11 +69,11 @@ fn bad_scene_files_name_the_file_and_line() {
             "--scene",
             bad.to_str().unwrap(),
             "--s1",
-            "0,0,1,0",
+            UNIT_S1,
             "--s2",
-            "0,1,1,1",
+            UNIT_S2,
             "--out",
-            d.to_str().unwrap(),
+            arg(&d),
         ],
     ] {
         let o = mrvis(&args);
@@ -106,13 +103,7 @@ fn validate_refuses_the_wrong_scene_and_impossible_limits_are_explained() {
     let vis = tiny_vis(&d, "dense", "t.mrvis");
     let other = d.join("other.txt");
     std::fs::write(&other, "0 0 1 1\n").unwrap();
-    let o = mrvis(&[
-        "validate",
-        "--vis",
-        vis.to_str().unwrap(),
-        "--scene",
-        other.to_str().unwrap(),
-    ]);
+    let o = validate(&vis, &other, &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("was not built from"), "{}", stderr(&o));
     let scene = d.join("scene.txt");
@@ -175,15 +166,7 @@ fn validate_catches_a_file_whose_functions_are_not_conservative() {
     .unwrap();
     let vis = d.join("tampered.mrvis");
     stored.save(&vis).unwrap();
-    let o = mrvis(&[
-        "validate",
-        "--vis",
-        vis.to_str().unwrap(),
-        "--scene",
-        scene_path.to_str().unwrap(),
-        "--queries",
-        "2",
-    ]);
+    let o = validate(&vis, &scene_path, &["--queries", "2"]);
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     let t = stdout(&o);
     assert!(t.contains("Violations"), "{t}");
@@ -199,17 +182,7 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     let scene = d.join("comparison.csv");
     std::fs::copy(tiny_scene(&d), &scene).unwrap();
     let before = std::fs::read(&scene).unwrap();
-    let o = mrvis(&[
-        "compare",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--cells",
-        "64",
-        "--codecs",
-        "exact",
-        "--out",
-        d.to_str().unwrap(),
-    ]);
+    let o = compare(&scene, "exact", &d);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("is an input file"), "{}", stderr(&o));
     assert_eq!(
@@ -219,17 +192,7 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     );
     // A successful run leaves only its outputs (atomic writes clean up).
     let out = d.join("out");
-    let o = mrvis(&[
-        "compare",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--cells",
-        "64",
-        "--codecs",
-        "exact",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = compare(&scene, "exact", &out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(
         files(&out).iter().all(|f| !f.ends_with(".tmp")),
@@ -238,17 +201,7 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     );
     // An output folder that cannot be created is an error naming it.
     let blocked = d.join("scene.txt").join("sub");
-    let o = mrvis(&[
-        "compare",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--cells",
-        "64",
-        "--codecs",
-        "exact",
-        "--out",
-        blocked.to_str().unwrap(),
-    ]);
+    let o = compare(&scene, "exact", &blocked);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("scene.txt"), "{}", stderr(&o));
     std::fs::remove_dir_all(&d).unwrap();

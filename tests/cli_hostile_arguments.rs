@@ -1,17 +1,19 @@
-//! An adversarial review of the command line from outside: hostile or
-//! careless scene files, arguments and `.mrvis` files against the product's
-//! contract for bad input — a clear error naming what is wrong and where
-//! (exit 1, or 2 for usage), never a panic, an abort, a hang, unbounded
-//! memory or silent garbage, and never a lost or overwritten input.
+//! The command line from outside, on hostile or careless input: scene
+//! files, arguments and `.mrvis` files against the contract for bad input —
+//! a clear error naming what is wrong and where (exit 1, or 2 for usage),
+//! never a panic, an abort, a hang, unbounded memory or silent garbage, and
+//! never a lost or overwritten input.
 //!
-//! Tests named `*_violation_*` reproduce a breach found by the review (they
-//! fail until the cause is fixed; the review report names the cause and a
-//! fix). The others pin behaviour that held under attack, so a regression
-//! fails them.
+//! The first group holds inputs that once broke that contract; each test's
+//! doc names the failure it guards against. The second group pins
+//! behaviour on further hostile inputs, so that a regression fails them.
 
 #[path = "support/cli.rs"]
 mod cli_common;
-use cli_common::{mrvis, mrvis_in, stderr, stdout, tiny_scene, tiny_vis};
+use cli_common::{
+    UNIT_S1, UNIT_S2, arg as s, assert_exit, eval_scene, eval_vis, exact, json_f, mrvis, mrvis_in,
+    precompute, stderr, stdout, tiny_scene, tiny_vis, validate,
+};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -29,7 +31,7 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("mrvis-adv-{name}-{}", std::process::id()));
+        let d = std::env::temp_dir().join(format!("mrvis-hostile-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         Self(d)
@@ -59,21 +61,7 @@ impl Drop for Scratch {
 /// `mrvis eval --vis VIS` for the unit pair (0,0)–(1,0), (0,1)–(1,1) at
 /// ε = 1 % of F0.
 fn eval_unit_pair(vis: &Path) -> Output {
-    mrvis(&[
-        "eval",
-        "--vis",
-        s(vis),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-        "--eps",
-        "1%",
-    ])
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    eval_vis(vis, UNIT_S1, UNIT_S2, "1%", &[])
 }
 
 /// Whether the process ended by itself with exit code 0, 1 or 2 (not a
@@ -95,14 +83,6 @@ fn mrvis_limited(dir: &Path, kib: u64, args: &[&str]) -> Output {
         .current_dir(dir)
         .output()
         .expect("sh runs")
-}
-
-/// The form factor printed by `exact --json` / `eval --json` (`None` for a
-/// JSON `null`, which is how serde_json prints NaN).
-fn json_f(o: &Output, key: &str) -> Option<f64> {
-    let v: serde_json::Value = serde_json::from_str(stdout(o).trim())
-        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)));
-    v[key].as_f64()
 }
 
 /// Reads a stored hierarchy's container as (params JSON, frames of nodes).
@@ -135,14 +115,15 @@ fn write_container(
 }
 
 // ---------------------------------------------------------------------------
-// Violations
+// Inputs that once broke the contract
 // ---------------------------------------------------------------------------
 
 /// `inspect` of a file whose header claims 2^40 nodes in one frame of 2^40
-/// nodes: the frame count matches (1), so the file opens, and `inspect`'s
-/// tree walk allocates a depth per claimed node (8 TiB) and aborts.
+/// nodes: the frame count matches (1), so the file opens; a tree walk that
+/// allocated a depth per claimed node would need 8 TiB and abort. It must
+/// exit 1 naming the file, under a 4 GiB address-space limit.
 #[test]
-fn inspect_violation_huge_claimed_node_count_aborts() {
+fn inspect_refuses_a_file_claiming_2_pow_40_nodes() {
     let d = Scratch::new("huge-nodes");
     let vis = tiny_vis(d.path(), "dense", "good.mrvis");
     let (mut meta, header, frames) = read_container(&vis);
@@ -168,11 +149,13 @@ fn inspect_violation_huge_claimed_node_count_aborts() {
     }
 }
 
-/// `precompute --out` naming its own `--scene` replaces the user's scene
-/// by a binary container (exit 0): the scene is lost. `compare` and `sweep`
-/// refuse this ("is an input file"); `precompute` does not check.
+/// `precompute --out` naming its own `--scene` (the same path, another
+/// spelling of it, or the target of the link the scene is read through)
+/// would replace the user's scene by a binary container. Like `compare`
+/// and `sweep`, it must refuse (exit 1, naming the file) and leave the
+/// scene as it was.
 #[test]
-fn precompute_violation_out_equal_to_scene_destroys_the_scene() {
+fn precompute_refuses_an_out_that_is_its_own_scene() {
     let d = Scratch::new("out-is-scene");
     let scene = tiny_scene(d.path());
     let before = std::fs::read(&scene).unwrap();
@@ -186,15 +169,7 @@ fn precompute_violation_out_equal_to_scene_destroys_the_scene() {
         (scene.clone(), other_spelling),
         (link, scene.clone()),
     ] {
-        let o = mrvis(&[
-            "precompute",
-            "--scene",
-            s(&input),
-            "--cells",
-            "64",
-            "--out",
-            s(&out),
-        ]);
+        let o = precompute(&input, &out, &["--cells", "64"]);
         let lost = std::fs::read(&scene).unwrap() != before;
         std::fs::write(&scene, &before).unwrap();
         assert!(
@@ -214,15 +189,16 @@ fn precompute_violation_out_equal_to_scene_destroys_the_scene() {
 }
 
 /// A straight wall `y = 0.5` from `x = −10^16` to `x = 2` separates S1
-/// (`y = 0`) from S2 (`y = 1`) completely: F = 0. Both the exact reference
-/// and the evaluator answer F = F0 ≈ 0.414 (the wall is clipped away: the
-/// Cyrus–Beck parameters of the hull's entry and exit round to the same
-/// double along a segment 10^16 times longer than the hull), the evaluator
-/// with a "certified" bound of 1e-13. Every coordinate is exact in f64.
+/// (`y = 0`) from S2 (`y = 1`) completely: F = 0. A clip in plain f64
+/// loses the wall (the Cyrus–Beck parameters of the hull's entry and exit
+/// round to the same double along a segment 10^16 times longer than the
+/// hull) and answers F = F0 ≈ 0.414. The exact reference must answer 0 and
+/// the evaluator's bound must hold 0, or both refuse. Every coordinate is
+/// exact in f64.
 #[test]
-fn exact_and_eval_violation_long_wall_is_clipped_away() {
+fn exact_and_eval_keep_a_wall_10_pow_16_long_that_blocks_every_line() {
     let d = Scratch::new("long-wall");
-    let (s1, s2) = ("0,0,1,0", "0,1,1,1");
+    let (s1, s2) = (UNIT_S1, UNIT_S2);
     for (name, wall) in [
         ("short.txt", "-1e15 0.5 2 0.5\n"),
         ("long.txt", "-1e16 0.5 2 0.5\n"),
@@ -230,16 +206,7 @@ fn exact_and_eval_violation_long_wall_is_clipped_away() {
         ("diagonal.txt", "1e16 1e16 -1e16 -1e16\n"),
     ] {
         let scene = d.write(name, wall);
-        let o = mrvis(&[
-            "exact",
-            "--scene",
-            s(&scene),
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--json",
-        ]);
+        let o = exact(&scene, s1, s2, &["--json"]);
         if o.status.code() == Some(0) {
             let f = json_f(&o, "form_factor").expect("finite");
             assert!(
@@ -249,20 +216,7 @@ fn exact_and_eval_violation_long_wall_is_clipped_away() {
         } else {
             assert_eq!(o.status.code(), Some(1), "exact {name}: {}", stderr(&o));
         }
-        let o = mrvis(&[
-            "eval",
-            "--scene",
-            s(&scene),
-            "--cells",
-            "64",
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--eps",
-            "1%",
-            "--json",
-        ]);
+        let o = eval_scene(&scene, s1, s2, "1%", &["--json"]);
         if o.status.code() == Some(0) {
             let f = json_f(&o, "form_factor").expect("finite");
             let b = json_f(&o, "bound").expect("finite");
@@ -276,13 +230,13 @@ fn exact_and_eval_violation_long_wall_is_clipped_away() {
     }
 }
 
-/// A very short S1 (length 1e-200, any length whose square underflows)
-/// gives F = NaN with exit 0 from `exact` (JSON `null`) and "form factor NaN,
-/// bound NaN, certified" from `eval`. At length 1e-20 both answer F = 0
-/// (the true value is ≈ 0.35355, the point-to-segment form factor), again
-/// exit 0: silent garbage. Either a finite, accurate answer or an error.
+/// A very short S1 (length 1e-20, 1e-200 or 5e-324: lengths whose square
+/// underflows) has the point-to-segment form factor ≈ 0.35355. Arithmetic
+/// on the squared length answers NaN (1e-200) or 0 (1e-20) with exit 0:
+/// silent garbage. Each command must give a finite, accurate answer or an
+/// error naming S1.
 #[test]
-fn exact_and_eval_violation_tiny_s1_gives_nan_or_zero() {
+fn exact_and_eval_answer_a_tiny_s1_accurately_or_refuse_it() {
     let d = Scratch::new("tiny-s1");
     let scene = d.write("one.txt", "5 5 6 5\n"); // far outside the beam
     // F for an infinitesimal S1 at the origin facing S2 = (0,1)-(1,1):
@@ -290,7 +244,7 @@ fn exact_and_eval_violation_tiny_s1_gives_nan_or_zero() {
     let limit = std::f64::consts::FRAC_1_SQRT_2 / 2.0;
     for l in ["1e-20", "1e-200", "5e-324"] {
         let s1 = format!("0,0,{l},0");
-        let o = mrvis(&["exact", "--s1", &s1, "--s2", "0,1,1,1", "--json"]);
+        let o = mrvis(&["exact", "--s1", &s1, "--s2", UNIT_S2, "--json"]);
         if o.status.code() == Some(0) {
             let f = json_f(&o, "form_factor");
             assert!(
@@ -301,20 +255,7 @@ fn exact_and_eval_violation_tiny_s1_gives_nan_or_zero() {
             assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
             assert!(stderr(&o).contains("s1"), "names S1: {}", stderr(&o));
         }
-        let o = mrvis(&[
-            "eval",
-            "--scene",
-            s(&scene),
-            "--cells",
-            "64",
-            "--s1",
-            &s1,
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            "1e-3",
-            "--json",
-        ]);
+        let o = eval_scene(&scene, &s1, UNIT_S2, "1e-3", &["--json"]);
         if o.status.code() == Some(0) {
             let f = json_f(&o, "form_factor");
             let b = json_f(&o, "bound");
@@ -330,31 +271,23 @@ fn exact_and_eval_violation_tiny_s1_gives_nan_or_zero() {
 }
 
 /// `precompute --cells 16384` (any N ≥ 2^14 with the default 6 R1 levels,
-/// and N = 2^k ≤ 16 with 20 + k or more) writes a file that `inspect`, `eval` and
-/// `validate` refuse as corrupt: "R1 width 0 is 0.00019174759848570517,
-/// expected 2^0·π/16384 = 0.00019174759848570515". The ladder goes through
-/// the header's JSON, serde_json (without its `float_roundtrip` feature)
-/// parses some shortest-round-trip decimals one ulp off, and the loader
-/// compares the widths with `!=`.
+/// and N = 2^k ≤ 16 with 20 + k or more) must write a file that `inspect`
+/// and `eval` read back. The R1 ladder goes through the header's JSON, the
+/// loader compares the widths with `!=`, and serde_json without its
+/// `float_roundtrip` feature parses some shortest-round-trip decimals one
+/// ulp off ("R1 width 0 is 0.00019174759848570517, expected 2^0·π/16384 =
+/// 0.00019174759848570515").
 #[test]
-fn precompute_violation_16384_cells_writes_a_file_it_cannot_read() {
+fn precompute_files_at_16384_cells_or_24_levels_read_back() {
     let d = Scratch::new("cells-16384");
     let scene = tiny_scene(d.path());
     for (cells, levels) in [("16384", "1"), ("16", "24")] {
         let vis = d.join(&format!("c{cells}-l{levels}.mrvis"));
-        let o = mrvis(&[
-            "precompute",
-            "--scene",
-            s(&scene),
-            "--cells",
-            cells,
-            "--r1-levels",
-            levels,
-            "--codec",
-            "dense",
-            "--out",
-            s(&vis),
-        ]);
+        let o = precompute(
+            &scene,
+            &vis,
+            &["--cells", cells, "--r1-levels", levels, "--codec", "dense"],
+        );
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let o = mrvis(&["inspect", s(&vis)]);
         assert_eq!(
@@ -370,19 +303,20 @@ fn precompute_violation_16384_cells_writes_a_file_it_cannot_read() {
 
 /// `mrvis exact` promises 1e-12 absolute accuracy (README, `--help`). For a
 /// short S1 of length L at the origin facing S2 = (0,1)-(1,1) the answer has
-/// a closed form (crossed strings, rearranged to avoid cancellation), and
-/// the error grows like 1e-16 / L: 1e-11 at L = 1e-7, 2e-10 at 1e-8, 3e-8 at
-/// 1e-10, 2e-6 at 1e-12 (measured). The ρ-projections of S1's ends are
-/// O(1) numbers whose difference is O(L).
+/// a closed form (crossed strings, rearranged to avoid cancellation). The
+/// ρ-projections of S1's ends are O(1) numbers whose difference is O(L), so
+/// a computation from them errs like 1e-16 / L (measured: 1e-11 at
+/// L = 1e-7, 2e-10 at 1e-8, 3e-8 at 1e-10); the answer must stay within
+/// 1e-12 down to L = 1e-10.
 #[test]
-fn exact_violation_short_s1_misses_the_promised_accuracy() {
+fn exact_meets_its_1e_12_accuracy_for_a_short_s1() {
     for l in [1e-7_f64, 1e-8, 1e-10] {
         // (√2 + √(1+L²) − 1 − √(1+(1−L)²)) / (2L), without cancellation.
         let want = (l / ((1.0 + l * l).sqrt() + 1.0)
             + (2.0 - l) / (2f64.sqrt() + (1.0 + (1.0 - l) * (1.0 - l)).sqrt()))
             / 2.0;
         let s1 = format!("0,0,{l:e},0");
-        let o = mrvis(&["exact", "--s1", &s1, "--s2", "0,1,1,1", "--json"]);
+        let o = mrvis(&["exact", "--s1", &s1, "--s2", UNIT_S2, "--json"]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let f = json_f(&o, "form_factor").unwrap();
         assert!(
@@ -393,62 +327,32 @@ fn exact_violation_short_s1_misses_the_promised_accuracy() {
     }
 }
 
-/// The README's exit codes: 2 for "missing or malformed argument". `exact`
-/// parses `--s1 x` with clap and exits 2; `eval` and `sweep` take the same
-/// option as a string, parse it in `run` and exit 1, as they do for a
-/// malformed `--eps`, `--bound` or `--codec`. One spelling, one exit code.
+/// The README's exit codes: 2 for "missing or malformed argument", in
+/// every command. `exact` parses `--s1 x` with clap and exits 2; `eval`,
+/// `sweep` and `precompute` must give the same code for a malformed
+/// `--s1`, `--eps`, `--bound` or `--codec`, even where they parse the
+/// option themselves. One spelling, one exit code.
 #[test]
-fn exit_code_violation_malformed_arguments_exit_1_in_eval_and_sweep() {
+fn malformed_arguments_exit_2_in_every_command() {
     let d = Scratch::new("exit-codes");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     let scene = d.join("scene.txt");
-    let o = mrvis(&["exact", "--s1", "x", "--s2", "0,1,1,1"]);
+    let o = mrvis(&["exact", "--s1", "x", "--s2", UNIT_S2]);
     assert_eq!(o.status.code(), Some(2), "exact: {}", stderr(&o));
-    let eval = |extra: &[&str]| {
-        let mut a = vec!["eval", "--vis", s(&vis)];
-        a.extend_from_slice(extra);
-        mrvis(&a)
-    };
     for (what, o) in [
-        (
-            "eval --s1 x",
-            eval(&["--s1", "x", "--s2", "0,1,1,1", "--eps", "1%"]),
-        ),
-        (
-            "eval --eps abc",
-            eval(&["--s1", "0,0,1,0", "--s2", "0,1,1,1", "--eps", "abc"]),
-        ),
+        ("eval --s1 x", eval_vis(&vis, "x", UNIT_S2, "1%", &[])),
+        ("eval --eps abc", eval_vis(&vis, UNIT_S1, UNIT_S2, "abc", &[])),
         (
             "eval --bound x",
-            eval(&[
-                "--s1", "0,0,1,0", "--s2", "0,1,1,1", "--eps", "1%", "--bound", "x",
-            ]),
+            eval_vis(&vis, UNIT_S1, UNIT_S2, "1%", &["--bound", "x"]),
         ),
         (
             "sweep --s1 x",
-            mrvis(&[
-                "sweep",
-                "--scene",
-                s(&scene),
-                "--s1",
-                "x",
-                "--s2",
-                "0,1,1,1",
-                "--out",
-                s(&d.join("sw")),
-            ]),
+            cli_common::sweep(&scene, "x", UNIT_S2, &d.join("sw"), &[]),
         ),
         (
             "precompute --codec bogus",
-            mrvis(&[
-                "precompute",
-                "--scene",
-                s(&scene),
-                "--codec",
-                "bogus",
-                "--out",
-                s(&d.join("x.mrvis")),
-            ]),
+            precompute(&scene, &d.join("x.mrvis"), &["--codec", "bogus"]),
         ),
     ] {
         assert_eq!(o.status.code(), Some(2), "{what}: {}", stderr(&o));
@@ -456,12 +360,13 @@ fn exit_code_violation_malformed_arguments_exit_1_in_eval_and_sweep() {
 }
 
 /// A unit S1 facing a long S2 (`y = 1`, `x` from −10^15 to 10^15): F ≈ 1.
-/// `exact` answers F = F0 = 0 and `eval` F̃ = 0 with a certified bound of
-/// 0 (exit 0): the beam's predicate tolerance is 16 ε · max(scale,
-/// largest coordinate) ≈ 7 here, so a separation of 1 reads as "S1 and S2
-/// collinear" (a null set of lines). Every coordinate is exact in f64.
+/// A predicate tolerance of 16 ε · max(scale, largest coordinate) ≈ 7
+/// reads the separation of 1 as "S1 and S2 collinear" (a null set of
+/// lines) and answers F = F0 = 0 with a certified bound of 0. `exact` and
+/// `eval` must give F0 ≈ the true value, or refuse. Every coordinate is
+/// exact in f64.
 #[test]
-fn exact_and_eval_violation_long_s2_reads_as_collinear() {
+fn exact_and_eval_see_a_long_s2_as_facing_not_collinear() {
     let d = Scratch::new("long-s2");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     for (s2, want) in [
@@ -469,7 +374,7 @@ fn exact_and_eval_violation_long_s2_reads_as_collinear() {
         ("0,1,1e16,1", std::f64::consts::FRAC_1_SQRT_2),
         ("1e20,1,-1e20,1", 1.0),
     ] {
-        let o = mrvis(&["exact", "--s1", "0,0,1,0", "--s2", s2, "--json"]);
+        let o = mrvis(&["exact", "--s1", UNIT_S1, "--s2", s2, "--json"]);
         if o.status.code() == Some(0) {
             let f = json_f(&o, "form_factor").unwrap();
             assert!(
@@ -481,18 +386,7 @@ fn exact_and_eval_violation_long_s2_reads_as_collinear() {
         }
         // The tiny canopy lies in the beam (y in [0.4, 0.6], x in [0, 1]):
         // F̃ and its bound must at least be consistent with F ≤ F0 ≈ want.
-        let o = mrvis(&[
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            s2,
-            "--eps",
-            "1e-3",
-            "--json",
-        ]);
+        let o = eval_vis(&vis, UNIT_S1, s2, "1e-3", &["--json"]);
         if o.status.code() == Some(0) {
             let f0 = json_f(&o, "unoccluded").unwrap();
             assert!(
@@ -506,12 +400,12 @@ fn exact_and_eval_violation_long_s2_reads_as_collinear() {
 }
 
 /// `generate canopy` in a box whose coordinates dwarf the leaf length
-/// (`--box 0,0,1e300,1e300`, or `--leaf-length 1e-320`) drops every leaf
-/// that rounds to a point and reports "wrote 0 occluders" with exit 0:
-/// the scene it writes is refused by every other command ("empty scene").
-/// Asked for 3 leaves, it must write 3 or fail.
+/// (`--box 0,0,1e300,1e300`, or `--leaf-length 1e-320`) rounds leaves to
+/// points; dropping them would write an empty scene ("wrote 0 occluders",
+/// exit 0) that every other command refuses. Asked for 3 leaves, it must
+/// write 3 or fail and write nothing.
 #[test]
-fn generate_violation_writes_an_empty_scene_and_exits_zero() {
+fn generate_writes_every_leaf_asked_for_or_fails() {
     let d = Scratch::new("gen-empty");
     for (name, extra) in [
         ("huge-box.txt", ["--box", "0,0,1e300,1e300"]),
@@ -522,16 +416,7 @@ fn generate_violation_writes_an_empty_scene_and_exits_zero() {
         args.extend(extra);
         let o = mrvis(&args);
         if o.status.code() == Some(0) {
-            let o2 = mrvis(&[
-                "exact",
-                "--scene",
-                s(&out),
-                "--s1",
-                "0,0,1,0",
-                "--s2",
-                "0,1,1,1",
-                "--json",
-            ]);
+            let o2 = exact(&out, UNIT_S1, UNIT_S2, &["--json"]);
             assert_eq!(
                 o2.status.code(),
                 Some(0),
@@ -547,22 +432,22 @@ fn generate_violation_writes_an_empty_scene_and_exits_zero() {
     }
 }
 
-/// An S2 whose coordinates overflow inside the computation is refused, but
-/// the message names an internal parameter (`points`) and a point the user
-/// never wrote instead of the option: "bad parameter `points`: point
-/// (-0.5, -inf) is not finite".
+/// An S2 whose coordinates overflow inside the computation is refused, and
+/// the message names the segment — not an internal parameter and a point
+/// the user never wrote ("bad parameter `points`: point (-0.5, -inf) is not
+/// finite").
 #[test]
-fn message_violation_overflowing_s2_is_blamed_on_points() {
+fn an_overflowing_s2_is_refused_naming_the_segment() {
     let d = Scratch::new("overflow-s2");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     for args in [
-        vec!["exact", "--s1", "0,0,1,0", "--s2", "0,1e308,1,1e308"],
+        vec!["exact", "--s1", UNIT_S1, "--s2", "0,1e308,1,1e308"],
         vec![
             "eval",
             "--vis",
             s(&vis),
             "--s1",
-            "0,0,1,0",
+            UNIT_S1,
             "--s2",
             "0,1e308,1,1e308",
             "--eps",
@@ -581,13 +466,12 @@ fn message_violation_overflowing_s2_is_blamed_on_points() {
 }
 
 /// `sweep --eps-min 1e-300`: the chart's log axis pads its range by 8 % of
-/// the decades shown, the lower end underflows to 0, `log10(0) = −∞` casts
-/// to `i32::MIN`, and the tick code collects every decade from there:
-/// 2^31 integers (measured without a limit: 8.4 GB resident, 73 s). Under a
-/// 4 GiB address-space limit it aborts at once. The sweep itself (26
-/// evaluations) takes milliseconds.
+/// the decades shown and the lower end underflows to 0; were `log10(0) =
+/// −∞` cast to `i32::MIN`, the tick code would collect 2^31 decades (8.4 GB
+/// resident, 73 s, measured). The sweep (26 evaluations) takes milliseconds
+/// and must end cleanly under a 4 GiB address-space limit.
 #[test]
-fn sweep_violation_tiny_eps_min_allocates_8_gb_for_axis_ticks() {
+fn sweep_with_a_tiny_eps_min_draws_its_axis_in_bounded_memory() {
     let d = Scratch::new("sweep-eps-min");
     let scene = tiny_scene(d.path());
     let out = d.join("sweep");
@@ -599,9 +483,9 @@ fn sweep_violation_tiny_eps_min_allocates_8_gb_for_axis_ticks() {
             "--scene",
             s(&scene),
             "--s1",
-            "0,0,1,0",
+            UNIT_S1,
             "--s2",
-            "0,1,1,1",
+            UNIT_S2,
             "--cells",
             "64",
             "--eps-min",
@@ -618,12 +502,12 @@ fn sweep_violation_tiny_eps_min_allocates_8_gb_for_axis_ticks() {
     );
 }
 
-/// `validate --queries`, `--angles` and `--windows` accept any `usize`; a
-/// huge value panics ("capacity overflow", exit 101) or aborts (a failed
-/// allocation of 8.8 TB for `--queries 100000000000`) instead of a usage
-/// error.
+/// `validate --queries`, `--angles` and `--windows` parse any `usize`; a
+/// huge value must be refused naming the option, not panic ("capacity
+/// overflow", exit 101) or abort (an allocation of 8.8 TB for `--queries
+/// 100000000000`).
 #[test]
-fn validate_violation_huge_counts_panic_or_abort() {
+fn validate_refuses_huge_query_angle_and_window_counts() {
     let d = Scratch::new("validate-counts");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     let scene = d.join("scene.txt");
@@ -658,14 +542,14 @@ fn validate_violation_huge_counts_panic_or_abort() {
 }
 
 /// `precompute --cells 1048576 --r1-levels 24 --leaf-size 1` on 16 leaves
-/// asks for 31 clusters × 28 functions × 2 × 2^20 f64 (14.5 GB) and
-/// allocates it without a check: under a 4 GiB address-space limit it
-/// aborts ("memory allocation of 8388608 bytes failed", SIGABRT); without
-/// one it would run for hours and then exhaust memory. Each parameter is
-/// within its own limit, so only their product can be refused — refine and
-/// profile already do that (MAX_FINE_VALUES, MAX_PROFILE_VALUES).
+/// asks for 31 clusters × 28 functions × 2 × 2^20 f64 (14.5 GB); allocated
+/// without a check it aborts under a 4 GiB address-space limit ("memory
+/// allocation of 8388608 bytes failed", SIGABRT) and runs for hours without
+/// one. Each parameter is within its own limit, so only their product can
+/// be refused, as refine and profile do (MAX_FINE_VALUES,
+/// MAX_PROFILE_VALUES): exit 1 naming the cells, no file written.
 #[test]
-fn precompute_violation_gigabytes_from_parameters_abort() {
+fn precompute_and_eval_refuse_parameters_whose_product_needs_gigabytes() {
     let d = Scratch::new("huge-precompute");
     let scene = tiny_scene(d.path());
     let out = d.join("huge.mrvis");
@@ -684,7 +568,7 @@ fn precompute_violation_gigabytes_from_parameters_abort() {
         if cmd == "precompute" {
             args.extend(["--out", s(&out)]);
         } else {
-            args.extend(["--s1", "0,0,1,0", "--s2", "0,1,1,1", "--eps", "1%"]);
+            args.extend(["--s1", UNIT_S1, "--s2", UNIT_S2, "--eps", "1%"]);
         }
         let o = mrvis_limited(d.path(), 4 << 20, &args);
         assert!(
@@ -703,14 +587,14 @@ fn precompute_violation_gigabytes_from_parameters_abort() {
     }
 }
 
-/// `validate` trusts the file's cell count, R1 ladder and leaf size to
-/// recompute the scene's enclosures before it looks at a single stored
-/// function: a 10 KB file that claims 2^20 cells and leaf size 1 (its
-/// functions are on 64 cells) makes it allocate 31 × 9 × 2 × 2^20 f64
-/// (4.7 GB; SIGABRT under a 4 GiB limit), and the check that would refuse
-/// the file (functions on 64 cells, 15 clusters) comes after that.
+/// `validate` uses the file's cell count, R1 ladder and leaf size to
+/// recompute the scene's enclosures. A 10 KB file that claims 2^20 cells
+/// and leaf size 1 (its functions are on 64 cells) would make it allocate
+/// 31 × 9 × 2 × 2^20 f64 (4.7 GB; SIGABRT under a 4 GiB limit) before any
+/// check of the stored functions. It must refuse the file first, naming
+/// the file and the cells.
 #[test]
-fn validate_violation_file_claiming_huge_cells_aborts() {
+fn validate_refuses_a_file_claiming_2_pow_20_cells_before_allocating() {
     let d = Scratch::new("validate-cells");
     let vis = tiny_vis(d.path(), "dense", "good.mrvis");
     let scene = d.join("scene.txt");
@@ -721,7 +605,7 @@ fn validate_violation_file_claiming_huge_cells_aborts() {
         .cell_width();
     meta["cells"] = serde_json::json!(cells);
     // Five levels: the widths that survive the header's JSON (see
-    // `precompute_violation_16384_cells_writes_a_file_it_cannot_read`).
+    // `precompute_files_at_16384_cells_or_24_levels_read_back`).
     meta["r1_deltas"] = serde_json::json!(
         (0..5)
             .map(|j| (1u64 << j) as f64 * width)
@@ -750,30 +634,18 @@ fn validate_violation_file_claiming_huge_cells_aborts() {
 }
 
 /// A file whose root box lies far from everything it holds (children and
-/// leaves inside the beam) is internally inconsistent; the decoder checks
-/// children ids and finiteness but not that boxes contain what they hold,
-/// so `eval` skips the root as "outside the beam" and answers F = F0 with
-/// exit 0 (the stored hierarchy's docs promise "never a panic or a wrong
-/// answer" for a damaged file).
+/// leaves inside the beam) is internally inconsistent. A decoder that
+/// checks children ids and finiteness but not that boxes contain what they
+/// hold lets `eval` skip the root as "outside the beam" and answer F = F0
+/// with exit 0. The stored hierarchy promises "never a panic or a wrong
+/// answer" for a damaged file: an answer as close as the intact file's, or
+/// exit 1 naming the file.
 #[test]
-fn eval_violation_root_box_not_containing_its_children() {
+fn eval_of_a_root_box_not_holding_its_children_is_right_or_refused() {
     let d = Scratch::new("root-box");
     let vis = tiny_vis(d.path(), "dense", "good.mrvis");
     let (meta, header, mut frames) = read_container(&vis);
-    let args = |p: &Path| {
-        mrvis(&[
-            "eval",
-            "--vis",
-            s(p),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            "1e-3",
-            "--json",
-        ])
-    };
+    let args = |p: &Path| eval_vis(p, UNIT_S1, UNIT_S2, "1e-3", &["--json"]);
     let good = args(&vis);
     assert_eq!(good.status.code(), Some(0), "{}", stderr(&good));
     let f_good = json_f(&good, "form_factor").unwrap();
@@ -793,13 +665,12 @@ fn eval_violation_root_box_not_containing_its_children() {
     }
 }
 
-/// Errors about a `.mrvis` file must say which file: a future format
-/// version, unknown flags, another kind and header inconsistencies are
-/// reported without the path (StorageError::Unsupported has none, and
-/// StoredHierarchy's own checks build `Corrupt { offset: 0 }` without it,
-/// which also points at "byte 0" for a problem in the header's JSON).
+/// Errors about a `.mrvis` file must say which file, also for a future
+/// format version, another kind and header inconsistencies — errors that
+/// carry no path of their own (an unsupported-format error, or a
+/// `Corrupt { offset: 0 }` from the stored hierarchy's header checks).
 #[test]
-fn message_violation_errors_about_a_vis_file_do_not_name_it() {
+fn errors_about_a_vis_file_name_the_file() {
     let d = Scratch::new("names");
     let vis = tiny_vis(d.path(), "dense", "good.mrvis");
     let scene = d.join("scene.txt");
@@ -817,39 +688,27 @@ fn message_violation_errors_about_a_vis_file_do_not_name_it() {
     write_container(&kind, &header, &meta, &frames);
     for f in [&v2, &zero, &kind] {
         let name = f.file_name().unwrap().to_str().unwrap();
-        for args in [
-            vec![
-                "eval",
-                "--vis",
-                s(f),
-                "--s1",
-                "0,0,1,0",
-                "--s2",
-                "0,1,1,1",
-                "--eps",
-                "1%",
-            ],
-            vec!["validate", "--vis", s(f), "--scene", s(&scene)],
+        for (cmd, o) in [
+            ("eval", eval_unit_pair(f)),
+            ("validate", validate(f, &scene, &[])),
         ] {
-            let o = mrvis(&args);
-            assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+            assert_exit(&o, 1, &format!("{cmd} {name}"));
             assert!(
                 stderr(&o).contains(name),
-                "{} {name}: the message must name the file: {}",
-                args[0],
+                "{cmd} {name}: the message must name the file: {}",
                 stderr(&o)
             );
         }
     }
 }
 
-/// The reviewer's side notes: `generate paper --leaves 0` names `leaves`
-/// (it said `count`, a parameter `paper` does not have), and codec or
-/// precompute options given with `eval --vis` are refused (they were
-/// silently ignored: the file's own parameters are used).
+/// `generate paper --leaves 0` names `leaves` (not `count`, a parameter
+/// `paper` does not have), and codec or precompute options given with
+/// `eval --vis` are refused as usage errors (the file's own parameters are
+/// used, so they would be silently ignored).
 #[test]
-fn side_notes_leaves_named_and_codec_options_with_vis_refused() {
-    let d = Scratch::new("side-notes");
+fn generate_paper_names_leaves_and_eval_vis_refuses_build_options() {
+    let d = Scratch::new("ignored-options");
     let out = d.join("p.txt");
     let o = mrvis(&["generate", "paper", "--leaves", "0", "--out", s(&out)]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
@@ -862,19 +721,7 @@ fn side_notes_leaves_named_and_codec_options_with_vis_refused() {
         ["--slack", "0.01"],
         ["--leaf-size", "2"],
     ] {
-        let mut args = vec![
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            "1%",
-        ];
-        args.extend(extra);
-        let o = mrvis(&args);
+        let o = eval_vis(&vis, UNIT_S1, UNIT_S2, "1%", &extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
         assert!(
             stderr(&o).contains("--vis") && stderr(&o).contains(extra[0]),
@@ -885,7 +732,7 @@ fn side_notes_leaves_named_and_codec_options_with_vis_refused() {
 }
 
 // ---------------------------------------------------------------------------
-// Held under attack (pinned so that a regression fails)
+// Further hostile inputs (pinned so that a regression fails)
 // ---------------------------------------------------------------------------
 
 /// CRLF line ends, tabs, vertical tabs, no-break spaces, `+` signs, `.5`
@@ -895,16 +742,7 @@ fn scene_spellings_that_mean_the_same_scene() {
     let d = Scratch::new("spellings");
     let plain = d.write("plain.txt", "0.2 0.5 0.4 0.5\n0.5 0.45 0.6 0.55\n");
     let ff = |p: &Path| {
-        let o = mrvis(&[
-            "exact",
-            "--scene",
-            s(p),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--json",
-        ]);
+        let o = exact(p, UNIT_S1, UNIT_S2, &["--json"]);
         assert_eq!(o.status.code(), Some(0), "{}: {}", p.display(), stderr(&o));
         json_f(&o, "form_factor").unwrap()
     };
@@ -929,8 +767,8 @@ fn scene_spellings_that_mean_the_same_scene() {
 
 /// Bad scene text: each message names the file and the line, exit 1.
 #[test]
-fn scene_text_attacks_name_file_and_line() {
-    let d = Scratch::new("scene-attacks");
+fn malformed_scene_text_is_refused_naming_file_and_line() {
+    let d = Scratch::new("scene-text");
     let cases: Vec<(&str, Vec<u8>, &str, &str)> = vec![
         (
             "bom.txt",
@@ -1009,15 +847,7 @@ fn scene_text_attacks_name_file_and_line() {
     ];
     for (name, bytes, line, what) in cases {
         let p = d.write(name, bytes);
-        let o = mrvis(&[
-            "exact",
-            "--scene",
-            s(&p),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-        ]);
+        let o = exact(&p, UNIT_S1, UNIT_S2, &[]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{name}: {e}");
         assert!(
@@ -1040,36 +870,17 @@ fn folders_and_missing_files_as_inputs() {
     let dir = d.join("a-folder");
     std::fs::create_dir(&dir).unwrap();
     let missing = d.join("missing.mrvis");
-    for args in [
-        vec![
-            "exact",
-            "--scene",
-            s(&dir),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-        ],
-        vec!["inspect", s(&dir)],
-        vec!["inspect", s(&missing)],
-        vec![
-            "eval",
-            "--vis",
-            s(&dir),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            "1%",
-        ],
-        vec!["validate", "--vis", s(&missing), "--scene", s(&dir)],
+    for (what, o) in [
+        ("exact --scene a-folder", exact(&dir, UNIT_S1, UNIT_S2, &[])),
+        ("inspect a-folder", mrvis(&["inspect", s(&dir)])),
+        ("inspect missing.mrvis", mrvis(&["inspect", s(&missing)])),
+        ("eval --vis a-folder", eval_unit_pair(&dir)),
+        ("validate --vis missing.mrvis", validate(&missing, &dir, &[])),
     ] {
-        let o = mrvis(&args);
-        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert_exit(&o, 1, what);
         assert!(
             stderr(&o).contains("a-folder") || stderr(&o).contains("missing.mrvis"),
-            "{args:?}: {}",
+            "{what}: {}",
             stderr(&o)
         );
     }
@@ -1141,7 +952,7 @@ fn segment_argument_forms() {
         "1,1,1,1",
         "0;1;1;1",
     ] {
-        let o = mrvis(&["exact", "--s1", "0,0,1,0", "--s2", bad]);
+        let o = mrvis(&["exact", "--s1", UNIT_S1, "--s2", bad]);
         assert_eq!(o.status.code(), Some(2), "exact --s2 {bad}: {}", stderr(&o));
         assert!(stderr(&o).contains("--s2"), "{bad}: {}", stderr(&o));
     }
@@ -1155,17 +966,7 @@ fn segment_argument_forms() {
         "1,1,1,1",
         "inf,0,1,0",
     ] {
-        let o = mrvis(&[
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            bad,
-            "--eps",
-            "1%",
-        ]);
+        let o = eval_vis(&vis, UNIT_S1, bad, "1%", &[]);
         assert!(
             matches!(o.status.code(), Some(1 | 2)),
             "eval --s2 {bad}: {:?} {}",
@@ -1181,7 +982,7 @@ fn segment_argument_forms() {
         ("1,-1,0,1", "cross"),
     ] {
         for cmd in ["exact", "eval"] {
-            let mut args = vec![cmd, "--s1", "0,0,1,0", "--s2", s2];
+            let mut args = vec![cmd, "--s1", UNIT_S1, "--s2", s2];
             if cmd == "eval" {
                 args.extend(["--vis", s(&vis), "--eps", "1%"]);
             }
@@ -1196,7 +997,7 @@ fn segment_argument_forms() {
 /// relative ε of a pair with F0 = 0 (collinear, disjoint) is refused as
 /// zero rather than answered with a meaningless certificate. Spellings
 /// that are not a number or `P%` at all are usage errors (2, like `--eps
-/// abc` in `exit_code_violation_malformed_arguments_exit_1_in_eval_and_sweep`);
+/// abc` in `malformed_arguments_exit_2_in_every_command`);
 /// numbers that are not a valid ε are command errors (1).
 #[test]
 fn eps_forms() {
@@ -1214,31 +1015,11 @@ fn eps_forms() {
         ("-0%", 1),
         ("", 2),
     ] {
-        let o = mrvis(&[
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            eps,
-        ]);
+        let o = eval_vis(&vis, UNIT_S1, UNIT_S2, eps, &[]);
         assert_eq!(o.status.code(), Some(code), "--eps {eps:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("eps"), "--eps {eps:?}: {}", stderr(&o));
     }
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        s(&vis),
-        "--s1",
-        "2,0,3,0",
-        "--s2",
-        "0,0,1,0",
-        "--eps",
-        "1%",
-    ]);
+    let o = eval_vis(&vis, "2,0,3,0", "0,0,1,0", "1%", &[]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("eps"), "{}", stderr(&o));
 }
@@ -1285,9 +1066,7 @@ fn numeric_options_out_of_range() {
             "profile",
         ),
     ] {
-        let mut args = vec!["precompute", "--scene", s(&scene), "--out", s(&out)];
-        args.extend(extra.iter().copied());
-        let o = mrvis(&args);
+        let o = precompute(&scene, &out, &extra);
         assert!(
             matches!(o.status.code(), Some(1 | 2)),
             "{extra:?}: {:?} {}",
@@ -1315,22 +1094,11 @@ fn truncated_vis_files_through_eval_and_inspect() {
     let cuts: Vec<usize> = (0..64).chain((64..bytes.len()).step_by(37)).collect();
     for cut in cuts {
         std::fs::write(&p, &bytes[..cut]).unwrap();
-        let cmd: &[&str] = if cut % 2 == 0 {
-            &[
-                "eval",
-                "--vis",
-                s(&p),
-                "--s1",
-                "0,0,1,0",
-                "--s2",
-                "0,1,1,1",
-                "--eps",
-                "1%",
-            ]
+        let o = if cut % 2 == 0 {
+            eval_unit_pair(&p)
         } else {
-            &["inspect", "--json", s(&p)]
+            mrvis(&["inspect", "--json", s(&p)])
         };
-        let o = mrvis(cmd);
         assert_eq!(o.status.code(), Some(1), "cut {cut}: {}", stderr(&o));
         assert!(
             stderr(&o).contains("cut.mrvis"),
@@ -1357,15 +1125,7 @@ fn files_of_the_wrong_kind() {
         "{}",
         stderr(&o)
     );
-    let o = mrvis(&[
-        "exact",
-        "--scene",
-        s(&vis),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-    ]);
+    let o = exact(&vis, UNIT_S1, UNIT_S2, &[]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("t.mrvis:1:") && stderr(&o).contains("UTF-8"),
@@ -1416,25 +1176,14 @@ fn concurrent_writers_of_one_output() {
 }
 
 /// An ε below the rounding allowance is answered with a larger, proven
-/// bound; the output must say that ε was not met (reviewer's side note:
-/// "certified" alone hid it).
+/// bound; the output must say that ε was not met ("certified" alone would
+/// hide it).
 #[test]
 fn eps_below_the_allowance_is_reported_as_not_met() {
     let d = Scratch::new("eps-met");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     for (eps, met) in [("1e-300", false), ("1%", true)] {
-        let o = mrvis(&[
-            "eval",
-            "--vis",
-            s(&vis),
-            "--s1",
-            "0,0,1,0",
-            "--s2",
-            "0,1,1,1",
-            "--eps",
-            eps,
-            "--json",
-        ]);
+        let o = eval_vis(&vis, UNIT_S1, UNIT_S2, eps, &["--json"]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
         assert_eq!(v["eps_met"].as_bool(), Some(met), "ε = {eps}: {v}");

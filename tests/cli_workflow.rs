@@ -2,7 +2,10 @@
 
 #[path = "support/cli.rs"]
 mod cli_common;
-use cli_common::{files, mrvis, mrvis_in, scratch, stderr, stdout, tiny_scene, tiny_vis};
+use cli_common::{
+    UNIT_S1, UNIT_S2, arg, compare, files, inspect_json, mrvis, mrvis_in, precompute, scratch,
+    stderr, stdout, sweep, tiny_scene, tiny_vis, validate,
+};
 
 #[test]
 fn inspect_shows_header_counts_bytes_and_depth() {
@@ -44,15 +47,7 @@ fn validate_accepts_a_file_built_from_its_scene() {
     for codec in ["dense:4", "harmonic"] {
         let vis = tiny_vis(&d, codec, "v.mrvis");
         let scene = d.join("scene.txt");
-        let o = mrvis(&[
-            "validate",
-            "--vis",
-            vis.to_str().unwrap(),
-            "--scene",
-            scene.to_str().unwrap(),
-            "--queries",
-            "6",
-        ]);
+        let o = validate(&vis, &scene, &["--queries", "6"]);
         assert_eq!(
             o.status.code(),
             Some(0),
@@ -71,18 +66,7 @@ fn compare_and_choose_on_a_hand_written_scene() {
     let d = scratch("compare");
     let scene = tiny_scene(&d);
     let out = d.join("out");
-    let s = scene.to_str().unwrap();
-    let o = mrvis(&[
-        "compare",
-        "--scene",
-        s,
-        "--cells",
-        "64",
-        "--codecs",
-        "exact,dense:8,dense:4",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = compare(&scene, "exact,dense:8,dense:4", &out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let t = stdout(&o);
     assert!(
@@ -108,7 +92,7 @@ fn compare_and_choose_on_a_hand_written_scene() {
     let o = mrvis(&[
         "choose",
         "--scene",
-        s,
+        arg(&scene),
         "--cells",
         "64",
         "--codecs",
@@ -134,21 +118,13 @@ fn sweep_writes_csv_and_svg() {
     let d = scratch("sweep");
     let scene = tiny_scene(&d);
     let out = d.join("sw");
-    let o = mrvis(&[
-        "sweep",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-        "--cells",
-        "64",
-        "--points",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = sweep(
+        &scene,
+        UNIT_S1,
+        UNIT_S2,
+        &out,
+        &["--cells", "64", "--points", "3"],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(files(&out), ["sweep.csv", "sweep.svg"]);
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
@@ -214,46 +190,28 @@ fn a_refined_file_says_so_and_validates_against_the_same_refinement() {
     let d = scratch("refine");
     let scene = tiny_scene(&d);
     let vis = d.join("r.mrvis");
-    let o = mrvis(&[
-        "precompute",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--cells",
-        "32",
-        "--leaf-size",
-        "2",
-        "--refine-top",
-        "2",
-        "--refine-factor",
-        "4",
-        "--out",
-        vis.to_str().unwrap(),
-    ]);
+    let o = precompute(
+        &scene,
+        &vis,
+        &[
+            "--cells",
+            "32",
+            "--leaf-size",
+            "2",
+            "--refine-top",
+            "2",
+            "--refine-factor",
+            "4",
+        ],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let o = mrvis(&["inspect", vis.to_str().unwrap(), "--json"]);
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    let v = inspect_json(&vis);
     assert_eq!(v["hierarchy"]["refine"]["depth"], 2);
     assert_eq!(v["hierarchy"]["refine"]["factor"], 4);
-    let o = mrvis(&[
-        "validate",
-        "--vis",
-        vis.to_str().unwrap(),
-        "--scene",
-        scene.to_str().unwrap(),
-        "--queries",
-        "4",
-    ]);
+    let o = validate(&vis, &scene, &["--queries", "4"]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     // The factor alone is a usage error (it needs --refine-top).
-    let o = mrvis(&[
-        "precompute",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--refine-factor",
-        "4",
-        "--out",
-        d.join("x.mrvis").to_str().unwrap(),
-    ]);
+    let o = precompute(&scene, &d.join("x.mrvis"), &["--refine-factor", "4"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--refine-top"), "{}", stderr(&o));
     assert!(!d.join("x.mrvis").exists());
@@ -265,26 +223,24 @@ fn a_profiled_file_says_so_answers_and_validates() {
     let d = scratch("profile");
     let scene = tiny_scene(&d);
     let vis = d.join("p.mrvis");
-    let o = mrvis(&[
-        "precompute",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--cells",
-        "32",
-        "--leaf-size",
-        "2",
-        "--profile-top",
-        "1",
-        "--profile-bins",
-        "16",
-        "--profile-factor",
-        "2",
-        "--out",
-        vis.to_str().unwrap(),
-    ]);
+    let o = precompute(
+        &scene,
+        &vis,
+        &[
+            "--cells",
+            "32",
+            "--leaf-size",
+            "2",
+            "--profile-top",
+            "1",
+            "--profile-bins",
+            "16",
+            "--profile-factor",
+            "2",
+        ],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let o = mrvis(&["inspect", vis.to_str().unwrap(), "--json"]);
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    let v = inspect_json(&vis);
     let p = &v["hierarchy"]["profile"];
     assert_eq!(p["params"]["bins"], 16);
     assert_eq!(p["params"]["depth"], 1);
@@ -296,15 +252,7 @@ fn a_profiled_file_says_so_answers_and_validates() {
         "{}",
         stdout(&o)
     );
-    let o = mrvis(&[
-        "validate",
-        "--vis",
-        vis.to_str().unwrap(),
-        "--scene",
-        scene.to_str().unwrap(),
-        "--queries",
-        "4",
-    ]);
+    let o = validate(&vis, &scene, &["--queries", "4"]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     // The bins alone are a usage error (they need --profile-top); bad bins
     // are an error naming them; nothing is written either way.
@@ -322,10 +270,7 @@ fn a_profiled_file_says_so_answers_and_validates() {
         ),
     ] {
         let out = d.join("x.mrvis");
-        let mut a = vec!["precompute", "--scene", scene.to_str().unwrap()];
-        a.extend(args);
-        a.extend(["--out", out.to_str().unwrap()]);
-        let o = mrvis(&a);
+        let o = precompute(&scene, &out, &args);
         assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{}", stderr(&o));
         assert!(!out.exists());

@@ -1,13 +1,11 @@
 //! `mrvis precompute` and `mrvis eval` end to end: negative coordinates,
 //! JSON fields, and the contract against the exact reference.
 
+#[path = "support/cli.rs"]
+mod cli_common;
+use cli_common::{eval_vis, mrvis_with, precompute, stderr};
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::{DVec2, Scene, Segment};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_mrvis"))
-}
 
 #[test]
 fn precompute_then_eval_json() {
@@ -26,18 +24,8 @@ fn precompute_then_eval_json() {
     let scene_path = dir.join("s.txt");
     mrvis::scene::write_scene(&scene_path, &scene).unwrap();
     let vis = dir.join("s.mrvis");
-    let out = bin()
-        .args(["precompute", "--scene"])
-        .arg(&scene_path)
-        .args(["--codec", "haar", "--cells", "64", "--out"])
-        .arg(&vis)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = precompute(&scene_path, &vis, &["--codec", "haar", "--cells", "64"]);
+    assert!(out.status.success(), "{}", stderr(&out));
     let (s1, s2) = (
         Segment::new(DVec2::new(-1.0, -0.1), DVec2::new(0.5, 0.0)),
         Segment::new(DVec2::new(1.0, 1.5), DVec2::new(-1.2, 1.4)),
@@ -46,11 +34,10 @@ fn precompute_then_eval_json() {
         .unwrap()
         .form_factor;
     for (source, eps) in [("--vis", "1e-3"), ("--scene", "0.5%")] {
-        let mut cmd = bin();
-        cmd.arg("eval").arg(source);
-        cmd.arg(if source == "--vis" { &vis } else { &scene_path });
-        let out = cmd
-            .args([
+        let input = if source == "--vis" { &vis } else { &scene_path };
+        let out = mrvis_with(
+            &["eval", source, input.to_str().unwrap()],
+            &[
                 "--s1",
                 "-1,-0.1,0.5,0",
                 "--s2",
@@ -58,14 +45,9 @@ fn precompute_then_eval_json() {
                 "--eps",
                 eps,
                 "--json",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+            ],
         );
+        assert!(out.status.success(), "{}", stderr(&out));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         for key in [
             "form_factor",
@@ -84,14 +66,8 @@ fn precompute_then_eval_json() {
     }
     // Bad usage: a segment with three numbers is a usage error (exit code 2,
     // as for every malformed argument) with a message.
-    let out = bin()
-        .arg("eval")
-        .arg("--vis")
-        .arg(&vis)
-        .args(["--s1", "0,0,1", "--s2", "0,1,1,1", "--eps", "0.01"])
-        .output()
-        .unwrap();
+    let out = eval_vis(&vis, "0,0,1", "0,1,1,1", "0.01", &[]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("s1"));
+    assert!(stderr(&out).contains("s1"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,4 +1,4 @@
-//! The evaluator's contract (issue 4): for every backend, both bound forms,
+//! The evaluator's contract: for every backend, both bound forms,
 //! random scenes (canopies, grilles, non-parallel pairs, occluders near S1,
 //! occluders straddling the hull) and random ε:
 //! `|F̂ − F_exact| ≤ bound ≤ ε`, judged with `exact_form_factor`.
@@ -6,7 +6,7 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{KINDS, case};
+use eval_support::{BACKENDS, KINDS, case};
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
@@ -15,18 +15,6 @@ use proptest::prelude::*;
 /// The exact reference's documented accuracy (1e-12 absolute): the test may
 /// not demand more of the evaluator than the judge can tell.
 const REFERENCE_ACCURACY: f64 = 1e-12;
-
-/// The backends under test (codec names of `CodecSpec::from_str`).
-const BACKENDS: [&str; 8] = [
-    "dense",
-    "dense-f32",
-    "dense-rice",
-    "dense-arith",
-    "haar",
-    "daubechies",
-    "harmonic",
-    "harmonic-continuous",
-];
 
 /// Runs every backend and form; returns the (accepted, recombinations) counts.
 fn check(

@@ -1,9 +1,10 @@
-//! Adversarial checks of the profile form (from an independent review): flat and
+//! The profile form in the regimes most likely to break it: flat and
 //! axis-aligned boxes, a single wall covering the beam, occluders on the box
 //! edge, K = 2 and 2 fine cells, 1e6 offsets, tiny leaves, Θ crossing 0, π/2
 //! and π, pairs in every direction. Each profiled node's profile form alone
 //! is judged against the exact form factor of its own occluders, and the
-//! profile laws at adversarial angles.
+//! profile laws at the angles where rounding bites (cell edges, ulps inside
+//! the widened cell).
 
 #[path = "support/eval.rs"]
 mod eval_support;
@@ -36,7 +37,7 @@ fn params(cells: usize, leaf: usize, depth: usize, bins: usize, factor: usize) -
 fn check(scene: &Scene, p: &StoreParams, pairs: &[(Segment, Segment)], what: &str) -> (usize, f64) {
     let prepared = prepare(scene, p, None).unwrap();
     let h = &prepared.hierarchy;
-    // The laws at adversarial angles of every fine cell.
+    // The laws at the edges, ulps inside and interior of every fine cell.
     let (_, profiles) = prepared.profiles.as_ref().unwrap();
     for prof in profiles {
         let d = Circle::half_turn(prof.cells).unwrap();

@@ -1,6 +1,6 @@
-//! Adversarial checks of the tight form (DESIGN.md §2.6 with the stored-value
-//! terms of §2.7) and of the paper form (§2.5), from an independent review:
-//! each node's bound alone ([`cluster_bound`]) is judged against the exact
+//! The tight form (DESIGN.md §2.6 with the stored-value terms of §2.7) and
+//! the paper form (§2.5) in the regimes most likely to break them: each
+//! node's bound alone ([`cluster_bound`]) is judged against the exact
 //! form factor of the node's own occluders, and the whole evaluator against
 //! the exact form factor of the scene, on the exact-enclosure store and on
 //! the stored backends. Regimes: single and collinear walls (flat boxes),
@@ -708,8 +708,8 @@ fn node_bounds_sweep_all_backends() {
     // Random canopies, flat and thick bands and walls with gaps, 1e-4..1e2
     // in size, at offsets 0, 2^20, 1e7 and 1e3, random cell counts and leaf
     // sizes; every node's tight and paper bound on the exact store and on
-    // one of the eight backends (the review ran 600 such seeds, ~200k
-    // bounds, worst |F̂ − F|/bound = 1 − 4e-7, never above 1).
+    // one of the eight backends (600 such seeds, ~200k bounds, gave a
+    // worst |F̂ − F|/bound of 1 − 4e-7, never above 1).
     const ALL: [&str; 8] = [
         "dense-f32",
         "dense",

@@ -1,5 +1,7 @@
-//! Review 8 (adversarial): the local frame, integrated F0, the resolvability
-//! check, the long-segment clip and the stored-file checks.
+//! Occluders far longer than the pair's hull, and pairs far from the
+//! origin: the local frame, integrated F0, the resolvability check, the
+//! long-segment clip, and stores built from such scenes (unusual leaf
+//! sizes, frames, profiles) that must save, load and answer as before.
 
 use mrvis::formfactor::exact::exact_form_factor;
 use mrvis::{DVec2, Segment};
@@ -256,7 +258,7 @@ fn unusual_valid_stores_load_and_answer_the_same() {
     occ.push(seg(-0.5, 1.2, -0.4, 1.2));
     let scene = Scene { occluders: occ };
     let (s1, s2) = (seg(-1.0, 0.0, 1.0, 0.0), seg(1.0, 2.0, -1.0, 2.0));
-    let dir = std::env::temp_dir().join(format!("review8_{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("mrvis-long-occluders-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (n, (codec, leaf, frame, profile)) in [
         ("dense", 1, 1, None),
@@ -585,13 +587,19 @@ fn profile_form_at_offsets_with_long_occluders() {
     eprintln!("{checked} profile bounds, {used} used by the evaluator");
 }
 
+#[path = "support/cli.rs"]
+mod cli_common;
+
 /// `mrvis precompute` with unusual leaf sizes, cell counts, refinement and
 /// profiles writes files that `mrvis eval --vis` loads (no false corruption
 /// error), on a scene with a long wall, duplicates and flat clusters far
 /// from the origin.
 #[test]
 fn cli_precompute_files_with_unusual_options_load() {
-    let dir = std::env::temp_dir().join(format!("review8_cli_{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "mrvis-long-occluders-cli-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.txt");
     let mut text = String::new();
@@ -610,7 +618,6 @@ fn cli_precompute_files_with_unusual_options_load() {
         "-1e15 1.0 1e15 1.0\n10000000.5 0.7 10000000.5 0.9\n10000000.5 0.7 10000000.5 0.9\n",
     );
     std::fs::write(&scene, text).unwrap();
-    let bin = env!("CARGO_BIN_EXE_mrvis");
     for (k, opts) in [
         vec!["--leaf-size", "1", "--cells", "2", "--r1-levels", "1"],
         vec!["--leaf-size", "1000", "--codec", "haar", "--cells", "16"],
@@ -649,36 +656,23 @@ fn cli_precompute_files_with_unusual_options_load() {
     .enumerate()
     {
         let out = dir.join(format!("s{k}.mrvis"));
-        let st = std::process::Command::new(bin)
-            .arg("precompute")
-            .arg("--scene")
-            .arg(&scene)
-            .arg("--out")
-            .arg(&out)
-            .args(&opts)
-            .output()
-            .unwrap();
+        let st = cli_common::precompute(&scene, &out, &opts);
         assert!(
             st.status.success(),
             "{opts:?}: {}",
-            String::from_utf8_lossy(&st.stderr)
+            cli_common::stderr(&st)
         );
-        let ev = std::process::Command::new(bin)
-            .args(["eval", "--vis"])
-            .arg(&out)
-            .args([
-                "--s1",
-                "9999999.5,0,10000000.5,0",
-                "--s2",
-                "10000000.5,2,9999999.5,2",
-            ])
-            .args(["--eps", "0.01"])
-            .output()
-            .unwrap();
+        let ev = cli_common::eval_vis(
+            &out,
+            "9999999.5,0,10000000.5,0",
+            "10000000.5,2,9999999.5,2",
+            "0.01",
+            &[],
+        );
         assert!(
             ev.status.success(),
             "{opts:?}: {}",
-            String::from_utf8_lossy(&ev.stderr)
+            cli_common::stderr(&ev)
         );
         StoredHierarchy::<AnyFunction>::load(&out).unwrap();
     }

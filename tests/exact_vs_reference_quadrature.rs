@@ -1,12 +1,15 @@
 //! Verification of `exact_form_factor` (and `mrvis exact --json`) against an
-//! independent reference (tests/independent/reference.rs: per-θ exact
+//! independent reference (tests/support/reference.rs: per-θ exact
 //! blocked intervals, adaptive Gauss–Kronrod over θ), DESIGN.md §2.2.
 //!
 //! The reference is validated first against Hottel's crossed strings,
 //! Howell's closed forms and hand-solved single-occluder cases; then the
-//! library must agree with it to 1e-9 on every case family of issue 2's
-//! "How this will be checked".
+//! library must agree with it to 1e-9 on every case family: clumped
+//! canopies, grilles, tilted and touching pairs, occluders near S1 or across
+//! the hull, dense walls, moved frames, lattice ties, split pairs and the CLI.
 
+#[path = "support/cli.rs"]
+mod cli_common;
 #[path = "support/reference.rs"]
 mod reference;
 
@@ -16,7 +19,7 @@ use mrvis::{DVec2, Segment};
 use reference::{gk15, reference};
 use std::f64::consts::PI;
 
-/// Agreement required between the library and the reference (issue 2).
+/// Agreement required between the library and the reference.
 const AGREE: f64 = 1e-9;
 /// Accuracy required of the reference itself against closed forms.
 const REF_ACC: f64 = 1e-11;
@@ -39,7 +42,7 @@ fn compare(name: &str, s1: Segment, s2: Segment, occ: &[Segment]) -> f64 {
         .unwrap_or_else(|e| panic!("{name}: library error {e}"))
         .form_factor;
     let d = (lib - r.form_factor).abs();
-    if std::env::var_os("MRVIS_REVIEW_VERBOSE").is_some() {
+    if std::env::var_os("MRVIS_TEST_VERBOSE").is_some() {
         eprintln!(
             "  {name}: F = {lib:.15}, reference {:.15}, |Δ| = {d:.2e}, {} occluders, {} pieces",
             r.form_factor,
@@ -847,7 +850,7 @@ fn cli_exact_json_matches_reference() {
     let (s1, s2) = (seg(-1.0, 0.0, -1.0, 2.0), seg(-3.5, 2.5, -4.0, -0.5));
     let mut rng = Rng::new(99);
     let occ = clumped_canopy(&mut rng, s1, s2, 25, 2, 0.4, 0.2);
-    let mut text = String::from("# review: independent reference check\n");
+    let mut text = String::from("# a clumped canopy for the reference check\n");
     for o in &occ {
         // `{:?}` prints the shortest representation that round-trips exactly.
         text.push_str(&format!(
@@ -855,21 +858,16 @@ fn cli_exact_json_matches_reference() {
             o.a.x, o.a.y, o.b.x, o.b.y
         ));
     }
-    let dir = std::env::temp_dir().join(format!("mrvis-review-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("mrvis-reference-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("scene.txt");
     std::fs::write(&file, text).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mrvis"))
-        .args(["exact", "--scene"])
-        .arg(&file)
-        .args(["--s1", "-1,0,-1,2", "--s2", "-3.5,2.5,-4,-0.5", "--json"])
-        .output()
-        .unwrap();
+    let out = cli_common::exact(&file, "-1,0,-1,2", "-3.5,2.5,-4,-0.5", &["--json"]);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(
         out.status.success(),
         "mrvis exact failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+        cli_common::stderr(&out)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let f = v["form_factor"].as_f64().unwrap();

@@ -1,4 +1,4 @@
-//! Property tests of the cluster hierarchy (issue 2, item 5): every build is
+//! Property tests of the cluster hierarchy on random scenes: every build is
 //! well formed, holds the scene's occluders, splits degenerate inputs.
 
 use std::f64::consts::PI;

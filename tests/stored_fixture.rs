@@ -2,9 +2,8 @@
 //! (`tests/fixtures/stored_v1_<codec>.mrvis`), must keep loading and keep
 //! answering exactly as they did when they were written: this locks the
 //! serialised form of every backend's functions, of the stored nodes and of
-//! the container together (issue 3: "small committed fixture files of format
-//! version 1 that must keep decoding"). Change the readers, never the
-//! fixtures.
+//! the container together: small committed files of format version 1 that
+//! must keep decoding. Change the readers, never the fixtures.
 //!
 //! Each fixture comes with `stored_v1_<codec>.json`: the digest of every
 //! answer of every stored function (upper and lower at every cell centre and
@@ -17,7 +16,7 @@
 //! To write the fixture of a new codec (listed in [`CODECS`]), run
 //! `MRVIS_REGENERATE_FIXTURES=1 cargo test --release --test stored_fixture -- --test-threads 1`:
 //! it writes only the fixtures that are missing. To write one again (only
-//! for a deliberate, reviewed format change, never to make a failing reader
+//! for a deliberate, documented format change, never to make a failing reader
 //! pass), delete its two files first.
 
 #[path = "support/eval.rs"]

@@ -1,4 +1,4 @@
-//! Property tests of the angular enclosures (issue 2, item 6): every
+//! Property tests of the angular enclosures in random scenes: every
 //! enclosure contains the exact value at many θ of its cell — edges, ± tiny
 //! offsets and random interior points — for every cluster, and the R1 ladder
 //! bounds every centred pair distance within its window.
@@ -12,24 +12,8 @@ use mrvis::visibility::slice::node_blocked_set;
 use mrvis::{DVec2, Interval, MrvisError, Scene, Segment};
 use proptest::prelude::*;
 
-/// A random canopy of leaves `(x, y, length, angle)` in a `w × 3` box at `offset`.
-fn canopy(max: usize) -> impl Strategy<Value = Scene> {
-    (
-        prop::collection::vec((0.0..1.0f64, 0.0..1.0f64, 0.02..0.6f64, 0.0..PI), 1..max),
-        1.0..8.0f64,
-        prop_oneof![Just(DVec2::ZERO), Just(DVec2::new(-40.0, 1000.0))],
-    )
-        .prop_map(|(leaves, w, offset)| Scene {
-            occluders: leaves
-                .into_iter()
-                .map(|(x, y, l, a)| {
-                    let c = offset + DVec2::new(x * w, y * 3.0);
-                    let d = DVec2::new(a.cos(), a.sin()) * (0.5 * l);
-                    Segment::new(c - d, c + d)
-                })
-                .collect(),
-        })
-}
+mod support;
+use support::arb_leaf_scene;
 
 /// A random grille: axis-aligned slats, the case of zero-width boxes.
 fn grille(max: usize) -> impl Strategy<Value = Scene> {
@@ -195,7 +179,7 @@ proptest! {
 
     #[test]
     fn canopy_enclosures_contain_exact_values(
-        scene in canopy(150),
+        scene in arb_leaf_scene(150),
         leaf_size in 1usize..9,
         log_cells in 3u32..9,
         cells in prop::collection::vec(0.0..1.0f64, 3),

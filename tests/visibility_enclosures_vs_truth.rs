@@ -1,4 +1,4 @@
-//! Adversarial review of the per-cell enclosures of the precompute
+//! The per-cell enclosures of the precompute
 //! (`precompute`, `refine_top`): independent ground truth at many angles per
 //! cell (edges, ulps inside the widened cell, interior, near 0, π/2, π), in
 //! the regimes most likely to break a rounding allowance: large offsets,

@@ -1,4 +1,4 @@
-//! Property tests of the exact per-direction functions (issue 2, item 6):
+//! Property tests of the exact per-direction functions in random scenes:
 //! bottom-up equals direct, the opaque R2 identity, D bounds every window.
 
 use std::f64::consts::PI;
@@ -9,24 +9,8 @@ use mrvis::visibility::slice::{bottom_up_blocked_sets, measure, node_blocked_set
 use mrvis::{DVec2, Interval, Scene, Segment};
 use proptest::prelude::*;
 
-/// A random canopy of leaves `(x, y, length, angle)` in a `w × 3` box at `offset`.
-fn canopy(max: usize) -> impl Strategy<Value = Scene> {
-    (
-        prop::collection::vec((0.0..1.0f64, 0.0..1.0f64, 0.02..0.6f64, 0.0..PI), 1..max),
-        1.0..8.0f64,
-        prop_oneof![Just(DVec2::ZERO), Just(DVec2::new(-40.0, 1000.0))],
-    )
-        .prop_map(|(leaves, w, offset)| Scene {
-            occluders: leaves
-                .into_iter()
-                .map(|(x, y, l, a)| {
-                    let c = offset + DVec2::new(x * w, y * 3.0);
-                    let d = DVec2::new(a.cos(), a.sin()) * (0.5 * l);
-                    Segment::new(c - d, c + d)
-                })
-                .collect(),
-        })
-}
+mod support;
+use support::arb_leaf_scene;
 
 /// `∫_w (τ − τ̄)` for the window `w = [x, y]` of the centred slice.
 fn window_integral(blocked: &[Interval], tbar: f64, x: f64, y: f64) -> f64 {
@@ -39,7 +23,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
-    fn bottom_up_equals_direct(scene in canopy(120), leaf_size in 1usize..9, thetas in prop::collection::vec(-4.0..4.0f64, 4)) {
+    fn bottom_up_equals_direct(scene in arb_leaf_scene(120), leaf_size in 1usize..9, thetas in prop::collection::vec(-4.0..4.0f64, 4)) {
         let h = Hierarchy::build(&scene, BuildParams { leaf_size }).unwrap();
         h.assert_well_formed();
         for &theta in &thetas {
@@ -65,7 +49,7 @@ proptest! {
     }
 
     #[test]
-    fn r2_identity_and_discrepancy_windows(scene in canopy(80), leaf_size in 1usize..9, theta in 0.0..PI,
+    fn r2_identity_and_discrepancy_windows(scene in arb_leaf_scene(80), leaf_size in 1usize..9, theta in 0.0..PI,
                                            windows in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 20)) {
         let h = Hierarchy::build(&scene, BuildParams { leaf_size }).unwrap();
         h.assert_well_formed();
@@ -106,7 +90,7 @@ proptest! {
     }
 
     #[test]
-    fn r1_pair_is_a_symmetric_metric(scene in canopy(60), t in 0.0..PI, d1 in -0.3..0.3f64, d2 in -0.3..0.3f64) {
+    fn r1_pair_is_a_symmetric_metric(scene in arb_leaf_scene(60), t in 0.0..PI, d1 in -0.3..0.3f64, d2 in -0.3..0.3f64) {
         let h = Hierarchy::build(&scene, BuildParams::default()).unwrap();
         h.assert_well_formed();
         let root = h.root();

@@ -225,10 +225,11 @@ fn the_evaluator_contract_holds_on_a_refined_store() {
     }
 }
 
-/// Regression (review of the refinement): two leaves at coordinates ≈ 10⁷,
-/// where an ulp (≈ 2e-9) exceeds the old size-relative allowance: the box
-/// centre sits an ulp off the true midpoint and the enclosures (plain at
-/// N = 256, refined at N = 8 × 32) missed the exact values by ≈ 1e-9.
+/// The refinement far from the origin: two leaves at coordinates ≈ 10⁷,
+/// where an ulp (≈ 2e-9) exceeds an allowance relative to the cluster's
+/// size alone: the box centre sits an ulp off the true midpoint, and such an
+/// allowance lets the enclosures (plain at N = 256, refined at N = 8 × 32)
+/// miss the exact values by ≈ 1e-9.
 #[test]
 fn enclosures_hold_at_coordinates_of_ten_million() {
     let scene = Scene {
@@ -307,8 +308,8 @@ fn enclosures_hold_at_coordinates_of_ten_million() {
 }
 
 /// The file's meta says what its enclosures were built with, whatever the
-/// parameters given to the encoder (review: a refined `Prepared` encoded
-/// with unrefined parameters must not claim `refine: None`).
+/// parameters given to the encoder (a refined `Prepared` encoded with
+/// unrefined parameters must not claim `refine: None`).
 #[test]
 fn the_meta_records_the_refinement_of_the_prepared_enclosures() {
     let scene = canopy(100, 2.0, 0.5, 0.02, 3);

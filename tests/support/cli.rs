@@ -65,23 +65,126 @@ pub fn tiny_scene(dir: &Path) -> PathBuf {
     p
 }
 
+/// A path as the `&str` an argument list takes (every scratch path is UTF-8).
+pub fn arg(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// S1 of the unit pair: the segment (0, 0)–(1, 0).
+pub const UNIT_S1: &str = "0,0,1,0";
+
+/// S2 of the unit pair: the segment (0, 1)–(1, 1), facing [`UNIT_S1`].
+pub const UNIT_S2: &str = "0,1,1,1";
+
+/// Runs `mrvis HEAD… EXTRA…`: a command's fixed arguments, then the
+/// arguments a test varies.
+pub fn mrvis_with(head: &[&str], extra: &[&str]) -> Output {
+    let mut a = head.to_vec();
+    a.extend_from_slice(extra);
+    mrvis(&a)
+}
+
+/// `mrvis precompute --scene SCENE EXTRA… --out OUT`.
+pub fn precompute(scene: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut a = vec!["precompute", "--scene", arg(scene)];
+    a.extend_from_slice(extra);
+    a.extend(["--out", arg(out)]);
+    mrvis(&a)
+}
+
+/// `mrvis eval --vis VIS --s1 S1 --s2 S2 --eps EPS EXTRA…`.
+pub fn eval_vis(vis: &Path, s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
+    mrvis_with(
+        &["eval", "--vis", arg(vis), "--s1", s1, "--s2", s2, "--eps", eps],
+        extra,
+    )
+}
+
+/// `mrvis eval --scene SCENE --cells 64 --s1 S1 --s2 S2 --eps EPS EXTRA…`:
+/// the evaluator on a store built in memory at 64 cells.
+pub fn eval_scene(scene: &Path, s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
+    mrvis_with(
+        &[
+            "eval",
+            "--scene",
+            arg(scene),
+            "--cells",
+            "64",
+            "--s1",
+            s1,
+            "--s2",
+            s2,
+            "--eps",
+            eps,
+        ],
+        extra,
+    )
+}
+
+/// `mrvis exact --scene SCENE --s1 S1 --s2 S2 EXTRA…`.
+pub fn exact(scene: &Path, s1: &str, s2: &str, extra: &[&str]) -> Output {
+    mrvis_with(
+        &["exact", "--scene", arg(scene), "--s1", s1, "--s2", s2],
+        extra,
+    )
+}
+
+/// `mrvis validate --vis VIS --scene SCENE EXTRA…`.
+pub fn validate(vis: &Path, scene: &Path, extra: &[&str]) -> Output {
+    mrvis_with(&["validate", "--vis", arg(vis), "--scene", arg(scene)], extra)
+}
+
+/// `mrvis sweep --scene SCENE --s1 S1 --s2 S2 EXTRA… --out OUT`.
+pub fn sweep(scene: &Path, s1: &str, s2: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut a = vec!["sweep", "--scene", arg(scene), "--s1", s1, "--s2", s2];
+    a.extend_from_slice(extra);
+    a.extend(["--out", arg(out)]);
+    mrvis(&a)
+}
+
+/// `mrvis compare --scene SCENE --cells 64 --codecs CODECS --out OUT`.
+pub fn compare(scene: &Path, codecs: &str, out: &Path) -> Output {
+    mrvis(&[
+        "compare",
+        "--scene",
+        arg(scene),
+        "--cells",
+        "64",
+        "--codecs",
+        codecs,
+        "--out",
+        arg(out),
+    ])
+}
+
+/// `mrvis inspect VIS --json` as one JSON object.
+pub fn inspect_json(vis: &Path) -> serde_json::Value {
+    let o = mrvis(&["inspect", arg(vis), "--json"]);
+    serde_json::from_str(&stdout(&o)).expect("one JSON object")
+}
+
+/// The number printed under `key` by a command's `--json` output (`None`
+/// for a JSON `null`, which is how serde_json prints NaN).
+pub fn json_f(o: &Output, key: &str) -> Option<f64> {
+    let v: serde_json::Value = serde_json::from_str(stdout(o).trim())
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)));
+    v[key].as_f64()
+}
+
+/// Asserts that the command exited with `code`, showing its stderr.
+pub fn assert_exit(o: &Output, code: i32, what: &str) {
+    assert_eq!(o.status.code(), Some(code), "{what}: {}", stderr(o));
+}
+
 /// `precompute` the tiny scene with `codec` into `dir/<name>`.
 pub fn tiny_vis(dir: &Path, codec: &str, name: &str) -> PathBuf {
     let scene = tiny_scene(dir);
     let out = dir.join(name);
-    let o = mrvis(&[
-        "precompute",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--codec",
-        codec,
-        "--cells",
-        "64",
-        "--leaf-size",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = precompute(
+        &scene,
+        &out,
+        &["--codec", codec, "--cells", "64", "--leaf-size", "2"],
+    );
     assert_eq!(
         o.status.code(),
         Some(0),

@@ -5,6 +5,18 @@
 use mrvis::scene::rng::Rng;
 use mrvis::{DVec2, Scene, Segment};
 
+/// The eight stored backends under test (codec names of `CodecSpec::from_str`).
+pub const BACKENDS: [&str; 8] = [
+    "dense",
+    "dense-f32",
+    "dense-rice",
+    "dense-arith",
+    "haar",
+    "daubechies",
+    "harmonic",
+    "harmonic-continuous",
+];
+
 /// A segment from four coordinates.
 pub fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
     Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))

@@ -6,7 +6,7 @@
 
 use mrvis::formfactor::beam::Beam;
 use mrvis::scene::rng::Rng;
-use mrvis::{DVec2, Segment};
+use mrvis::{DVec2, Scene, Segment};
 use proptest::prelude::*;
 
 /// A segment from four coordinates.
@@ -65,6 +65,35 @@ pub fn arb_canopy(
             })
             .collect()
     })
+}
+
+/// A random scene of 1 to `max − 1` leaves `(x, y, length, angle)` in a
+/// `w × 3` box (`w ∈ [1, 8)`, lengths in `[0.02, 0.6)`) at the origin or at
+/// (−40, 1000).
+pub fn arb_leaf_scene(max: usize) -> impl Strategy<Value = Scene> {
+    (
+        prop::collection::vec(
+            (
+                0.0..1.0f64,
+                0.0..1.0f64,
+                0.02..0.6f64,
+                0.0..std::f64::consts::PI,
+            ),
+            1..max,
+        ),
+        1.0..8.0f64,
+        prop_oneof![Just(DVec2::ZERO), Just(DVec2::new(-40.0, 1000.0))],
+    )
+        .prop_map(|(leaves, w, offset)| Scene {
+            occluders: leaves
+                .into_iter()
+                .map(|(x, y, l, a)| {
+                    let c = offset + DVec2::new(x * w, y * 3.0);
+                    let d = DVec2::new(a.cos(), a.sin()) * (0.5 * l);
+                    Segment::new(c - d, c + d)
+                })
+                .collect(),
+        })
 }
 
 /// The paper's Fig. 2 grille as a strategy: two columns of `k` vertical slats
