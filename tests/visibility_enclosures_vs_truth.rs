@@ -216,7 +216,7 @@ impl Report {
             self.ties += 1;
         } else if r < self.worst[k] {
             self.worst[k] = r;
-            if std::env::var_os("ADV_VERBOSE").is_some() {
+            if std::env::var_os("MRVIS_TEST_VERBOSE").is_some() {
                 self.worst_at[k] = format!("slack {slack:e} tol {tol:e}: {}", msg());
             }
         }
@@ -326,6 +326,45 @@ fn check_base(h: &Hierarchy, pre: &Precomputed, interior: usize, rep: &mut Repor
                 rep.note(3, dh - v.d, 4.0 * tb, || ctx("D", v.d, 0.0, dh));
             }
         }
+    }
+}
+
+/// Notes node `id`'s τ̄, R2 and D enclosures in cell `c` against the truth
+/// at each of `angles` (the checks of [`check_base`] but |P|).
+fn check_cell_values(
+    h: &Hierarchy,
+    pre: &Precomputed,
+    id: NodeId,
+    c: usize,
+    angles: &[f64],
+    rep: &mut Report,
+) {
+    let cells = pre.cells;
+    let e = &pre.clusters[id as usize];
+    let tb = blocked_tol(h, id);
+    for &t in angles {
+        let v = truth(h, id, t);
+        if let Some(tbar) = v.tbar {
+            let tt = 2.0 * tb / v.plen + 4.0 * EPS;
+            let (tl, th) = (e.transmittance.lo()[c], e.transmittance.hi()[c]);
+            let m = || format!("N {cells} node {id} cell {c} θ {t:e}: τ̄ {tbar:e} ∉ [{tl:e}, {th:e}]");
+            rep.note(1, tbar - tl, tt, m);
+            rep.note(1, th - tbar, tt, m);
+        }
+        let tr = r2_tol(v.r2, tb);
+        let (rl, rh) = (e.r2.lo()[c], e.r2.hi()[c]);
+        let m = || {
+            format!(
+                "N {cells} node {id} cell {c} θ {t:e}: R2 {:e} ∉ [{rl:e}, {rh:e}]",
+                v.r2
+            )
+        };
+        rep.note(2, v.r2 - rl, tr, m);
+        rep.note(2, rh - v.r2, tr, m);
+        let dh = e.discrepancy.hi()[c];
+        rep.note(3, dh - v.d, 4.0 * tb, || {
+            format!("N {cells} node {id} cell {c} θ {t:e}: D {:e} > {dh:e}", v.d)
+        });
     }
 }
 
@@ -688,36 +727,7 @@ fn occluders_along_cell_edge_directions() {
         for &c in &cs {
             let angles = cell_angles(&p, c, 2, 5);
             for id in 0..h.len() as NodeId {
-                let e = &p.clusters[id as usize];
-                let tb = blocked_tol(&h, id);
-                for &t in &angles {
-                    let v = truth(&h, id, t);
-                    if let Some(tbar) = v.tbar {
-                        let tt = 2.0 * tb / v.plen + 4.0 * EPS;
-                        let (tl, th) = (e.transmittance.lo()[c], e.transmittance.hi()[c]);
-                        let m = || {
-                            format!(
-                                "N {cells} node {id} cell {c} θ {t:e}: τ̄ {tbar:e} ∉ [{tl:e}, {th:e}]"
-                            )
-                        };
-                        rep.note(1, tbar - tl, tt, m);
-                        rep.note(1, th - tbar, tt, m);
-                    }
-                    let tr = r2_tol(v.r2, tb);
-                    let (rl, rh) = (e.r2.lo()[c], e.r2.hi()[c]);
-                    let m = || {
-                        format!(
-                            "N {cells} node {id} cell {c} θ {t:e}: R2 {:e} ∉ [{rl:e}, {rh:e}]",
-                            v.r2
-                        )
-                    };
-                    rep.note(2, v.r2 - rl, tr, m);
-                    rep.note(2, rh - v.r2, tr, m);
-                    let dh = e.discrepancy.hi()[c];
-                    rep.note(3, dh - v.d, 4.0 * tb, || {
-                        format!("N {cells} node {id} cell {c} θ {t:e}: D {:e} > {dh:e}", v.d)
-                    });
-                }
+                check_cell_values(&h, &p, id, c, &angles, &mut rep);
             }
         }
         check_r1(&h, &p, &cs[..cs.len().min(12)], 24, &mut rep);
@@ -900,36 +910,7 @@ fn many_merges_with_ulp_gaps() {
         for &c in &cs {
             let angles = cell_angles(&p, c, 2, 3);
             for id in 0..7u32 {
-                let e = &p.clusters[id as usize];
-                let tb = blocked_tol(&h, id);
-                for &t in &angles {
-                    let v = truth(&h, id, t);
-                    if let Some(tbar) = v.tbar {
-                        let tt = 2.0 * tb / v.plen + 4.0 * EPS;
-                        let (tl, th) = (e.transmittance.lo()[c], e.transmittance.hi()[c]);
-                        let m = || {
-                            format!(
-                                "N {cells} node {id} cell {c} θ {t:e}: τ̄ {tbar:e} ∉ [{tl:e}, {th:e}]"
-                            )
-                        };
-                        rep.note(1, tbar - tl, tt, m);
-                        rep.note(1, th - tbar, tt, m);
-                    }
-                    let tr = r2_tol(v.r2, tb);
-                    let (rl, rh) = (e.r2.lo()[c], e.r2.hi()[c]);
-                    let m = || {
-                        format!(
-                            "N {cells} node {id} cell {c} θ {t:e}: R2 {:e} ∉ [{rl:e}, {rh:e}]",
-                            v.r2
-                        )
-                    };
-                    rep.note(2, v.r2 - rl, tr, m);
-                    rep.note(2, rh - v.r2, tr, m);
-                    let dh = e.discrepancy.hi()[c];
-                    rep.note(3, dh - v.d, 4.0 * tb, || {
-                        format!("N {cells} node {id} cell {c} θ {t:e}: D {:e} > {dh:e}", v.d)
-                    });
-                }
+                check_cell_values(&h, &p, id, c, &angles, &mut rep);
             }
         }
         eprintln!(
