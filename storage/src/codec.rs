@@ -21,42 +21,18 @@
 //! `f̂(t_c) + dev_c + up − hi_c` (see [`crate::backend::harmonic`]), which is
 //! ≥ the slack at every angle of the cell.
 
-use crate::arith::{ArithFunction, ArithGrid};
+use crate::backend::dense_arith::{ArithFunction, ArithGrid};
 use crate::backend::daubechies::{self, DaubechiesFunction};
 use crate::backend::dense::DenseFunction;
 use crate::backend::haar::{self, HaarFunction, WaveletParams};
 use crate::backend::harmonic::{self, HarmonicFunction, HarmonicParams};
-use crate::backend::{allowed_slack, offset_bits_for, offset_bits_in, scan_eval};
+use crate::backend::scan_eval;
+pub use crate::slack::{Envelope, Precision, RELATIVE_FLOOR};
+use crate::slack::{allowed_slack, offset_bits_for, offset_bits_in, offset_bits_within};
 use crate::quantize::min_max;
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-
-/// In relative mode the allowed slack at a cell is `r · max(|hi_c|, F · max|hi|)`
-/// with this `F`: a function that is exactly 0 somewhere still gets a
-/// small absolute allowance instead of an impossible target of 0.
-pub const RELATIVE_FLOOR: f64 = 1e-3;
-
-/// How precise a stored function must be.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Precision {
-    /// One-sided slack at most this, on every cell (τ̄ needs this).
-    Absolute(f64),
-    /// One-sided slack at most this fraction of `|hi|` (with the floor
-    /// [`RELATIVE_FLOOR`]); for upper envelopes R1, R2, D, which are
-    /// multiplied into a bound (DESIGN.md §5).
-    Relative(f64),
-}
-
-/// Which envelopes a stored function must answer tightly.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Envelope {
-    /// Both `upper` and `lower` are tight (τ̄).
-    TwoSided,
-    /// Only `upper` is tight; `lower` returns the global minimum of `lo`
-    /// (trivially safe). For R1, R2, D.
-    UpperOnly,
-}
 
 /// What a compressed backend is asked to meet.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -136,14 +112,14 @@ pub enum CodecSpec {
     },
     /// Dense codes chosen inside each cell's slack band, range coded with
     /// an adaptive context model, the lower envelope predicted from the
-    /// upper one ([`crate::arith`]): the fewest serialised bytes meeting
+    /// upper one ([`crate::backend::dense_arith`]): the fewest serialised bytes meeting
     /// `precision`. Resident form and access cost are those of bit-packed
     /// dense.
     DenseArith {
         /// The slack target.
         precision: Precision,
         /// Largest merge factor tried (power of two; 1 = no merging;
-        /// at most [`crate::arith::MAX_DOWNSAMPLE`] is used).
+        /// at most [`crate::backend::dense_arith::MAX_DOWNSAMPLE`] is used).
         max_downsample: u32,
     },
 }
@@ -1020,7 +996,7 @@ fn plan_dense_arith(
     // A relative target on a function that is 0 everywhere allows no slack
     // at all: only values exactly on a grid serve, and any step has 0 on it.
     let smallest = if smallest > 0.0 { smallest } else { 1.0 };
-    let max_downsample = max_downsample.min(crate::arith::MAX_DOWNSAMPLE);
+    let max_downsample = max_downsample.min(crate::backend::dense_arith::MAX_DOWNSAMPLE);
     over_merge_factors(
         enc,
         precision,
@@ -1349,7 +1325,7 @@ fn search(
                                     .fold(f64::NEG_INFINITY, |a, (u, r)| a.max(u + r)),
                             );
                         }
-                        if let Some(b0) = offset_bits_for(hi_v - lo_v, min_room * 0.999) {
+                        if let Some(b0) = offset_bits_within(hi_v - lo_v, min_room) {
                             for b in b0.max(1)..=(b0.max(1) + 1).min(16) {
                                 // A grid these offsets cannot take (an error)
                                 // only rules this candidate out.
@@ -1394,7 +1370,7 @@ fn search(
                     };
                     match target {
                         Target::Slack(_) => {
-                            if let Some(b) = offset_bits_for(ev.range, ev.headroom * 0.999) {
+                            if let Some(b) = offset_bits_within(ev.range, ev.headroom) {
                                 cands.push(cand(b, ev.within + quant(b)));
                             }
                         }

@@ -2,10 +2,10 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod arith;
 pub mod atomic;
 pub mod backend;
 pub mod codec;
+mod coding;
 pub mod container;
 pub mod domain;
 pub mod enclosure;
@@ -14,6 +14,7 @@ pub mod ext;
 pub mod function;
 pub mod quantize;
 pub mod report;
+mod slack;
 pub mod synthetic;
 pub mod wire;
 

@@ -6,7 +6,9 @@
 //! no fused multiply-add, which Rust never introduces on its own), so the
 //! value an encoder checks is bit-for-bit the value a query returns.
 
-use crate::StorageError;
+use crate::coding::bitpack::PackedCodes;
+use crate::coding::rice::{self, unzigzag, zigzag};
+use crate::error::StorageError;
 use serde::{Deserialize, Serialize};
 
 /// The smallest `f64` strictly above `x` (`+∞` and NaN are returned as is).
@@ -65,147 +67,6 @@ pub fn f32_down(x: f64) -> f32 {
 #[must_use]
 pub fn sub_up(x: f64, y: f64) -> f64 {
     next_up(x - y)
-}
-
-/// Fixed-width unsigned codes, bit-packed little-endian into bytes.
-///
-/// Width 0 stores nothing (every code is 0). Serialised as the width (1
-/// byte), the count (varint) and `⌈count · bits / 8⌉` bytes.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PackedCodes {
-    bits: u8,
-    len: u32,
-    bytes: Vec<u8>,
-}
-
-impl PackedCodes {
-    /// Packs `codes`, each of which must fit in `bits` bits.
-    ///
-    /// # Errors
-    /// [`StorageError::BadParameter`] if `bits > 16` or a code does not fit.
-    pub fn pack(bits: u8, codes: &[u32]) -> Result<Self, StorageError> {
-        if bits > 16 {
-            return Err(StorageError::BadParameter {
-                name: "bits",
-                reason: format!("must be in 0..=16, found {bits}"),
-            });
-        }
-        let limit = 1u64 << bits;
-        let nbits = codes.len() * usize::from(bits);
-        let mut bytes = vec![0u8; nbits.div_ceil(8)];
-        for (i, &c) in codes.iter().enumerate() {
-            if u64::from(c) >= limit {
-                return Err(StorageError::BadParameter {
-                    name: "codes",
-                    reason: format!("code {c} at {i} does not fit in {bits} bits"),
-                });
-            }
-            let bit = i * usize::from(bits);
-            for k in 0..usize::from(bits) {
-                if (c >> k) & 1 == 1 {
-                    let b = bit + k;
-                    bytes[b / 8] |= 1 << (b % 8);
-                }
-            }
-        }
-        let len = u32::try_from(codes.len()).map_err(|_| StorageError::BadParameter {
-            name: "codes",
-            reason: format!("at most 2^32 − 1 codes, found {}", codes.len()),
-        })?;
-        Ok(Self { bits, len, bytes })
-    }
-
-    /// Checks a deserialised value.
-    ///
-    /// # Errors
-    /// [`StorageError::Corrupt`] if the width exceeds 16 or the byte count
-    /// does not match.
-    pub fn validate(&self) -> Result<(), StorageError> {
-        let need = (self.len as usize * usize::from(self.bits)).div_ceil(8);
-        if self.bits > 16 || self.bytes.len() != need {
-            return Err(StorageError::Corrupt {
-                offset: 0,
-                reason: format!(
-                    "packed codes: {} codes of {} bits need {need} bytes, found {}",
-                    self.len,
-                    self.bits,
-                    self.bytes.len()
-                ),
-            });
-        }
-        Ok(())
-    }
-
-    /// Number of codes.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.len as usize
-    }
-
-    /// Whether there are no codes.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Code width in bits.
-    #[must_use]
-    pub fn bits(&self) -> u8 {
-        self.bits
-    }
-
-    /// Heap bytes held.
-    #[must_use]
-    pub fn heap_bytes(&self) -> usize {
-        self.bytes.capacity()
-    }
-
-    /// Releases spare capacity (so that resident sizes are exact and small).
-    pub fn shrink(&mut self) {
-        self.bytes.shrink_to_fit();
-    }
-
-    /// Code `i`; 0 when `i` is out of range (never panics).
-    ///
-    /// One path for every width: the four bytes from the code's first byte
-    /// (a code of ≤ 16 bits at a bit offset ≤ 7 fits in 23 bits), shifted
-    /// and masked; only the last codes, whose four bytes would pass the
-    /// end, and width 0 (no bytes) take a slower tail path.
-    #[inline]
-    #[must_use]
-    pub fn get(&self, i: usize) -> u32 {
-        if i >= self.len as usize {
-            return 0;
-        }
-        // i < len < 2^32 and bits ≤ 16: no overflow.
-        let bit = i * usize::from(self.bits);
-        let byte = bit / 8;
-        match self.bytes.get(byte..byte + 4) {
-            Some(w) => {
-                let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
-                (w >> (bit % 8)) & ((1u32 << self.bits) - 1)
-            }
-            None => self.get_tail(i),
-        }
-    }
-
-    /// [`PackedCodes::get`] for a code whose four bytes from its first
-    /// byte pass the end of the buffer (missing bytes read as zero).
-    #[cold]
-    #[inline(never)]
-    fn get_tail(&self, i: usize) -> u32 {
-        let bits = usize::from(self.bits);
-        if bits == 0 || i >= self.len as usize {
-            return 0;
-        }
-        let bit = i * bits;
-        let byte = bit / 8;
-        let mut w = 0u32;
-        for k in 0..3 {
-            w |= u32::from(self.bytes.get(byte + k).copied().unwrap_or(0)) << (8 * k);
-        }
-        (w >> (bit % 8)) & ((1u32 << bits) - 1)
-    }
 }
 
 /// `f64::from(b)` for every byte `b` (2 KiB, one per process).
@@ -384,9 +245,8 @@ impl Quantized {
         // integer-to-float conversion).
         let code = self
             .codes
-            .bytes
-            .get(i)
-            .map_or(0.0, |&b| BYTE_VALUES[usize::from(b)]);
+            .byte(i)
+            .map_or(0.0, |b| BYTE_VALUES[usize::from(b)]);
         self.base + code * self.step
     }
 
@@ -615,24 +475,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn packed_round_trip_all_widths() {
-        for bits in 0..=16u8 {
-            let max = if bits == 0 { 0 } else { (1u32 << bits) - 1 };
-            let codes: Vec<u32> = (0..97u32).map(|i| (i * 2_654_435_761) & max).collect();
-            let p = PackedCodes::pack(bits, &codes).unwrap();
-            p.validate().unwrap();
-            for (i, &c) in codes.iter().enumerate() {
-                assert_eq!(p.get(i), c, "bits {bits} code {i}");
-            }
-            for i in [codes.len(), codes.len() + 3, usize::MAX / 32] {
-                assert_eq!(p.get(i), 0, "bits {bits}: out of range {i}");
-            }
-        }
-        assert!(PackedCodes::pack(3, &[8]).is_err());
-        assert!(PackedCodes::pack(17, &[0]).is_err());
-    }
-
-    #[test]
     fn quantized_is_outward() {
         let vals: Vec<f64> = (0..200)
             .map(|i| ((i as f64) * 0.37).sin() * 3.0 + 0.1)
@@ -667,56 +509,8 @@ mod tests {
     }
 }
 
-/// Bit writer for [`RiceCoded`].
-struct BitWriter {
-    bytes: Vec<u8>,
-    bit: usize,
-}
-
-impl BitWriter {
-    fn push(&mut self, v: bool) {
-        if self.bit % 8 == 0 {
-            self.bytes.push(0);
-        }
-        if v {
-            let last = self.bytes.len() - 1;
-            self.bytes[last] |= 1 << (self.bit % 8);
-        }
-        self.bit += 1;
-    }
-    fn push_bits(&mut self, v: u32, n: u8) {
-        for k in 0..n {
-            self.push((v >> k) & 1 == 1);
-        }
-    }
-}
-
-/// Bit reader for [`RiceCoded`]; every read is bounds-checked.
-struct BitReader<'a> {
-    bytes: &'a [u8],
-    bit: usize,
-}
-
-impl BitReader<'_> {
-    fn pull(&mut self) -> Option<bool> {
-        let b = self.bytes.get(self.bit / 8)?;
-        let v = (b >> (self.bit % 8)) & 1 == 1;
-        self.bit += 1;
-        Some(v)
-    }
-    fn pull_bits(&mut self, n: u8) -> Option<u32> {
-        let mut v = 0u32;
-        for k in 0..n {
-            if self.pull()? {
-                v |= 1 << k;
-            }
-        }
-        Some(v)
-    }
-}
-
 /// A [`Quantized`] sequence stored as Rice-coded prediction residuals of
-/// its codes (entropy coding of packed residuals, issue 3's size lever).
+/// its codes (entropy coding of packed residuals, [`crate::coding::rice`]).
 ///
 /// Codes `q_c` on the grid `base + q · step` are predicted from the
 /// previous ones (`order` 1: `q_{c−1}`; order 2: `2q_{c−1} − q_{c−2}`); the
@@ -808,14 +602,6 @@ fn predict(order: u8, codes: &[i64], c: usize, reference: Option<&[i64]>) -> i64
     }
 }
 
-fn zigzag(r: i64) -> u64 {
-    ((r << 1) ^ (r >> 63)) as u64
-}
-
-fn unzigzag(z: u64) -> i64 {
-    ((z >> 1) as i64) ^ -((z & 1) as i64)
-}
-
 impl RiceCoded {
     /// Chooses codes on `grid`'s lattice so that every decoded value lies
     /// in `[lo_c, hi_c]` (a band per cell; `lo_c ≤ hi_c`), each as close as
@@ -856,23 +642,8 @@ impl RiceCoded {
             let res: Vec<u64> = (0..n)
                 .map(|c| zigzag(codes[c] - predict(order, &codes, c, reference)))
                 .collect();
-            let (k, _) = (0..=16u8)
-                .map(|k| {
-                    let cost: u64 = res.iter().map(|&z| (z >> k) + 1 + u64::from(k)).sum();
-                    (k, cost)
-                })
-                .min_by_key(|&(_, c)| c)?;
-            let mut w = BitWriter {
-                bytes: Vec::new(),
-                bit: 0,
-            };
-            for &z in &res {
-                for _ in 0..(z >> k) {
-                    w.push(true);
-                }
-                w.push(false);
-                w.push_bits((z & ((1u64 << k) - 1)) as u32, k);
-            }
+            let k = rice::best_k(&res)?;
+            let payload = rice::encode(&res, k);
             let cand = Self {
                 base: grid.base,
                 step: grid.step,
@@ -880,7 +651,7 @@ impl RiceCoded {
                 len: n as u32,
                 order,
                 k,
-                payload: w.bytes,
+                payload,
             };
             if best
                 .as_ref()
@@ -989,28 +760,17 @@ impl RiceCoded {
             // Every code takes at least one bit.
             return Err(bad("more codes than payload bits"));
         }
-        let mut r = BitReader {
-            bytes: &self.payload,
-            bit: 0,
-        };
+        let mut r = rice::Reader::new(&self.payload, self.k);
         let mut codes: Vec<i64> = Vec::with_capacity(n);
         for c in 0..n {
-            let mut q = 0u64;
-            while r.pull().ok_or_else(|| bad("truncated"))? {
-                q += 1;
-                if q > (1u64 << 20) {
-                    return Err(bad("residual too large"));
-                }
-            }
-            let low = r.pull_bits(self.k).ok_or_else(|| bad("truncated"))?;
-            let z = (q << self.k) | u64::from(low);
+            let z = r.next().map_err(bad)?;
             let v = predict(self.order, &codes, c, reference_codes.as_deref()) + unzigzag(z);
             if v < 0 || v > levels {
                 return Err(bad("code off the grid"));
             }
             codes.push(v);
         }
-        if r.bit.div_ceil(8) != self.payload.len() {
+        if !r.at_end() {
             return Err(bad("trailing bytes"));
         }
         let codes: Vec<u32> = codes.iter().map(|&v| v as u32).collect();

@@ -88,7 +88,7 @@ pub fn packed_dense_baseline(
     target: Precision,
     envelope: Envelope,
 ) -> Option<crate::codec::Plan> {
-    let allowed = crate::backend::allowed_slack(target, enc);
+    let allowed = crate::slack::allowed_slack(target, enc);
     for bits in (1..=16u8).chain([0]) {
         let spec = CodecSpec::Dense {
             bits,
@@ -205,7 +205,7 @@ impl fmt::Display for SizeTable<'_> {
 
 /// One line per input and target: the `dense-arith` plan's residual
 /// streams in bits per coded value — range coder, Rice code of the same
-/// residuals, and their order-0 entropy ([`crate::arith::StreamStats`]).
+/// residuals, and their order-0 entropy ([`crate::backend::dense_arith::StreamStats`]).
 #[must_use]
 pub fn arith_stream_table(
     inputs: &[(String, Enclosure<Circle>)],

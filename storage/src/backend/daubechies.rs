@@ -23,7 +23,7 @@
 
 use super::haar::{WaveletParams, delta, log2_cells, sorted_kept, undelta};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::codec::Envelope;
+use crate::slack::Envelope;
 use crate::quantize::{QuantCoeffs, f32_down, f32_up};
 use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};

@@ -26,8 +26,9 @@
 //!   function is flat.
 
 use super::{WindowIndex, check_circle, corrupt};
-use crate::codec::Envelope;
-use crate::quantize::{PackedCodes, Quantized, RiceCoded, f32_down, f32_up, min_max};
+use crate::slack::Envelope;
+use crate::coding::bitpack::PackedCodes;
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -397,7 +398,7 @@ impl DenseFunction {
 
     /// Encodes a non-negative upper envelope on a log-scale grid for a
     /// relative slack `r` (`Precision::Relative(r)`, floor
-    /// [`RELATIVE_FLOOR`](crate::codec::RELATIVE_FLOOR)): levels
+    /// [`RELATIVE_FLOOR`](crate::slack::RELATIVE_FLOOR)): levels
     /// `0, m0, m0(1+r), m0(1+r)², …` with `m0 = max(r · F · max hi, min
     /// positive hi)` (rounded down to f32), so every
     /// cell's slack is at most `r · max(hi, F · max hi)`. Returns `Ok(None)`
@@ -449,7 +450,7 @@ impl DenseFunction {
             .filter(|&v| v > 0.0)
             .fold(f64::INFINITY, f64::min);
         let m0 = f64::from(f32_down(
-            (r * crate::codec::RELATIVE_FLOOR * vmax).max(if min_pos.is_finite() {
+            (r * crate::slack::RELATIVE_FLOOR * vmax).max(if min_pos.is_finite() {
                 min_pos
             } else {
                 0.0

@@ -31,7 +31,7 @@
 //!   coefficients.
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::codec::Envelope;
+use crate::slack::Envelope;
 use crate::quantize::QuantCoeffs;
 use crate::{Circle, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
@@ -51,7 +51,7 @@ pub struct WaveletParams {
     /// Rice-coded per-cell offsets inside the bands of this precision
     /// (`None`: fixed-width per-block offsets).
     #[serde(default)]
-    pub rice: Option<crate::codec::Precision>,
+    pub rice: Option<crate::slack::Precision>,
 }
 
 /// The serialised form of a [`HaarFunction`].

@@ -84,7 +84,7 @@
 //!   Per-block offsets confine the damage to the blocks around each jump.
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::codec::Envelope;
+use crate::slack::Envelope;
 use crate::quantize::QuantCoeffs;
 use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
 use serde::{Deserialize, Serialize};
@@ -103,7 +103,7 @@ pub struct HarmonicParams {
     /// Rice-coded per-cell offsets inside the bands of this precision
     /// (`None`: fixed-width per-block offsets).
     #[serde(default)]
-    pub rice: Option<crate::codec::Precision>,
+    pub rice: Option<crate::slack::Precision>,
     /// Evaluate the series at the query angle itself (`true`, offsets by
     /// the Taylor/Bernstein bound of the module docs) or at the centre of
     /// the query's cell (`false`: the answer is constant per cell, the

@@ -79,11 +79,13 @@ pub(crate) use cell_backend_function;
 
 pub mod daubechies;
 pub mod dense;
+pub mod dense_arith;
 pub mod exact;
 pub mod haar;
 pub mod harmonic;
 
 use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
+use crate::slack::allowed_slack;
 use crate::{CellSpan, Circle, StorageError};
 use serde::{Deserialize, Serialize};
 
@@ -530,7 +532,7 @@ pub(crate) fn fit_offsets(
     dev: &[f64],
     shift: u8,
     bits: u8,
-    rice: Option<crate::codec::Precision>,
+    rice: Option<crate::slack::Precision>,
     up: &[f64],
     down: Option<&[f64]>,
 ) -> Result<BlockOffsets, StorageError> {
@@ -649,27 +651,6 @@ pub(crate) fn scan_eval(
     }
 }
 
-/// Fewest offset bits whose quantisation step `range / (2^bits − 1)` is at
-/// most `room` (`None` if even 16 bits are too coarse or there is no room).
-pub(crate) fn offset_bits_for(range: f64, room: f64) -> Option<u8> {
-    if room.is_nan() || room < 0.0 {
-        return None;
-    }
-    if range <= 0.0 {
-        return Some(0);
-    }
-    if room == 0.0 {
-        return None;
-    }
-    (1..=16u8).find(|&b| range / f64::from((1u32 << b) - 1) * (1.0 + 1e-9) <= room)
-}
-
-/// Offset bits that fit in `bytes` bytes for `blocks` blocks × `sides`.
-pub(crate) fn offset_bits_in(bytes: usize, blocks: usize, sides: usize) -> u8 {
-    let per = (bytes * 8) / (blocks * sides).max(1);
-    per.min(16) as u8
-}
-
 /// Per-cell requirements for [`BlockOffsets::fit`] from a base `g` and
 /// deviation `dev`, each rounded up (so the offsets cover the exact reals).
 pub(crate) fn requirements(
@@ -691,46 +672,15 @@ pub(crate) fn requirements(
     (up, down)
 }
 
-/// The slack a target allows on each cell.
-///
-/// Each slack is capped at `max(span + max |value|, 1)` (`span = max hi −
-/// min lo`): a constant at the top (or bottom) of the values, rounded to
-/// any grid the backends use, is within that of every cell, so a looser
-/// target asks for nothing more, while an absurd one (`10³⁰⁰`) would
-/// overflow the backends' grids (found by an independent review: every
-/// compressed planner failed a slack of `10³⁰⁰` on values in `[0, 1]`).
-/// Meeting the capped slack meets the asked one.
-#[must_use]
-pub fn allowed_slack(
-    precision: crate::codec::Precision,
-    enc: &crate::Enclosure<Circle>,
-) -> Vec<f64> {
-    use crate::codec::Precision;
-    let hi = enc.hi();
-    let (lo_min, _) = min_max(enc.lo());
-    let (_, hi_max) = min_max(hi);
-    let magnitude = lo_min.abs().max(hi_max.abs());
-    let cap = ((hi_max - lo_min).max(0.0) + magnitude).max(1.0);
-    let raw: Vec<f64> = match precision {
-        Precision::Absolute(s) => vec![s; hi.len()],
-        Precision::Relative(r) => {
-            let (_, m) = min_max(&hi.iter().map(|v| v.abs()).collect::<Vec<_>>());
-            let floor = crate::codec::RELATIVE_FLOOR * m.max(0.0);
-            hi.iter().map(|v| r * v.abs().max(floor)).collect()
-        }
-    };
-    raw.into_iter().map(|a| a.min(cap)).collect()
-}
-
 /// The signal a compressed backend fits: `hi` for an upper-only function,
 /// the midpoint `(lo + hi)/2` for a two-sided one.
 pub(crate) fn fit_signal(
     enc: &crate::Enclosure<Circle>,
-    envelope: crate::codec::Envelope,
+    envelope: crate::slack::Envelope,
 ) -> Vec<f64> {
     match envelope {
-        crate::codec::Envelope::UpperOnly => enc.hi().to_vec(),
-        crate::codec::Envelope::TwoSided => enc
+        crate::slack::Envelope::UpperOnly => enc.hi().to_vec(),
+        crate::slack::Envelope::TwoSided => enc
             .lo()
             .iter()
             .zip(enc.hi())

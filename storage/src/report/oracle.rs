@@ -26,7 +26,7 @@
 //! fewer bits. It is *not* a bound over every coder: a non-linear model of
 //! the source could go below it.
 
-use crate::arith::order0_entropy_bits;
+use crate::backend::dense_arith::order0_entropy_bits;
 
 /// Bits per cell the order-`order` linear oracle leaves for the upper
 /// envelope `hi` at slack `step` (module docs).

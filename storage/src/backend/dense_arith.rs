@@ -1,5 +1,5 @@
-//! Dense codes, range coded: the `dense-arith` backend (issue 3, size
-//! goal on step-rich functions).
+//! Dense codes, range coded: the `dense-arith` backend, for the smallest
+//! bytes on step-rich functions.
 //!
 //! - **Stores:** like `dense-rice`, one code per cell on an ascending
 //!   `bits`-wide grid `base + q · step` (one grid for both envelopes),
@@ -7,7 +7,7 @@
 //!   for the upper envelope, `[lo_c − s_c, lo_c]` for the lower one — as
 //!   close as possible to its prediction ("lazy" quantisation). The
 //!   prediction residuals are coded with an adaptive binary range coder
-//!   ([`coder`]), both envelopes in one stream.
+//!   ([`crate::coding::range`]), both envelopes in one stream.
 //!   - Upper codes `U`: the first raw (`bits` bits), then predicted as
 //!     `U_{c−1} + round(a · (U_{c−1} − U_{c−2}))` with `a ∈ {0, ¼, ½, ¾, 1}`
 //!     (order 1 … order 2; the encoder tries all five and keeps the shortest).
@@ -41,13 +41,11 @@
 //! and compared with the encoder's, then every cell's laws are verified via
 //! the query path; a failure is an error, never a wrong function.
 
-pub mod coder;
-
 use crate::backend::{WindowIndex, check_circle, corrupt, verify_cells};
-use crate::codec::Envelope;
+use crate::slack::Envelope;
 use crate::quantize::{Quantized, f32_down, f32_up, feasible_codes, min_max};
 use crate::{Circle, Enclosure, StorageError};
-use coder::{Decoder, Encoder, ResidualModel};
+use crate::coding::range::{self, Decoder, Encoder, ResidualModel};
 use serde::{Deserialize, Serialize};
 
 /// The largest merge factor (`2^3`: the shift has two bits of the mode byte).
@@ -252,8 +250,8 @@ fn best_stream(
     let mut best: Option<(Stream, usize)> = None;
     for mode in 0..modes {
         let r = residuals(mode);
-        let k0 = coder::rice_k(&r);
-        for k in k0.saturating_sub(1)..=(k0 + 1).min(coder::MAX_RICE_K) {
+        let k0 = range::rice_k(&r);
+        for k in k0.saturating_sub(1)..=(k0 + 1).min(range::MAX_RICE_K) {
             let s = Stream {
                 mode,
                 k,
@@ -282,7 +280,7 @@ fn decode_stream(w: &ArithWire, n: usize) -> Result<Codes, StorageError> {
         return Err(bad(format!("mode byte {:#04x}", w.modes)));
     }
     // Every symbol costs at least one adaptive decision, and a decision at
-    // least 0.0028 bits (coder::RATE_LIMIT), so a stream of `b` bytes holds
+    // least 0.0028 bits (`range::RATE_LIMIT`), so a stream of `b` bytes holds
     // fewer than ≈ 2850 b symbols: refuse larger cell counts before
     // allocating.
     let symbols = n * if two { 2 } else { 1 };

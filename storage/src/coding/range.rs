@@ -1,7 +1,7 @@
 //! An adaptive binary range coder (the LZMA carry-less design: 32-bit
 //! range, 11-bit probabilities, carry propagated through a cached byte)
 //! and the context model of prediction residuals used by
-//! [`crate::arith`].
+//! [`crate::backend::dense_arith`].
 //!
 //! Written here in a few dozen lines rather than taken from a crate: the
 //! inputs are ~200-byte streams, where a general-purpose compressor's

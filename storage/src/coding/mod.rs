@@ -1,0 +1,8 @@
+//! The entropy coders and bit packing under the quantised forms:
+//! fixed-width packing ([`bitpack`]), the Rice code of prediction residuals
+//! ([`rice`]), and the adaptive binary range coder with its residual
+//! context model ([`range`], used by the `dense-arith` backend).
+
+pub(crate) mod bitpack;
+pub(crate) mod range;
+pub(crate) mod rice;
