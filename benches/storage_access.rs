@@ -12,9 +12,9 @@
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use mrvis_storage::codec::{Envelope, Target};
 use mrvis_storage::synthetic::{SplitMix, canopy};
 use mrvis_storage::{AnyFunction, ArcWindow, Circle, CodecSpec, DirectionalFunction, encode, plan};
+use mrvis_storage::{Envelope, Target};
 use std::hint::black_box;
 
 const QUERIES: usize = 1024;
@@ -117,7 +117,7 @@ fn upper(c: &mut Criterion) {
             let mut i = 0;
             b.iter(|| {
                 i = (i + 1) % QUERIES;
-                let c = mrvis_storage::backend::cell_index(&d, w, black_box(th[i]));
+                let c = mrvis_storage::cell_index(&d, w, black_box(th[i]));
                 f64::from(base[c])
             });
         });

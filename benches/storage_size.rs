@@ -5,10 +5,10 @@
 //!
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
-use mrvis_storage::codec::CodecSpec;
-use mrvis_storage::codec::{Envelope, Precision};
+use mrvis_storage::CodecSpec;
 use mrvis_storage::report::{SizeTable, arith_stream_table, goal_table, size_table};
 use mrvis_storage::synthetic::{canopy, canopy_r2, canopy_split, smooth};
+use mrvis_storage::{Envelope, Precision};
 
 fn main() {
     let verbose = std::env::args().any(|a| a == "--plans");

@@ -16,9 +16,9 @@
 use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::stored::{StoreParams, prepare};
 use mrvis::{Aabb, DVec2};
-use mrvis_storage::codec::{CodecSpec, Envelope, PlanChoice, Precision};
 use mrvis_storage::report::{lean_packed_bytes, packed_dense_baseline};
 use mrvis_storage::{Circle, Enclosure};
+use mrvis_storage::{CodecSpec, Envelope, PlanChoice, Precision};
 
 const CLASSES: [(usize, usize); 3] = [(20, 45), (200, 450), (2000, 4500)];
 const PER_CLASS: usize = 12;

@@ -8,7 +8,7 @@ use cli_common::{
     validate,
 };
 use mrvis::stored::{StoredHierarchy, StoredMeta, encode_enclosures};
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
 
 #[test]
@@ -132,7 +132,7 @@ fn validate_catches_a_file_whose_functions_are_not_conservative() {
     let d = scratch("tampered");
     let scene_path = tiny_scene(&d);
     let scene = mrvis::scene::load_scene(&scene_path).unwrap();
-    let mut params = mrvis::stored::StoreParams::new(mrvis_storage::codec::CodecSpec::Exact);
+    let mut params = mrvis::stored::StoreParams::new(mrvis_storage::CodecSpec::Exact);
     params.cells = 64;
     params.leaf_size = 2;
     let p = mrvis::stored::prepare(&scene, &params, None).unwrap();

@@ -186,8 +186,7 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
     let params = profiled(1, 32, 2);
     let stored = encode_prepared(&prepare(&scene, &params, None).unwrap(), &params, None).unwrap();
     let bytes = stored.to_bytes().unwrap();
-    let loaded =
-        StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(bytes.clone()).unwrap();
+    let loaded = StoredHierarchy::<mrvis_storage::AnyFunction>::from_bytes(bytes.clone()).unwrap();
     assert_eq!(loaded.meta(), stored.meta());
     assert_eq!(
         loaded.profile_bytes(),
@@ -219,7 +218,7 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
         let mut b = bytes.clone();
         let i = b.len() - 1 - rng.below(2000.min(b.len() as u64 - 1)) as usize;
         b[i] ^= 1 << rng.below(8);
-        let Ok(h) = StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(b) else {
+        let Ok(h) = StoredHierarchy::<mrvis_storage::AnyFunction>::from_bytes(b) else {
             continue;
         };
         if let Ok(r) = evaluate(&h, s1, s2, &EvalParams::new(0.02, BoundForm::Tight)) {
@@ -229,7 +228,7 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
     // Truncated files never load.
     for cut in [1, 17, 500] {
         assert!(
-            StoredHierarchy::<mrvis_storage::codec::AnyFunction>::from_bytes(
+            StoredHierarchy::<mrvis_storage::AnyFunction>::from_bytes(
                 bytes[..bytes.len() - cut].to_vec()
             )
             .is_err()
@@ -240,7 +239,7 @@ fn profiled_files_round_trip_and_fail_cleanly_when_damaged() {
 #[test]
 fn hostile_profile_descriptions_are_errors() {
     use mrvis::stored::{ProfileChunk, StoredNode};
-    use mrvis_storage::codec::AnyFunction;
+    use mrvis_storage::AnyFunction;
     use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};
     let occ = canopy(4, 60, DVec2::new(-1.0, 0.8), DVec2::new(1.0, 1.2), 0.05);
     let scene = Scene { occluders: occ };

@@ -8,7 +8,7 @@ mod eval_support;
 use eval_support::{Kind, case};
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored};
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 
 fn params(codec: &str) -> StoreParams {
     let mut p = StoreParams::new(codec.parse().unwrap());

@@ -596,10 +596,7 @@ mod cli_common;
 /// from the origin.
 #[test]
 fn cli_precompute_files_with_unusual_options_load() {
-    let dir = std::env::temp_dir().join(format!(
-        "mrvis-long-occluders-cli-{}",
-        std::process::id()
-    ));
+    let dir = std::env::temp_dir().join(format!("mrvis-long-occluders-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.txt");
     let mut text = String::new();
@@ -657,11 +654,7 @@ fn cli_precompute_files_with_unusual_options_load() {
     {
         let out = dir.join(format!("s{k}.mrvis"));
         let st = cli_common::precompute(&scene, &out, &opts);
-        assert!(
-            st.status.success(),
-            "{opts:?}: {}",
-            cli_common::stderr(&st)
-        );
+        assert!(st.status.success(), "{opts:?}: {}", cli_common::stderr(&st));
         let ev = cli_common::eval_vis(
             &out,
             "9999999.5,0,10000000.5,0",
@@ -669,11 +662,7 @@ fn cli_precompute_files_with_unusual_options_load() {
             "0.01",
             &[],
         );
-        assert!(
-            ev.status.success(),
-            "{opts:?}: {}",
-            cli_common::stderr(&ev)
-        );
+        assert!(ev.status.success(), "{opts:?}: {}", cli_common::stderr(&ev));
         StoredHierarchy::<AnyFunction>::load(&out).unwrap();
     }
     std::fs::remove_dir_all(&dir).ok();

@@ -30,7 +30,7 @@ use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::report::check::check_function;
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored, exact_prepared, prepare};
 use mrvis::visibility::profile::ProfileParams;
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
 use serde::{Deserialize, Serialize};
 
@@ -166,8 +166,7 @@ fn write_fixtures() {
         let loaded: StoredHierarchy<AnyFunction> =
             StoredHierarchy::load(&fixture(codec, "mrvis")).expect("load");
         let json = serde_json::to_string_pretty(&answers(&loaded)).expect("json");
-        mrvis_storage::atomic::write_atomic(&fixture(codec, "json"), json.as_bytes())
-            .expect("write");
+        mrvis_storage::write_atomic(&fixture(codec, "json"), json.as_bytes()).expect("write");
     }
 }
 

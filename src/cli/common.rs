@@ -10,7 +10,7 @@ use mrvis::formfactor::beam::LocalFrame;
 use mrvis::formfactor::recursive::BoundForm;
 use mrvis::stored::StoredHierarchy;
 use mrvis::{DVec2, MrvisError, Segment};
-use mrvis_storage::codec::{AnyFunction, CodecSpec};
+use mrvis_storage::{AnyFunction, CodecSpec};
 
 /// Parses `x0,y0,x1,y1` (finite numbers, non-zero length); negative numbers
 /// work as written (`-1,0,-1,2`). The clap value parser of every `--s1` and

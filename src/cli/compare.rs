@@ -14,7 +14,7 @@ use mrvis::report::measure::{
 };
 use mrvis::scene::Scene;
 use mrvis::stored::{StoreParams, prepare};
-use mrvis_storage::codec::CodecSpec;
+use mrvis_storage::CodecSpec;
 
 use super::common::{ensure_dir, output_path, parse_codec};
 

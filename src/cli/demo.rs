@@ -13,7 +13,7 @@ use mrvis::report::measure::{FULL_LADDER, QUICK_LADDER, Query, bound_comparison,
 use mrvis::report::sweep::{bounds_chart, bounds_table, sweep_chart, sweep_table};
 use mrvis::scene::generate::{PaperParams, paper};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
-use mrvis_storage::codec::CodecSpec;
+use mrvis_storage::CodecSpec;
 
 use super::common::{ensure_dir, output_path};
 use super::compare::{progress, run_ladder, write_comparison};

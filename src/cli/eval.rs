@@ -6,7 +6,7 @@ use clap::Args;
 use mrvis::formfactor::recursive::{BoundForm, EvalParams, EvalResult, evaluate};
 use mrvis::stored::{StoredHierarchy, build_stored};
 use mrvis::{MrvisError, Segment};
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 
 use super::common::{Eps, check_pair, load_stored, naming_storage, parse_bound, parse_segment};
 use super::precompute::CodecArgs;

@@ -9,8 +9,8 @@ use clap::Args;
 use mrvis::MrvisError;
 use mrvis::report::{Table, format_number};
 use mrvis::stored::{CONTAINER_KIND, StoredHierarchy};
+use mrvis_storage::AnyFunction;
 use mrvis_storage::DirectionalFunction;
-use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::container::{ContainerReader, Limits};
 
 use super::common::{load_stored, naming};

@@ -9,7 +9,7 @@ use mrvis::MrvisError;
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::profile::ProfileParams;
 use mrvis::visibility::refine::RefineParams;
-use mrvis_storage::codec::{CodecSpec, Precision, Target};
+use mrvis_storage::{CodecSpec, Precision, Target};
 
 use super::common::{parse_codec, refuse_input};
 

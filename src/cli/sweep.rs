@@ -10,7 +10,7 @@ use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
 use mrvis::report::sweep::{SweepRow, sweep_chart, sweep_table};
 use mrvis::stored::{StoredHierarchy, build_stored};
 use mrvis::{MrvisError, Segment};
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 use serde::de::DeserializeOwned;
 
 use super::common::{check_pair, ensure_dir, output_path, parse_segment};

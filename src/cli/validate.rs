@@ -29,7 +29,7 @@ use mrvis::report::measure::{Query, default_queries, scene_box};
 use mrvis::stored::{StoreParams, StoredHierarchy, prepare};
 use mrvis::{DVec2, MrvisError, Scene, Segment};
 use mrvis_storage::DirectionalFunction;
-use mrvis_storage::codec::{AnyFunction, CodecSpec};
+use mrvis_storage::{AnyFunction, CodecSpec};
 
 use super::common::{load_stored, naming, naming_storage};
 use super::compare::progress;

@@ -56,7 +56,7 @@
 //!   meets its slack targets with more coefficients (or falls back, see
 //!   [`crate::stored::encode_robust`]); measured inflation stays ≤ 1.11 here.
 
-use mrvis_storage::codec::AnyFunction;
+use mrvis_storage::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
 use serde::{Deserialize, Serialize};
 
@@ -120,7 +120,7 @@ pub fn tightness(
     let base_params = backends
         .first()
         .map(|b| b.1.clone())
-        .unwrap_or_else(|| StoreParams::new(mrvis_storage::codec::CodecSpec::Exact));
+        .unwrap_or_else(|| StoreParams::new(mrvis_storage::CodecSpec::Exact));
     let exact: StoredHierarchy<Enclosure<Circle>> = exact_prepared(prepared, &base_params)?;
     // True F_C per (pair, node), computed once.
     let nodes: Vec<u32> = (0..h.len() as u32)

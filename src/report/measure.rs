@@ -19,7 +19,7 @@ use crate::stored::{
     Prepared, StoreParams, StoredHierarchy, backend_name, encode_prepared, exact_prepared,
 };
 use crate::{Aabb, DVec2, MrvisError, Scene, Segment};
-use mrvis_storage::codec::{AnyFunction, CodecSpec};
+use mrvis_storage::{AnyFunction, CodecSpec};
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
 use serde::de::DeserializeOwned;
 use std::time::Instant;

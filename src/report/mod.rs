@@ -4,7 +4,7 @@
 //! bound forms is shown as a chart of one against the other").
 //!
 //! Every file is written atomically through
-//! [`mrvis_storage::atomic::write_atomic`]: charts are rendered to a `String`
+//! [`mrvis_storage::write_atomic`]: charts are rendered to a `String`
 //! first, then written, so a failed run never leaves a half-written file.
 //!
 //! # Example
@@ -47,7 +47,7 @@ use std::path::Path;
 /// # Errors
 /// [`MrvisError::Storage`] wrapping the I/O error, which names the path.
 pub fn write_text(path: &Path, text: &str) -> Result<(), MrvisError> {
-    mrvis_storage::atomic::write_atomic(path, text.as_bytes())?;
+    mrvis_storage::write_atomic(path, text.as_bytes())?;
     Ok(())
 }
 

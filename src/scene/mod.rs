@@ -100,6 +100,6 @@ pub fn write_scene_with_header(
     header: &[String],
 ) -> Result<(), MrvisError> {
     let text = parse::write_scene_text(scene, header);
-    mrvis_storage::atomic::write_atomic(path, text.as_bytes())?;
+    mrvis_storage::write_atomic(path, text.as_bytes())?;
     Ok(())
 }

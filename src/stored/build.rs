@@ -1,7 +1,7 @@
 //! Building a stored hierarchy: hierarchy, exact enclosures, encoding
 //! (DESIGN.md §1 stages 1–3).
 
-use mrvis_storage::codec::{self, AnyFunction, CodecSpec, Envelope, Precision, Target};
+use mrvis_storage::{self, AnyFunction, CodecSpec, Envelope, Precision, Target};
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
 use serde::{Deserialize, Serialize};
 
@@ -120,8 +120,8 @@ pub fn encode_with(
     enc: &Enclosure<Circle>,
     envelope: Envelope,
 ) -> Result<AnyFunction, MrvisError> {
-    let plan = codec::plan(spec, enc, envelope)?;
-    Ok(codec::encode(&plan, enc)?)
+    let plan = mrvis_storage::plan(spec, enc, envelope)?;
+    Ok(mrvis_storage::encode(&plan, enc)?)
 }
 
 /// The same spec with its slack target multiplied by `factor` (`None` for

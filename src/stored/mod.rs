@@ -4,7 +4,7 @@
 //!
 //! [`StoredHierarchy<F>`] is generic over the backend
 //! `F: DirectionalFunction<Domain = Circle>`, so the evaluator is
-//! monomorphised per backend; `F = mrvis_storage::codec::AnyFunction` gives
+//! monomorphised per backend; `F = mrvis_storage::AnyFunction` gives
 //! the run-time choice of the command line, and `F = Enclosure<Circle>` the
 //! exact, uncompressed baseline. Every node keeps its box, its children and
 //! the stored `τ̄`, `R2`, `D` and `R1` ladder; leaves also keep their occluder

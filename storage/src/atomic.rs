@@ -1,6 +1,6 @@
 //! Atomic file writes: never leave a half-written file where the user's was.
 
-use crate::StorageError;
+use crate::error::StorageError;
 use std::io::Write;
 use std::path::Path;
 

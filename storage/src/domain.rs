@@ -34,7 +34,7 @@ impl Circle {
     ///
     /// # Errors
     /// [`StorageError::BadParameter`](crate::StorageError::BadParameter) if `cells` is zero or above 2^20.
-    pub fn half_turn(cells: usize) -> Result<Self, crate::StorageError> {
+    pub fn half_turn(cells: usize) -> Result<Self, crate::error::StorageError> {
         Self::new(cells, std::f64::consts::PI)
     }
 
@@ -43,15 +43,15 @@ impl Circle {
     /// # Errors
     /// [`StorageError::BadParameter`](crate::StorageError::BadParameter) if `cells` is zero or above 2^20,
     /// or the period is not finite and positive.
-    pub fn new(cells: usize, period: f64) -> Result<Self, crate::StorageError> {
+    pub fn new(cells: usize, period: f64) -> Result<Self, crate::error::StorageError> {
         if cells == 0 || cells > (1 << 20) {
-            return Err(crate::StorageError::BadParameter {
+            return Err(crate::error::StorageError::BadParameter {
                 name: "cells",
                 reason: format!("must be in 1..=1048576, found {cells}"),
             });
         }
         if !(period.is_finite() && period > 0.0) {
-            return Err(crate::StorageError::BadParameter {
+            return Err(crate::error::StorageError::BadParameter {
                 name: "period",
                 reason: format!("must be finite and positive, found {period}"),
             });

@@ -1,6 +1,7 @@
 //! Angular enclosures: the input of every backend (DESIGN.md §2.3, §4).
 
-use crate::{Domain, StorageError};
+use crate::domain::Domain;
+use crate::error::StorageError;
 use serde::{Deserialize, Serialize};
 
 /// A function known up to an interval on each cell of a domain: for every

@@ -1,21 +1,23 @@
 //! Conveniences over the storage contract, as an extension trait with a
 //! blanket impl (STYLE.md: keep the swap-point trait small).
 
-use crate::{Circle, DirectionalFunction, Enclosure};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::function::DirectionalFunction;
 
 /// Conveniences for every [`DirectionalFunction`].
 pub trait DirectionalFunctionExt: DirectionalFunction {
     /// `(lower(p), upper(p))`: an interval containing the function on `p`'s
     /// cell.
     #[must_use]
-    fn interval(&self, p: <Self::Domain as crate::Domain>::Point) -> (f64, f64) {
+    fn interval(&self, p: <Self::Domain as crate::domain::Domain>::Point) -> (f64, f64) {
         (self.lower(p), self.upper(p))
     }
 
     /// The midpoint of [`interval`](Self::interval) — the estimate the
     /// evaluator uses for τ̄ (DESIGN.md §2.7). Infinite when an end is.
     #[must_use]
-    fn midpoint(&self, p: <Self::Domain as crate::Domain>::Point) -> f64 {
+    fn midpoint(&self, p: <Self::Domain as crate::domain::Domain>::Point) -> f64 {
         let (l, u) = self.interval(p);
         0.5 * l + 0.5 * u
     }
@@ -25,7 +27,7 @@ pub trait DirectionalFunctionExt: DirectionalFunction {
     /// `[m − h, m + h] ⊇ [lower, upper]` exactly, whatever the rounding of
     /// `m`.
     #[must_use]
-    fn half_width(&self, p: <Self::Domain as crate::Domain>::Point) -> f64 {
+    fn half_width(&self, p: <Self::Domain as crate::domain::Domain>::Point) -> f64 {
         let (l, u) = self.interval(p);
         let m = 0.5 * l + 0.5 * u;
         crate::quantize::sub_up(u, m).max(crate::quantize::sub_up(m, l))
@@ -58,7 +60,7 @@ pub fn max_slack_at_centres<F: DirectionalFunction<Domain = Circle> + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Circle;
+    use crate::domain::Circle;
 
     #[test]
     fn midpoint_and_half_width_cover_the_interval() {

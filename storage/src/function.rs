@@ -1,7 +1,7 @@
 //! The storage contract: what a stored directional function promises
 //! (DESIGN.md §2.7, §4).
 
-use crate::Domain;
+use crate::domain::Domain;
 
 /// A stored, possibly compressed, directional function that remains a
 /// conservative envelope of the [`Enclosure`](crate::Enclosure) it was

@@ -2,27 +2,37 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod atomic;
-pub mod backend;
-pub mod codec;
+mod atomic;
+mod backend;
+mod codec;
 mod coding;
 pub mod container;
-pub mod domain;
-pub mod enclosure;
-pub mod error;
-pub mod ext;
-pub mod function;
-pub mod quantize;
+mod domain;
+mod enclosure;
+mod error;
+mod ext;
+mod function;
+mod quantize;
 pub mod report;
 mod slack;
 pub mod synthetic;
 pub mod wire;
 
-pub use codec::{
-    AnyFunction, CodecSpec, Envelope, Plan, Precision, Target, encode, plan, plan_budget,
-};
+pub use atomic::write_atomic;
+pub use backend::daubechies::DaubechiesFunction;
+pub use backend::dense::{DenseFunction, DenseValues};
+pub use backend::dense_arith::{ArithFunction, ArithGrid, StreamStats};
+pub use backend::haar::{HaarFunction, WaveletParams};
+pub use backend::harmonic::{EvalMode, HarmonicFunction, HarmonicParams, shared_table_bytes};
+pub use backend::{BlockOffsets, WindowIndex, cell_index};
+pub use codec::budget::{BudgetItem, plan_budget};
+pub use codec::choice::{Plan, PlanChoice};
+pub use codec::dispatch::{AnyFunction, encode};
+pub use codec::planner::plan;
+pub use codec::spec::{CodecSpec, DEFAULT_SLACK, Target};
 pub use domain::{ArcWindow, CellSpan, Circle, Domain};
 pub use enclosure::Enclosure;
 pub use error::StorageError;
-pub use ext::DirectionalFunctionExt;
+pub use ext::{DirectionalFunctionExt, max_slack_at_centres};
 pub use function::DirectionalFunction;
+pub use slack::{Envelope, Precision, RELATIVE_FLOOR, allowed_slack};

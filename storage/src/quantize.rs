@@ -29,6 +29,7 @@ pub fn next_up(x: f64) -> f64 {
 }
 
 /// The largest `f64` strictly below `x` (`-∞` and NaN are returned as is).
+#[cfg(test)]
 #[must_use]
 pub fn next_down(x: f64) -> f64 {
     -next_up(-x)
@@ -349,22 +350,10 @@ impl QuantCoeffs {
         Ok(Self { step, k })
     }
 
-    /// The step.
-    #[must_use]
-    pub fn step(&self) -> f64 {
-        self.step
-    }
-
     /// Number of coefficients.
     #[must_use]
     pub fn len(&self) -> usize {
         self.k.len()
-    }
-
-    /// Whether there are none.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.k.is_empty()
     }
 
     /// Dequantised coefficient `i`.

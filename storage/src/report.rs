@@ -2,8 +2,12 @@
 //! against one-sided slack"), callable from the CLI and printed by
 //! `cargo bench --bench storage_size`.
 
-use crate::codec::{AnyFunction, CodecSpec, Envelope, Precision, Target, encode, plan};
-use crate::{Circle, Enclosure};
+use crate::codec::dispatch::{AnyFunction, encode};
+use crate::codec::planner::plan;
+use crate::codec::spec::{CodecSpec, Target};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::slack::{Envelope, Precision};
 use std::fmt;
 
 pub mod oracle;
@@ -87,7 +91,7 @@ pub fn packed_dense_baseline(
     enc: &Enclosure<Circle>,
     target: Precision,
     envelope: Envelope,
-) -> Option<crate::codec::Plan> {
+) -> Option<crate::codec::choice::Plan> {
     let allowed = crate::slack::allowed_slack(target, enc);
     for bits in (1..=16u8).chain([0]) {
         let spec = CodecSpec::Dense {
@@ -326,7 +330,7 @@ impl fmt::Display for GoalLine {
 
 fn goal_line(enc: &Enclosure<Circle>, t: Precision, envelope: Envelope) -> Option<GoalLine> {
     let base = packed_dense_baseline(enc, t, envelope)?;
-    let crate::codec::PlanChoice::Dense { bits, .. } = base.choice else {
+    let crate::codec::choice::PlanChoice::Dense { bits, .. } = base.choice else {
         return None;
     };
     let spec = CodecSpec::DenseArith {

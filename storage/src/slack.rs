@@ -45,10 +45,7 @@ pub enum Envelope {
 /// compressed planner failed a slack of `10³⁰⁰` on values in `[0, 1]`).
 /// Meeting the capped slack meets the asked one.
 #[must_use]
-pub fn allowed_slack(
-    precision: Precision,
-    enc: &Enclosure<Circle>,
-) -> Vec<f64> {
+pub fn allowed_slack(precision: Precision, enc: &Enclosure<Circle>) -> Vec<f64> {
     let hi = enc.hi();
     let (lo_min, _) = min_max(enc.lo());
     let (_, hi_max) = min_max(hi);
@@ -96,4 +93,3 @@ pub(crate) const OFFSET_ROOM_SHARE: f64 = 0.999;
 pub(crate) fn offset_bits_within(range: f64, room: f64) -> Option<u8> {
     offset_bits_for(range, room * OFFSET_ROOM_SHARE)
 }
-

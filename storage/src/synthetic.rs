@@ -6,7 +6,9 @@
 //! *not* a rigorous enclosure of τ̄ (the root crate computes those); it is
 //! a realistic, step- and kink-rich test signal.
 
-use crate::{Circle, Enclosure, StorageError};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
 
 /// SplitMix64, a tiny seeded generator.
 #[derive(Clone, Debug)]

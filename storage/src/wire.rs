@@ -3,7 +3,7 @@
 //! through serde. `serialized_bytes()` of every stored function is the length
 //! of [`to_bytes`] of it, and container records use the same encoding.
 
-use crate::StorageError;
+use crate::error::StorageError;
 use serde::{Serialize, de::DeserializeOwned};
 
 /// Largest single value [`from_bytes`] will decode, in bytes (bincode's own
@@ -33,4 +33,22 @@ pub fn from_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<(T, usize), Stora
         offset: 0,
         reason: format!("cannot decode: {e}"),
     })
+}
+
+/// Bytes of a bincode varint holding `v` (the standard configuration's
+/// integer encoding: one byte up to 250, else a tag byte and 2, 4 or 8).
+#[must_use]
+pub(crate) fn varint_len(v: u64) -> usize {
+    match v {
+        0..=250 => 1,
+        251..=0xFFFF => 3,
+        0x1_0000..=0xFFFF_FFFF => 5,
+        _ => 9,
+    }
+}
+
+/// Bytes of a bincode varint holding the signed `k` (zig-zag mapped).
+#[must_use]
+pub(crate) fn zigzag_len(k: i64) -> usize {
+    varint_len(((k << 1) ^ (k >> 63)) as u64)
 }

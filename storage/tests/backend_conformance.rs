@@ -3,8 +3,8 @@
 
 mod support;
 
-use mrvis_storage::codec::{Envelope, Precision, Target};
 use mrvis_storage::{CodecSpec, DirectionalFunction, StorageError, wire};
+use mrvis_storage::{Envelope, Precision, Target};
 use support::{ALL_KINDS, Kind, check_function, check_spec, enclosure};
 
 fn specs() -> Vec<CodecSpec> {
@@ -278,7 +278,7 @@ fn plan_budget_spreads_bytes() {
         .collect();
     let items: Vec<_> = encs
         .iter()
-        .map(|e| mrvis_storage::codec::BudgetItem {
+        .map(|e| mrvis_storage::BudgetItem {
             spec: CodecSpec::default_for("haar").unwrap(),
             enclosure: e,
             envelope: Envelope::TwoSided,
@@ -350,7 +350,7 @@ fn relative_precision_uses_a_log_grid_for_upper_envelopes() {
         let f = check_spec(&spec, &enc, Envelope::UpperOnly, 5).unwrap();
         let p = mrvis_storage::plan(&spec, &enc, Envelope::UpperOnly).unwrap();
         assert!(
-            matches!(p.choice, mrvis_storage::codec::PlanChoice::DenseLog { .. }),
+            matches!(p.choice, mrvis_storage::PlanChoice::DenseLog { .. }),
             "{p}"
         );
         // The linear grid meeting the same relative target is larger.

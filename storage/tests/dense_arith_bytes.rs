@@ -4,9 +4,9 @@
 
 mod support;
 
-use mrvis_storage::codec::{Envelope, Precision};
 use mrvis_storage::synthetic::{canopy, smooth};
 use mrvis_storage::{AnyFunction, ArcWindow, CodecSpec, DirectionalFunction, wire};
+use mrvis_storage::{Envelope, Precision};
 use support::{Kind, check_spec, enclosure};
 
 fn arith(p: Precision) -> CodecSpec {

@@ -5,10 +5,10 @@
 
 mod support;
 
-use mrvis_storage::backend::harmonic::EvalMode;
-use mrvis_storage::codec::{Envelope, Target};
+use mrvis_storage::EvalMode;
 use mrvis_storage::synthetic::canopy;
 use mrvis_storage::{AnyFunction, CodecSpec, DirectionalFunction, encode, plan, wire};
+use mrvis_storage::{Envelope, Target};
 
 /// Written by the code of commit cbbf76d (mode byte 0 = the former
 /// `continuous: false`): `canopy(40, 16, 3)`, harmonic, K = 3, blocks of 4

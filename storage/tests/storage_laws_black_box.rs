@@ -12,12 +12,12 @@
 //! cells a closed arc definitely meets (with a margin, so that rounding at
 //! edges cannot produce false alarms).
 
-use mrvis_storage::codec::{BudgetItem, Envelope, Precision, RELATIVE_FLOOR, Target};
 use mrvis_storage::container::{ContainerReader, ContainerWriter, Header, Limits};
 use mrvis_storage::{
     AnyFunction, ArcWindow, Circle, CodecSpec, DirectionalFunction, Enclosure, StorageError,
     encode, plan, plan_budget, wire,
 };
+use mrvis_storage::{BudgetItem, Envelope, Precision, RELATIVE_FLOOR, Target};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 use std::panic::{AssertUnwindSafe, catch_unwind};

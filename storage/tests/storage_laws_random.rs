@@ -3,8 +3,8 @@
 
 mod support;
 
-use mrvis_storage::codec::{Envelope, Precision, Target};
 use mrvis_storage::{ArcWindow, CodecSpec, DirectionalFunction, StorageError, wire};
+use mrvis_storage::{Envelope, Precision, Target};
 use proptest::prelude::*;
 use support::strategies::{angle, enclosure, envelope, nonneg_enclosure, probe, window};
 

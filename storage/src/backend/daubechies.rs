@@ -21,11 +21,17 @@
 //!   over `L − 1` coefficients per level (worse than Haar on pure steps);
 //!   resident memory is that of dense f32.
 
-use super::haar::{WaveletParams, delta, log2_cells, sorted_kept, undelta};
+use super::haar::{
+    WaveletParams, add_wavelet_unit, delta, log2_cells, sorted_kept, undelta, wavelet_coef_bytes,
+    wavelet_orders, wavelet_start,
+};
+use super::scan::{ScanFamily, ScanState};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::slack::Envelope;
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
 use crate::quantize::{QuantCoeffs, f32_down, f32_up};
-use crate::{Circle, Enclosure, StorageError};
+use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 const S3: f64 = 1.732_050_807_568_877_2;
@@ -337,6 +343,54 @@ pub(crate) fn scaled_coefficients(s: &[f64], taps: u8) -> Result<Vec<f64>, Stora
         .enumerate()
         .map(|(t, &c)| c * scale(n, h.len(), t))
         .collect())
+}
+
+/// A Daubechies backend as the planner's scan sees it: one unit is one
+/// scaled coefficient of the `taps`-tap transform.
+pub(crate) struct DaubechiesScan(pub u8);
+
+impl ScanFamily for DaubechiesScan {
+    type Extra = ();
+
+    fn label(&self) -> String {
+        format!("Daubechies({})", self.0)
+    }
+
+    fn check_cells(&self, n: usize) -> Result<(), StorageError> {
+        log2_cells(n).map(|_| ())
+    }
+
+    fn coefficients(&self, _d: &Circle, s: &[f64]) -> Result<Vec<f64>, StorageError> {
+        scaled_coefficients(s, self.0)
+    }
+
+    fn units(&self, n: usize, _coefs: &[f64]) -> usize {
+        n
+    }
+
+    fn orders(&self, _n: usize, coefs: &[f64]) -> Vec<Vec<usize>> {
+        wavelet_orders(coefs, |_| 1.0)
+    }
+
+    fn start(&self, n: usize) -> ScanState<()> {
+        wavelet_start(n)
+    }
+
+    fn add_unit(
+        &self,
+        st: &mut ScanState<()>,
+        coefs: &[f64],
+        u: usize,
+        q: f64,
+        kept: &mut Vec<u32>,
+        ks: &mut Vec<i64>,
+    ) -> Result<(), StorageError> {
+        add_wavelet_unit(st, coefs, u, q, kept, ks, |g, v| add_basis(g, self.0, u, v))
+    }
+
+    fn coef_bytes(&self, kept: &[u32], ks: &[i64]) -> usize {
+        wavelet_coef_bytes(kept, ks)
+    }
 }
 
 super::cell_backend_function!(DaubechiesFunction);

@@ -26,10 +26,12 @@
 //!   function is flat.
 
 use super::{WindowIndex, check_circle, corrupt};
-use crate::slack::Envelope;
 use crate::coding::bitpack::PackedCodes;
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
 use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
-use crate::{Circle, Enclosure, StorageError};
+use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 /// The per-cell values of a [`DenseFunction`].
@@ -626,7 +628,7 @@ impl DenseFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::DirectionalFunction;
+    use crate::function::DirectionalFunction;
 
     fn enc() -> Enclosure<Circle> {
         let d = Circle::half_turn(64).unwrap();

@@ -42,10 +42,12 @@
 //! the query path; a failure is an error, never a wrong function.
 
 use crate::backend::{WindowIndex, check_circle, corrupt, verify_cells};
-use crate::slack::Envelope;
-use crate::quantize::{Quantized, f32_down, f32_up, feasible_codes, min_max};
-use crate::{Circle, Enclosure, StorageError};
 use crate::coding::range::{self, Decoder, Encoder, ResidualModel};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
+use crate::quantize::{Quantized, f32_down, f32_up, feasible_codes, min_max};
+use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 /// The largest merge factor (`2^3`: the shift has two bits of the mode byte).
@@ -754,8 +756,9 @@ crate::backend::cell_backend_function!(ArithFunction);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::domain::ArcWindow;
+    use crate::function::DirectionalFunction;
     use crate::synthetic::canopy;
-    use crate::{ArcWindow, DirectionalFunction};
 
     #[test]
     fn stream_stats_count_the_same_residuals() {

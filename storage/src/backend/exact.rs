@@ -11,7 +11,9 @@
 //! - **Access:** one load per point; a window loops over its cells (O(len)).
 //! - **Fails:** never loses precision; it is simply the largest.
 
-use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure};
+use crate::domain::{ArcWindow, Circle};
+use crate::enclosure::Enclosure;
+use crate::function::DirectionalFunction;
 
 impl DirectionalFunction for Enclosure<Circle> {
     type Domain = Circle;

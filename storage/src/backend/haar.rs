@@ -30,10 +30,14 @@
 //!   harmonic or Daubechies fit wins. Each isolated step costs about `J`
 //!   coefficients.
 
+use super::scan::{ScanFamily, ScanState};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::slack::Envelope;
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
 use crate::quantize::QuantCoeffs;
-use crate::{Circle, Enclosure, StorageError};
+use crate::slack::Envelope;
+use crate::wire::{varint_len, zigzag_len};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a sparse wavelet encoding (Haar or Daubechies), as chosen
@@ -220,6 +224,122 @@ pub(crate) fn support(n: usize, t: usize) -> usize {
         n
     } else {
         n >> (usize::BITS - 1 - t.leading_zeros())
+    }
+}
+
+/// The two orders in which the planner's scan keeps wavelet coefficients:
+/// by orthonormal magnitude (L2: `|A_t|·√support(t)`, with `support` the
+/// squared L2 norm of basis function `t` in amplitude form) and by
+/// amplitude on the cells (L∞: `|A_t|`).
+pub(crate) fn wavelet_orders(coefs: &[f64], support: impl Fn(usize) -> f64) -> Vec<Vec<usize>> {
+    let n = coefs.len();
+    let mut l2: Vec<usize> = (0..n).collect();
+    // L2 order: orthonormal magnitude (|A|·√support for Haar amplitudes).
+    l2.sort_by(|&a, &b| {
+        (coefs[b].abs() * support(b).sqrt()).total_cmp(&(coefs[a].abs() * support(a).sqrt()))
+    });
+    let mut linf: Vec<usize> = (0..n).collect();
+    // L∞ order: amplitude on the cells.
+    linf.sort_by(|&a, &b| coefs[b].abs().total_cmp(&coefs[a].abs()));
+    vec![l2, linf]
+}
+
+/// One scan step of a wavelet family: coefficient `u` quantised to a
+/// multiple `k` of `q`; a zero code is skipped, any other is added to the
+/// base by `add_basis(g, k q)` and recorded.
+///
+/// # Errors
+/// Those of `add_basis`.
+pub(crate) fn add_wavelet_unit(
+    st: &mut ScanState<()>,
+    coefs: &[f64],
+    u: usize,
+    q: f64,
+    kept: &mut Vec<u32>,
+    ks: &mut Vec<i64>,
+    add_basis: impl FnOnce(&mut [f64], f64) -> Result<(), StorageError>,
+) -> Result<(), StorageError> {
+    let k = (coefs[u] / q).round();
+    if k == 0.0 {
+        return Ok(());
+    }
+    let v = k * q;
+    add_basis(&mut st.g, v)?;
+    kept.push(u as u32);
+    ks.push(k as i64);
+    Ok(())
+}
+
+/// Serialised bytes of the kept coefficients of a wavelet function: the
+/// delta-coded ascending indices and the zig-zag codes, each with a varint
+/// length, plus a fixed allowance of 8 bytes for the step (an estimate:
+/// the planner builds its best candidates and counts their bytes).
+pub(crate) fn wavelet_coef_bytes(kept: &[u32], ks: &[i64]) -> usize {
+    let vals: usize = ks.iter().map(|&k| zigzag_len(k)).sum();
+    let len = varint_len(ks.len() as u64);
+    let mut s = kept.to_vec();
+    s.sort_unstable();
+    let d: usize = delta(&s).iter().map(|&x| varint_len(u64::from(x))).sum();
+    2 * len + d + vals + 8
+}
+
+/// The empty state of a cell-constant scan on `n` cells.
+pub(crate) fn wavelet_start(n: usize) -> ScanState<()> {
+    ScanState {
+        g: vec![0.0; n],
+        dev: vec![0.0; n],
+        extra: (),
+    }
+}
+
+/// The Haar backend as the planner's scan sees it: one unit is one
+/// amplitude-form coefficient.
+pub(crate) struct HaarScan;
+
+impl ScanFamily for HaarScan {
+    type Extra = ();
+
+    fn label(&self) -> String {
+        "Haar".into()
+    }
+
+    fn check_cells(&self, n: usize) -> Result<(), StorageError> {
+        log2_cells(n).map(|_| ())
+    }
+
+    fn coefficients(&self, _d: &Circle, s: &[f64]) -> Result<Vec<f64>, StorageError> {
+        Ok(forward(s))
+    }
+
+    fn units(&self, n: usize, _coefs: &[f64]) -> usize {
+        n
+    }
+
+    fn orders(&self, n: usize, coefs: &[f64]) -> Vec<Vec<usize>> {
+        wavelet_orders(coefs, |t| support(n, t) as f64)
+    }
+
+    fn start(&self, n: usize) -> ScanState<()> {
+        wavelet_start(n)
+    }
+
+    fn add_unit(
+        &self,
+        st: &mut ScanState<()>,
+        coefs: &[f64],
+        u: usize,
+        q: f64,
+        kept: &mut Vec<u32>,
+        ks: &mut Vec<i64>,
+    ) -> Result<(), StorageError> {
+        add_wavelet_unit(st, coefs, u, q, kept, ks, |g, v| {
+            add_basis(g, u, v);
+            Ok(())
+        })
+    }
+
+    fn coef_bytes(&self, kept: &[u32], ks: &[i64]) -> usize {
+        wavelet_coef_bytes(kept, ks)
     }
 }
 
@@ -465,7 +585,7 @@ impl HaarFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::DirectionalFunction;
+    use crate::function::DirectionalFunction;
 
     #[test]
     fn forward_then_add_basis_reconstructs() {

@@ -11,8 +11,8 @@
 //! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (the first 16 terms) + a shared trig table read per further term + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
-//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
-//! planning scan used by the compressed backends.
+//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]); the
+//! planning scan the compressed backends answer is in [`scan`].
 
 /// Implements [`DirectionalFunction`](crate::DirectionalFunction) for a
 /// backend that answers per cell (`upper_cell`, `lower_cell`), keeps a
@@ -22,10 +22,10 @@
 /// dense, Haar and Daubechies backends (laws in `function.rs`).
 macro_rules! cell_backend_function {
     ($t:ty) => {
-        impl $crate::DirectionalFunction for $t {
-            type Domain = $crate::Circle;
+        impl $crate::function::DirectionalFunction for $t {
+            type Domain = $crate::domain::Circle;
 
-            fn domain(&self) -> &$crate::Circle {
+            fn domain(&self) -> &$crate::domain::Circle {
                 &self.wire.domain
             }
 
@@ -50,13 +50,13 @@ macro_rules! cell_backend_function {
                 ))
             }
 
-            fn max_over(&self, w: $crate::ArcWindow) -> f64 {
+            fn max_over(&self, w: $crate::domain::ArcWindow) -> f64 {
                 let d = &self.wire.domain;
                 self.index
                     .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
             }
 
-            fn min_over(&self, w: $crate::ArcWindow) -> f64 {
+            fn min_over(&self, w: $crate::domain::ArcWindow) -> f64 {
                 if let Some(f) = self.wire.floor {
                     return f;
                 }
@@ -83,10 +83,12 @@ pub mod dense_arith;
 pub mod exact;
 pub mod haar;
 pub mod harmonic;
+pub(crate) mod scan;
 
+use crate::domain::{CellSpan, Circle};
+use crate::error::StorageError;
 use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
 use crate::slack::allowed_slack;
-use crate::{CellSpan, Circle, StorageError};
 use serde::{Deserialize, Serialize};
 
 /// log₂ of the number of cells per entry of the [`WindowIndex`].
@@ -96,7 +98,7 @@ pub const WINDOW_BLOCK_SHIFT: u32 = 4;
 /// the half turn π or `Some(period)` otherwise (4 bytes for N = 256 instead
 /// of 11); deserialisation re-validates.
 pub mod circle_wire {
-    use crate::Circle;
+    use crate::domain::Circle;
     use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
 
     /// Writes the compact form.
@@ -528,7 +530,7 @@ impl BlockOffsets {
 /// width, or (with `rice = Some(precision)`) Rice-coded per cell inside
 /// the slack bands of `precision`.
 pub(crate) fn fit_offsets(
-    enc: &crate::Enclosure<Circle>,
+    enc: &crate::enclosure::Enclosure<Circle>,
     dev: &[f64],
     shift: u8,
     bits: u8,
@@ -563,94 +565,6 @@ pub fn block_max(v: &[f64], shift: u8) -> Vec<f64> {
         .collect()
 }
 
-/// The outcome of one state of a planning scan: how far the per-block
-/// offsets leave each cell from its enclosure, before offset quantisation.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct ScanEval {
-    /// max over cells of the slack left by exact (unquantised) offsets.
-    pub within: f64,
-    /// min over cells of `allowed − within slack` (room for quantisation).
-    pub headroom: f64,
-    /// Range of the block offsets (up and down) to be quantised.
-    pub range: f64,
-    /// Number of blocks.
-    pub blocks: usize,
-}
-
-/// Evaluates a base approximation `g` with a per-cell deviation bound `dev`
-/// (0 for cell-constant backends; the between-sample variation for the
-/// harmonic fit) against the enclosure for blocks of `2^shift` cells.
-///
-/// Requirement per cell `r_c = hi_c − g_c + dev_c` (up) and
-/// `g_c + dev_c − lo_c` (down); block offset = max r over the block; the
-/// slack at a cell is at most `offset − r_c + 2 dev_c`.
-pub(crate) fn scan_eval(
-    g: &[f64],
-    dev: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    two_sided: bool,
-    shift: u8,
-    allowed: &[f64],
-) -> ScanEval {
-    let n = g.len();
-    let bs = 1usize << shift;
-    let mut within = 0.0f64;
-    let mut headroom = f64::INFINITY;
-    let (mut umin, mut umax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut dmin, mut dmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut blocks = 0;
-    let mut start = 0;
-    while start < n {
-        let end = (start + bs).min(n);
-        blocks += 1;
-        let mut up = f64::NEG_INFINITY;
-        let mut dn = f64::NEG_INFINITY;
-        for c in start..end {
-            up = up.max(hi[c] - g[c] + dev[c]);
-            if two_sided {
-                dn = dn.max(g[c] + dev[c] - lo[c]);
-            }
-        }
-        umin = umin.min(up);
-        umax = umax.max(up);
-        if two_sided {
-            dmin = dmin.min(dn);
-            dmax = dmax.max(dn);
-        }
-        for c in start..end {
-            let mut s = up - (hi[c] - g[c] + dev[c]) + 2.0 * dev[c];
-            if two_sided {
-                s = s.max(dn - (g[c] + dev[c] - lo[c]) + 2.0 * dev[c]);
-            }
-            within = within.max(s);
-            headroom = headroom.min(allowed[c] - s);
-        }
-        start = end;
-    }
-    let mut range = umax - umin;
-    let mut magnitude = umin.abs().max(umax.abs());
-    if two_sided {
-        range = range.max(dmax - dmin);
-        magnitude = magnitude.max(dmin.abs()).max(dmax.abs());
-    }
-    // The offsets are stored as f32 rounded outward: up to an f32 ulp
-    // (2⁻²³ relative) each, taken twice. Without it a target met with no
-    // margin was estimated as met and then missed by that ulp (found by an
-    // independent review: slack exactly 1 on a 0/1 signal).
-    if magnitude.is_finite() {
-        let f32_rounding = magnitude * 2f64.powi(-22);
-        within += f32_rounding;
-        headroom -= f32_rounding;
-    }
-    ScanEval {
-        within,
-        headroom,
-        range,
-        blocks,
-    }
-}
-
 /// Per-cell requirements for [`BlockOffsets::fit`] from a base `g` and
 /// deviation `dev`, each rounded up (so the offsets cover the exact reals).
 pub(crate) fn requirements(
@@ -675,7 +589,7 @@ pub(crate) fn requirements(
 /// The signal a compressed backend fits: `hi` for an upper-only function,
 /// the midpoint `(lo + hi)/2` for a two-sided one.
 pub(crate) fn fit_signal(
-    enc: &crate::Enclosure<Circle>,
+    enc: &crate::enclosure::Enclosure<Circle>,
     envelope: crate::slack::Envelope,
 ) -> Vec<f64> {
     match envelope {
@@ -692,9 +606,9 @@ pub(crate) fn fit_signal(
 /// Defence in depth after every build: the laws at every cell centre, via
 /// the public query path. A failure is a bug in this crate, reported as an
 /// error rather than a silently wrong function.
-pub(crate) fn verify_cells<F: crate::DirectionalFunction<Domain = Circle>>(
+pub(crate) fn verify_cells<F: crate::function::DirectionalFunction<Domain = Circle>>(
     f: &F,
-    enc: &crate::Enclosure<Circle>,
+    enc: &crate::enclosure::Enclosure<Circle>,
     two_sided: bool,
 ) -> Result<(), StorageError> {
     let d = enc.domain();

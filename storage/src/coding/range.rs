@@ -25,7 +25,7 @@
 //! and the invariant `code < range` of every valid stream is checked after
 //! each bit (a violation is [`StorageError::Corrupt`]).
 
-use crate::StorageError;
+use crate::error::StorageError;
 
 /// Probability precision (LZMA: `kNumBitModelTotalBits`).
 const PROB_BITS: u32 = 11;

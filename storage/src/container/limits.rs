@@ -1,6 +1,6 @@
 //! Limits on every size a container reader takes from a file.
 
-use crate::StorageError;
+use crate::error::StorageError;
 
 /// Upper bounds on the sizes a [`ContainerReader`](super::ContainerReader)
 /// accepts from a file (and a [`ContainerWriter`](super::ContainerWriter)

@@ -8,13 +8,14 @@
 //! without locks around a seekable file, and costs one copy of the
 //! compressed file: fine for precomputed objects of up to a few hundred MB.
 
-use super::Header;
+use super::header::Header;
 use super::layout::{
     CHECKSUM_LEN, FLAGS_OFFSET, FORMAT_VERSION, FRAME_COUNT_LEN, FrameInfo, HEADER_LEN_OFFSET,
     INDEX_ENTRY_LEN, KNOWN_FLAGS, MAGIC, PREAMBLE_LEN, VERSION_OFFSET, checksum,
 };
 use super::limits::Limits;
-use crate::{StorageError, wire};
+use crate::error::StorageError;
+use crate::wire;
 use serde::de::DeserializeOwned;
 use std::cell::RefCell;
 use std::io::Read;

@@ -1,13 +1,15 @@
 //! Writing containers: frames are encoded and compressed as they are pushed,
 //! the file is assembled in memory and written atomically.
 
-use super::Header;
+use super::header::Header;
 use super::layout::{
     FIXED_LEN, FORMAT_VERSION, FRAME_COUNT_LEN, FrameInfo, INDEX_ENTRY_LEN, KNOWN_FLAGS, MAGIC,
     PREAMBLE_LEN, checksum,
 };
 use super::limits::Limits;
-use crate::{StorageError, atomic, wire};
+use crate::atomic;
+use crate::error::StorageError;
+use crate::wire;
 use serde::Serialize;
 use std::path::Path;
 

@@ -3,12 +3,12 @@
 //! (STYLE.md: "one shared conformance function runs every backend").
 #![allow(dead_code)]
 
-use mrvis_storage::codec::{Envelope, Precision, Target};
 use mrvis_storage::synthetic::canopy_tau;
 use mrvis_storage::{
     AnyFunction, ArcWindow, CodecSpec, DirectionalFunction, Enclosure, StorageError,
 };
 use mrvis_storage::{Circle, wire};
+use mrvis_storage::{Envelope, Precision, Target};
 use serde::{Serialize, de::DeserializeOwned};
 
 /// The crate's seeded generator, shared with its synthetic inputs.
@@ -297,9 +297,7 @@ pub fn check_spec(
                 Precision::Absolute(a) => a,
                 Precision::Relative(rr) => {
                     let m = enc.hi().iter().fold(0.0f64, |a, h| a.max(h.abs()));
-                    rr * enc.hi()[c]
-                        .abs()
-                        .max(mrvis_storage::codec::RELATIVE_FLOOR * m)
+                    rr * enc.hi()[c].abs().max(mrvis_storage::RELATIVE_FLOOR * m)
                 }
             };
             assert!(*s <= allowed, "{what}: slack {s} > {allowed} at cell {c}");
@@ -321,7 +319,7 @@ fn target_of(spec: &CodecSpec) -> Target {
 
 /// proptest strategies shared by the law tests.
 pub mod strategies {
-    use mrvis_storage::codec::Envelope;
+    use mrvis_storage::Envelope;
     use mrvis_storage::{Circle, Enclosure};
     use proptest::prelude::*;
 

@@ -84,9 +84,12 @@
 //!   Per-block offsets confine the damage to the blocks around each jump.
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
-use crate::slack::Envelope;
+use crate::domain::{ArcWindow, Circle};
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
+use crate::function::DirectionalFunction;
 use crate::quantize::QuantCoeffs;
-use crate::{ArcWindow, Circle, DirectionalFunction, Enclosure, StorageError};
+use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a harmonic encoding, as chosen by a [`Plan`](crate::codec::Plan).
@@ -290,7 +293,7 @@ impl From<HarmonicFunction> for HarmonicWire {
 /// The most harmonics the planner fits and scans: its cost is `O(N·K)`
 /// (a direct DFT and an incremental scan), so fitting all `(N − 1)/2`
 /// was quadratic in N — 31–37 s at N = 65536 and hours at the domain's
-/// limit of 2²⁰ cells (measured by an independent review). 511 keeps every
+/// limit of 2²⁰ cells (measured). 511 keeps every
 /// N ≤ 1024 complete; above, a target the first 512 harmonics cannot meet
 /// falls back to per-block or per-cell offsets, as at any K.
 pub const MAX_PLANNED_TERMS: usize = 511;
@@ -370,14 +373,21 @@ pub(crate) fn bounds(coef: &[f64]) -> (f64, f64) {
         sum += r;
     }
     let kk = (terms + 2) as f64;
-    (m2, 64.0 * kk * kk * f64::EPSILON * sum + f64::MIN_POSITIVE)
+    (m2, evaluation_margin(kk, sum) + f64::MIN_POSITIVE)
+}
+
+/// The evaluation-error margin `m = 64 (K+2)² ε Σ|coef|` of a series with
+/// `K` harmonics, from `kk = K + 2` and `abs_sum = Σ|coef|` (module docs:
+/// the Clenshaw error is O(K² ε Σ|coef|), Oliver 1977). One formula for
+/// the built function ([`bounds`]) and the planner's scan.
+pub(crate) fn evaluation_margin(kk: f64, abs_sum: f64) -> f64 {
+    64.0 * kk * kk * f64::EPSILON * abs_sum
 }
 
 /// `M₂ h²/2` (module docs) from `Σ k² (|a_k| + |b_k|)`, with
 /// `M₂ = ω² Σ k² (…)`: `(ω h)²` is formed first (about `(π/N)²`), because
-/// `ω²` alone underflows to 0 for periods above about 10¹⁵⁴ (found by an
-/// independent review: the term vanished and the bound broke at cell
-/// edges).
+/// `ω²` alone underflows to 0 for periods above about 10¹⁵⁴ (the term
+/// vanished and the bound broke at cell edges).
 pub(crate) fn curvature_term(k2_sum: f64, omega: f64, h: f64) -> f64 {
     let oh = omega * h;
     0.5 * k2_sum * oh * oh * (1.0 + 1e-12)
@@ -882,6 +892,8 @@ impl DirectionalFunction for HarmonicFunction {
             + self.index.heap_bytes()
     }
 }
+
+pub(crate) mod scan;
 
 #[cfg(test)]
 mod tests {

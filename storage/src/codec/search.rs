@@ -1,0 +1,430 @@
+//! The scan over a compressed backend's parameters: quantisation steps,
+//! coefficient orders, numbers of kept units and offset block lengths.
+//!
+//! Each state of the scan is judged by estimate ([`scan_eval`]): the slack
+//! the per-block offsets leave and the offset bits the target allows, and
+//! its bytes. The best candidates by the target's objective are then built
+//! in full and checked exactly. The backend's mathematics (coefficients,
+//! orders, how a unit changes the base and the deviation bound, the bytes
+//! of its coefficients) comes from its [`ScanFamily`].
+
+use super::choice::{Plan, PlanChoice};
+use super::dispatch::build;
+use super::outcome::{check_precision, finish, meets};
+use super::spec::Target;
+use crate::backend::BlockOffsets;
+use crate::backend::haar::WaveletParams;
+use crate::backend::harmonic::HarmonicParams;
+use crate::backend::scan::{ScanFamily, offsets_bytes, scan_eval};
+use crate::backend::{fit_signal, requirements};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
+use crate::quantize::min_max;
+use crate::slack::{
+    Envelope, Precision, allowed_slack, offset_bits_for, offset_bits_in, offset_bits_within,
+};
+
+/// One evaluated point of a scan.
+#[derive(Clone, Debug)]
+pub(super) struct Candidate {
+    /// The kept units, in the order kept.
+    units: Vec<u32>,
+    /// Coefficient quantisation step.
+    step: f64,
+    /// Offset block length log₂.
+    shift: u8,
+    /// Offset bits.
+    bits: u8,
+    /// Rice-coded per-cell offsets inside the bands of this precision.
+    rice: Option<Precision>,
+    /// Estimated serialised bytes.
+    est_bytes: usize,
+    /// Estimated largest one-sided slack.
+    est_slack: f64,
+}
+
+impl Candidate {
+    /// The candidate as wavelet parameters (a unit is a coefficient).
+    pub(super) fn wavelet_params(&self) -> WaveletParams {
+        WaveletParams {
+            kept: self.units.clone(),
+            coeff_step: self.step,
+            block_shift: self.shift,
+            offset_bits: self.bits,
+            rice: self.rice,
+        }
+    }
+
+    /// The candidate as harmonic parameters (units are the mean and the
+    /// harmonics, so `K = units − 1`).
+    pub(super) fn harmonic_params(&self, continuous: bool) -> HarmonicParams {
+        HarmonicParams {
+            terms: self.units.len().saturating_sub(1) as u32,
+            coeff_step: self.step,
+            block_shift: self.shift,
+            offset_bits: self.bits,
+            rice: self.rice,
+            continuous,
+        }
+    }
+}
+
+/// Refuses a byte budget of 0, a coefficient step that is not finite and
+/// positive, and a block length log₂ above 20.
+fn check_scan_parameters(
+    target: Target,
+    fixed_shift: Option<u8>,
+    fixed_step: Option<f64>,
+) -> Result<(), StorageError> {
+    match target {
+        Target::Slack(p) => check_precision(p)?,
+        Target::Coefficients(_) => {}
+        Target::Bytes(b) => {
+            if b == 0 {
+                return Err(StorageError::BadParameter {
+                    name: "bytes",
+                    reason: "byte budget must be positive".into(),
+                });
+            }
+        }
+    }
+    if let Some(s) = fixed_step {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(StorageError::BadParameter {
+                name: "coeff_step",
+                reason: format!("must be finite and positive, found {s}"),
+            });
+        }
+    }
+    if let Some(s) = fixed_shift {
+        if s > 20 {
+            return Err(StorageError::BadParameter {
+                name: "block_shift",
+                reason: format!("must be in 0..=20, found {s}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The numbers of kept units the scan stops at: `0, 1, …, 8`, then steps
+/// of an eighth, and all units; a coefficient target stops at its count
+/// only.
+fn unit_counts<F: ScanFamily>(family: &F, units: usize, target: Target) -> Vec<usize> {
+    if let Target::Coefficients(c) = target {
+        return vec![family.units_for_count(c as usize).min(units)];
+    }
+    let mut v = Vec::new();
+    let mut k = 0usize;
+    while k <= units {
+        v.push(k);
+        k += (k / 8).max(1);
+    }
+    if v.last() != Some(&units) {
+        v.push(units);
+    }
+    v
+}
+
+/// Where the scan stands while it adds units: the enclosure, what is
+/// allowed, and the candidates found.
+struct Scan<'a> {
+    enc: &'a Enclosure<Circle>,
+    two: bool,
+    sides: usize,
+    allowed: Vec<f64>,
+    target: Target,
+    shifts: Vec<u8>,
+    /// Fixed bytes of every encoding of this family (domain, floor, tags).
+    fixed: usize,
+    cands: Vec<Candidate>,
+}
+
+impl Scan<'_> {
+    /// Rice-coded per-cell offsets (prediction and entropy coding of the
+    /// residual `hi − g`) for the state `(g, dev)`, at the two grid widths
+    /// from the fewest bits that fit the smallest room.
+    fn rice_candidates(
+        &mut self,
+        p: Precision,
+        g: &[f64],
+        dev: &[f64],
+        kept: &[u32],
+        q: f64,
+        cb: usize,
+    ) -> Result<(), StorageError> {
+        let (up, down) = requirements(g, dev, self.enc.lo(), self.enc.hi(), self.two);
+        let room: Vec<f64> = self
+            .allowed
+            .iter()
+            .zip(dev)
+            .map(|(a, d)| a - 2.0 * d)
+            .collect();
+        let min_room = room.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+        if min_room.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return Ok(());
+        }
+        let mut lo_v = min_max(&up).0;
+        let mut hi_v = up
+            .iter()
+            .zip(&room)
+            .fold(f64::NEG_INFINITY, |a, (u, r)| a.max(u + r));
+        if let Some(d) = &down {
+            lo_v = lo_v.min(min_max(d).0);
+            hi_v = hi_v.max(
+                d.iter()
+                    .zip(&room)
+                    .fold(f64::NEG_INFINITY, |a, (u, r)| a.max(u + r)),
+            );
+        }
+        if let Some(b0) = offset_bits_within(hi_v - lo_v, min_room) {
+            for b in b0.max(1)..=(b0.max(1) + 1).min(16) {
+                // A grid these offsets cannot take (an error) only rules
+                // this candidate out.
+                if let Ok(Some(o)) = BlockOffsets::fit_rice(&up, down.as_deref(), &room, b) {
+                    let ob = crate::wire::to_bytes(&o)?.len();
+                    self.cands.push(Candidate {
+                        units: kept.to_vec(),
+                        step: q,
+                        shift: 0,
+                        bits: b,
+                        rice: Some(p),
+                        est_bytes: self.fixed + cb + ob,
+                        est_slack: 0.0,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Fixed-width block offsets for the state `(g, dev)` at every block
+    /// length: the offset bits the target allows and the slack estimated
+    /// with them.
+    fn block_candidates(&mut self, g: &[f64], dev: &[f64], kept: &[u32], q: f64, cb: usize) {
+        let (fixed, sides) = (self.fixed, self.sides);
+        for &sh in &self.shifts {
+            let ev = scan_eval(
+                g,
+                dev,
+                self.enc.lo(),
+                self.enc.hi(),
+                self.two,
+                sh,
+                &self.allowed,
+            );
+            let cand = |bits: u8, est_slack: f64| Candidate {
+                units: kept.to_vec(),
+                step: q,
+                shift: sh,
+                bits,
+                rice: None,
+                est_bytes: fixed + cb + offsets_bytes(ev.blocks, bits, sides),
+                est_slack,
+            };
+            let quant = |bits: u8| {
+                if bits == 0 {
+                    ev.range
+                } else {
+                    ev.range / f64::from((1u32 << bits) - 1)
+                }
+            };
+            match self.target {
+                Target::Slack(_) => {
+                    if let Some(b) = offset_bits_within(ev.range, ev.headroom) {
+                        self.cands.push(cand(b, ev.within + quant(b)));
+                    }
+                }
+                Target::Bytes(budget) => {
+                    let used = fixed + cb + offsets_bytes(ev.blocks, 0, sides);
+                    if used <= budget as usize {
+                        let b = offset_bits_in(budget as usize - used, ev.blocks, sides);
+                        self.cands.push(cand(b, ev.within + quant(b)));
+                    }
+                }
+                Target::Coefficients(_) => {
+                    let b = offset_bits_for(ev.range, ev.within.max(1e-300) * 0.1)
+                        .unwrap_or(16)
+                        .min(12);
+                    self.cands.push(cand(b, ev.within + quant(b)));
+                }
+            }
+        }
+    }
+}
+
+/// The plan of a compressed backend (`family`) for `enc` meeting `target`,
+/// with the block length and coefficient step fixed or searched; `choice`
+/// turns a candidate into the backend's parameters.
+///
+/// # Errors
+/// [`StorageError::BadParameter`] for invalid parameters or a target no
+/// candidate meets (the message gives the best slack found).
+pub(super) fn search<F: ScanFamily>(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    family: &F,
+    target: Target,
+    fixed_shift: Option<u8>,
+    fixed_step: Option<f64>,
+    choice: impl Fn(&Candidate) -> PlanChoice,
+) -> Result<Plan, StorageError> {
+    let n = enc.len();
+    let d = *enc.domain();
+    family.check_cells(n)?;
+    check_scan_parameters(target, fixed_shift, fixed_step)?;
+    let max_shift = n.next_power_of_two().trailing_zeros() as u8;
+    let two = envelope == Envelope::TwoSided;
+    let s = fit_signal(enc, envelope);
+    let allowed = match target {
+        Target::Slack(p) => allowed_slack(p, enc),
+        _ => vec![f64::INFINITY; n],
+    };
+    // Coefficients (scaled to amplitudes) and the orders to try.
+    let coefs = family.coefficients(&d, &s)?;
+    let units = family.units(n, &coefs);
+    let orders = family.orders(n, &coefs);
+    let scale_ref = {
+        let m = coefs.iter().fold(0.0f64, |a, &c| a.max(c.abs()));
+        if m > 0.0 { m } else { 1.0 }
+    };
+    let steps: Vec<f64> = match (fixed_step, target) {
+        (Some(q), _) => vec![q],
+        (None, Target::Slack(_)) => {
+            let a = allowed.iter().fold(f64::INFINITY, |x, &y| x.min(y));
+            [0.25, 0.5, 1.0, 2.0].iter().map(|f| f * a).collect()
+        }
+        (None, _) => [4, 6, 8, 10]
+            .iter()
+            .map(|&b| scale_ref * 2f64.powi(-b))
+            .collect(),
+    };
+    let k_grid = unit_counts(family, units, target);
+    let mut scan = Scan {
+        enc,
+        two,
+        sides: if two { 2 } else { 1 },
+        allowed,
+        target,
+        shifts: match fixed_shift {
+            // A block longer than the function is one block.
+            Some(s) => vec![s.min(max_shift)],
+            None => (0..=max_shift).collect(),
+        },
+        fixed: 13 + if two { 1 } else { 9 } + 2,
+        cands: Vec::new(),
+    };
+    for &q in &steps {
+        for (oi, order) in orders.iter().enumerate() {
+            let mut st = family.start(n);
+            let mut kept: Vec<u32> = Vec::new();
+            let mut ks: Vec<i64> = Vec::new();
+            let mut next = 0usize;
+            for &kk in &k_grid {
+                while next < kk {
+                    let u = order[next];
+                    next += 1;
+                    family.add_unit(&mut st, &coefs, u, q, &mut kept, &mut ks)?;
+                }
+                family.update_deviation(&mut st, kept.len());
+                let cb = family.coef_bytes(&kept, &ks);
+                // Rice-coded per-cell offsets, for slack targets (first
+                // order only, block length 1: it is the costly part of
+                // planning).
+                if let (Target::Slack(p), true) =
+                    (target, fixed_shift.is_none_or(|s| s == 0) && oi == 0)
+                {
+                    scan.rice_candidates(p, &st.g, &st.dev, &kept, q, cb)?;
+                }
+                scan.block_candidates(&st.g, &st.dev, &kept, q, cb);
+            }
+        }
+    }
+    let allowed = std::mem::take(&mut scan.allowed);
+    build_best(
+        enc,
+        envelope,
+        &family.label(),
+        target,
+        &allowed,
+        scan.cands,
+        choice,
+    )
+}
+
+/// Ranks the candidates by the target's objective (fewest bytes for a
+/// slack target, least slack otherwise) and builds the best few exactly:
+/// the best 8 by the estimate, and past them (up to 64) until one meets
+/// the target, because the estimates leave out the offsets' last rounding
+/// and a target met with no margin can fail its first 8 (slack exactly 1
+/// on a 0/1 signal).
+fn build_best(
+    enc: &Enclosure<Circle>,
+    envelope: Envelope,
+    label: &str,
+    target: Target,
+    allowed: &[f64],
+    mut cands: Vec<Candidate>,
+    choice: impl Fn(&Candidate) -> PlanChoice,
+) -> Result<Plan, StorageError> {
+    match target {
+        Target::Slack(_) => cands.sort_by(|a, b| {
+            a.est_bytes
+                .cmp(&b.est_bytes)
+                .then(a.est_slack.total_cmp(&b.est_slack))
+        }),
+        _ => cands.sort_by(|a, b| {
+            a.est_slack
+                .total_cmp(&b.est_slack)
+                .then(a.est_bytes.cmp(&b.est_bytes))
+        }),
+    }
+    let mut best: Option<Plan> = None;
+    let mut best_slack = f64::INFINITY;
+    let mut tried = 0;
+    let mut seen: Vec<(usize, u64, u8, u8)> = Vec::new();
+    for c in &cands {
+        if tried >= 64 || (tried >= 8 && best.is_some()) {
+            break;
+        }
+        let key = (
+            c.units.len(),
+            c.step.to_bits(),
+            c.shift,
+            c.bits + if c.rice.is_some() { 100 } else { 0 },
+        );
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        tried += 1;
+        let choice = choice(c);
+        let Ok(f) = build(&choice, enc, envelope) else {
+            continue;
+        };
+        let (p, slack) = finish(choice, &f, enc, envelope)?;
+        best_slack = best_slack.min(p.predicted_slack);
+        let ok = match target {
+            Target::Slack(_) => meets(&slack, allowed),
+            Target::Bytes(b) => p.predicted_bytes <= b as usize,
+            Target::Coefficients(_) => true,
+        };
+        if !ok {
+            continue;
+        }
+        let better = best.as_ref().is_none_or(|b| match target {
+            Target::Slack(_) => p.predicted_bytes < b.predicted_bytes,
+            _ => p.predicted_slack < b.predicted_slack,
+        });
+        if better {
+            best = Some(p);
+        }
+    }
+    best.ok_or_else(|| StorageError::BadParameter {
+        name: "target",
+        reason: format!(
+            "{label} cannot meet {target:?} on this enclosure (best slack found {best_slack:.3e})"
+        ),
+    })
+}
