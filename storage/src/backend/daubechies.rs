@@ -26,7 +26,7 @@ use super::haar::{
     wavelet_orders, wavelet_start,
 };
 use super::scan::{ScanFamily, ScanState};
-use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
+use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
 use crate::domain::Circle;
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
@@ -275,15 +275,14 @@ impl DaubechiesFunction {
             floor,
         };
         let g = reconstruct(&wire, n)?;
-        let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
         wire.offsets = super::fit_offsets(
             enc,
+            &g,
             &vec![0.0; n],
             p.block_shift,
             p.offset_bits,
             p.rice,
-            &up,
-            down.as_deref(),
+            two,
         )?;
         let f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;

@@ -31,7 +31,7 @@
 //!   coefficients.
 
 use super::scan::{ScanFamily, ScanState};
-use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
+use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
 use crate::domain::Circle;
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
@@ -449,16 +449,15 @@ impl HaarFunction {
             floor,
         })?;
         let g: Vec<f64> = (0..n).map(|c| f.base(c)).collect();
-        let (up, down) = requirements(&g, &vec![0.0; n], enc.lo(), enc.hi(), two);
         let mut wire = f.wire.clone();
         wire.offsets = super::fit_offsets(
             enc,
+            &g,
             &vec![0.0; n],
             p.block_shift,
             p.offset_bits,
             p.rice,
-            &up,
-            down.as_deref(),
+            two,
         )?;
         f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;

@@ -526,18 +526,23 @@ impl BlockOffsets {
     }
 }
 
-/// The offsets a compressed backend's parameters ask for: per-block fixed
-/// width, or (with `rice = Some(precision)`) Rice-coded per cell inside
-/// the slack bands of `precision`.
+/// The offsets that lift a compressed backend's base curve over `enc`:
+/// the per-cell requirements of [`requirements`] for the base `g` with
+/// deviation bound `dev` (`dev` is 0 where the base is exact at the cell),
+/// then per-block fixed width, or (with `rice = Some(precision)`)
+/// Rice-coded per cell inside the slack bands of `precision`. Every
+/// series backend (Haar, Daubechies, harmonic) finishes its build here.
 pub(crate) fn fit_offsets(
     enc: &crate::enclosure::Enclosure<Circle>,
+    g: &[f64],
     dev: &[f64],
     shift: u8,
     bits: u8,
     rice: Option<crate::slack::Precision>,
-    up: &[f64],
-    down: Option<&[f64]>,
+    two_sided: bool,
 ) -> Result<BlockOffsets, StorageError> {
+    let (up, down) = requirements(g, dev, enc.lo(), enc.hi(), two_sided);
+    let (up, down) = (&up[..], down.as_deref());
     match rice {
         None => BlockOffsets::fit(shift, up, down, bits),
         Some(p) => {

@@ -83,7 +83,7 @@
 //!   so the offsets (hence the slack) of the blocks holding steps stay large.
 //!   Per-block offsets confine the damage to the blocks around each jump.
 
-use super::{BlockOffsets, WindowIndex, check_circle, corrupt, requirements};
+use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
 use crate::domain::{ArcWindow, Circle};
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
@@ -493,15 +493,14 @@ impl HarmonicFunction {
         };
         let f = Self::try_from(wire.clone())?;
         let (g, dev) = f.base_and_dev();
-        let (up, down) = requirements(&g, &dev, enc.lo(), enc.hi(), two);
         wire.offsets = super::fit_offsets(
             enc,
+            &g,
             &dev,
             p.block_shift,
             p.offset_bits,
             p.rice,
-            &up,
-            down.as_deref(),
+            two,
         )?;
         let f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;
