@@ -493,15 +493,8 @@ impl HarmonicFunction {
         };
         let f = Self::try_from(wire.clone())?;
         let (g, dev) = f.base_and_dev();
-        wire.offsets = super::fit_offsets(
-            enc,
-            &g,
-            &dev,
-            p.block_shift,
-            p.offset_bits,
-            p.rice,
-            two,
-        )?;
+        wire.offsets =
+            super::fit_offsets(enc, &g, &dev, p.block_shift, p.offset_bits, p.rice, two)?;
         let f = Self::try_from(wire)?;
         super::verify_cells(&f, enc, two)?;
         Ok(f)
