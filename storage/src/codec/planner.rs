@@ -157,19 +157,19 @@ mod tests {
             for envelope in [Envelope::TwoSided, Envelope::UpperOnly] {
                 let spec = CodecSpec::default_for(name).unwrap();
                 let p = plan(&spec, &enc, envelope).unwrap();
-                let family = match (&spec, &p.choice) {
+                let family = matches!(
+                    (&spec, &p.choice),
                     (CodecSpec::Exact, PlanChoice::Exact)
-                    | (CodecSpec::Dense { .. }, PlanChoice::Dense { .. })
-                    | (CodecSpec::DenseFor { .. }, PlanChoice::Dense { .. })
-                    | (CodecSpec::DenseFor { .. }, PlanChoice::DenseLog { .. })
-                    | (CodecSpec::DenseRice { .. }, PlanChoice::DenseRice { .. })
-                    | (CodecSpec::DenseRice { .. }, PlanChoice::Dense { .. })
-                    | (CodecSpec::DenseArith { .. }, PlanChoice::DenseArith { .. })
-                    | (CodecSpec::Haar { .. }, PlanChoice::Haar(_))
-                    | (CodecSpec::Daubechies { .. }, PlanChoice::Daubechies { .. })
-                    | (CodecSpec::Harmonic { .. }, PlanChoice::Harmonic(_)) => true,
-                    _ => false,
-                };
+                        | (CodecSpec::Dense { .. }, PlanChoice::Dense { .. })
+                        | (CodecSpec::DenseFor { .. }, PlanChoice::Dense { .. })
+                        | (CodecSpec::DenseFor { .. }, PlanChoice::DenseLog { .. })
+                        | (CodecSpec::DenseRice { .. }, PlanChoice::DenseRice { .. })
+                        | (CodecSpec::DenseRice { .. }, PlanChoice::Dense { .. })
+                        | (CodecSpec::DenseArith { .. }, PlanChoice::DenseArith { .. })
+                        | (CodecSpec::Haar { .. }, PlanChoice::Haar(_))
+                        | (CodecSpec::Daubechies { .. }, PlanChoice::Daubechies { .. })
+                        | (CodecSpec::Harmonic { .. }, PlanChoice::Harmonic(_))
+                );
                 assert!(family, "{name} {envelope:?}: planned {}", p);
                 let f = encode(&p, &enc).unwrap();
                 assert_eq!(

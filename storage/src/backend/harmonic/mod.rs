@@ -92,6 +92,15 @@ use crate::quantize::QuantCoeffs;
 use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
+pub(crate) mod scan;
+mod series;
+mod tables;
+
+use series::{bounds, curvature_term, fit, half_width, sin_cos_poly};
+pub use tables::shared_table_bytes;
+use tables::{Pair, Row, RowTable, TrigTable, shared_rows, shared_table};
+use tables::{ROW_TERMS, trig_entry};
+
 /// Parameters of a harmonic encoding, as chosen by a [`Plan`](crate::codec::Plan).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicParams {
@@ -167,230 +176,10 @@ pub struct HarmonicFunction {
     index: WindowIndex,
 }
 
-/// A reference to the shared per-`N` table of [`trig_entry`] values (its
-/// `Debug` prints the length only).
-#[derive(Clone, Copy, PartialEq)]
-struct TrigTable(Option<&'static [Pair]>);
-
-/// Two `f64`s aligned to 16 bytes (one SIMD register; the table and the
-/// coefficient pairs use it so that loads can be folded into the multiply).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(16))]
-struct Pair([f64; 2]);
-
-/// The entries `k = 1..=ROW_TERMS` of one cell's centre sum, in term
-/// order: entry `k − 1` of row `c` is [`trig_entry`]`(k(2c+1) mod 2N, N)`
-/// (cache-line aligned: a row is four lines).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-struct Row([Pair; ROW_TERMS]);
-
-/// Harmonics covered by the row tables.
-pub const ROW_TERMS: usize = 16;
-
-/// Largest `log₂ N` with a row table (2¹⁰ cells: `N · 16 · 16` bytes = 256 KiB).
-const MAX_ROWS_LOG2: usize = 10;
-
-/// The per-process row tables, one per power-of-two `N ≤ 2^MAX_ROWS_LOG2`,
-/// built on first use from the shared trig table, never freed (≈ 512 KiB
-/// for all of them).
-static ROWS: [std::sync::OnceLock<Box<[Row]>>; MAX_ROWS_LOG2 + 1] =
-    [const { std::sync::OnceLock::new() }; MAX_ROWS_LOG2 + 1];
-
-/// The shared row table for `n` cells, or `None` if `n` is not a power of
-/// two or exceeds `2^MAX_ROWS_LOG2`.
-fn shared_rows(n: usize) -> Option<&'static [Row]> {
-    if !n.is_power_of_two() || n > 1 << MAX_ROWS_LOG2 {
-        return None;
-    }
-    let t = shared_table(n)?;
-    let slot = ROWS.get(n.trailing_zeros() as usize)?;
-    Some(slot.get_or_init(|| {
-        (0..n)
-            .map(|c| {
-                let s = 2 * c + 1;
-                Row(std::array::from_fn(|j| t[((j + 1) * s) % (2 * n)]))
-            })
-            .collect()
-    }))
-}
-
-/// A reference to a shared row table (its `Debug` prints the length only).
-#[derive(Clone, Copy, PartialEq)]
-struct RowTable(Option<&'static [Row]>);
-
-impl std::fmt::Debug for RowTable {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self.0 {
-            Some(t) => write!(f, "RowTable({} shared rows)", t.len()),
-            None => write!(f, "RowTable(none)"),
-        }
-    }
-}
-
-impl std::fmt::Debug for TrigTable {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self.0 {
-            Some(t) => write!(f, "TrigTable({} shared entries)", t.len()),
-            None => write!(f, "TrigTable(on the fly)"),
-        }
-    }
-}
-
-/// Largest `log₂ N` whose trig table is cached (2¹⁶ cells: 2 MiB).
-const MAX_TABLE_LOG2: usize = 16;
-
-/// The per-process tables, one per power-of-two `N ≤ 2^MAX_TABLE_LOG2`,
-/// built on first use and never freed (at most ≈ 4 MiB for all of them).
-static TABLES: [std::sync::OnceLock<Box<[Pair]>>; MAX_TABLE_LOG2 + 1] =
-    [const { std::sync::OnceLock::new() }; MAX_TABLE_LOG2 + 1];
-
-/// `[cos(πm/N), sin(πm/N)]` by [`sin_cos_poly`] of the `f64` angle
-/// `(m · π)/N` (module docs: the centre of cell `c` at harmonic `k` has
-/// angle `π k(2c+1)/N`). Pure IEEE arithmetic: the same bits on every
-/// platform, in the table and on the fly.
-#[inline]
-#[must_use]
-pub fn trig_entry(m: usize, n: usize) -> [f64; 2] {
-    let (s, c) = sin_cos_poly(m as f64 * std::f64::consts::PI / n as f64);
-    [c, s]
-}
-
-/// The shared table of [`trig_entry`]`(m, n)` for `m < 2n`, or `None` if
-/// `n` is not a power of two or exceeds 2¹⁶ (then entries are computed on
-/// the fly).
-fn shared_table(n: usize) -> Option<&'static [Pair]> {
-    if !n.is_power_of_two() || n > 1 << MAX_TABLE_LOG2 {
-        return None;
-    }
-    let slot = TABLES.get(n.trailing_zeros() as usize)?;
-    Some(slot.get_or_init(|| (0..2 * n).map(|m| Pair(trig_entry(m, n))).collect()))
-}
-
-/// Bytes held by the shared trig tables built so far in this process (not
-/// counted in any function's `resident_bytes`; module docs).
-#[must_use]
-pub fn shared_table_bytes() -> usize {
-    let trig: usize = TABLES
-        .iter()
-        .filter_map(|t| t.get())
-        .map(|t| std::mem::size_of_val(&**t))
-        .sum();
-    let rows: usize = ROWS
-        .iter()
-        .filter_map(|t| t.get())
-        .map(|t| std::mem::size_of_val(&**t))
-        .sum();
-    trig + rows
-}
-
 impl From<HarmonicFunction> for HarmonicWire {
     fn from(f: HarmonicFunction) -> Self {
         f.wire
     }
-}
-
-/// The most harmonics the planner fits and scans: its cost is `O(N·K)`
-/// (a direct DFT and an incremental scan), so fitting all `(N − 1)/2`
-/// was quadratic in N — 31–37 s at N = 65536 and hours at the domain's
-/// limit of 2²⁰ cells (measured). 511 keeps every
-/// N ≤ 1024 complete; above, a target the first 512 harmonics cannot meet
-/// falls back to per-block or per-cell offsets, as at any K.
-pub const MAX_PLANNED_TERMS: usize = 511;
-
-/// Least-squares (discrete Fourier) fit of `s` at the cell centres:
-/// `[a0, a1, b1, …, aK, bK]`.
-#[must_use]
-pub fn fit(domain: &Circle, s: &[f64], terms: usize) -> Vec<f64> {
-    let n = s.len();
-    let omega = std::f64::consts::TAU / domain.period();
-    let w = domain.cell_width();
-    let mut out = Vec::with_capacity(2 * terms + 1);
-    out.push(s.iter().sum::<f64>() / n as f64);
-    for k in 1..=terms {
-        let (mut a, mut b) = (0.0, 0.0);
-        for (c, &v) in s.iter().enumerate() {
-            let (sn, cs) = (k as f64 * omega * (c as f64 + 0.5) * w).sin_cos();
-            a += v * cs;
-            b += v * sn;
-        }
-        out.push(2.0 * a / n as f64);
-        out.push(2.0 * b / n as f64);
-    }
-    out
-}
-
-/// `(sin x, cos x)` by quadrant reduction (Cody–Waite, π/2 in two parts)
-/// and Taylor polynomials to degree 13/14 on `|r| ≤ π/4` (truncation error
-/// < 3·10⁻¹⁴). Pure IEEE arithmetic, so bit-identical across platforms —
-/// unlike libm. Accuracy only affects the quality of the fit, never the
-/// laws: centre-mode offsets are computed from these very values.
-#[inline]
-#[must_use]
-pub fn sin_cos_poly(x: f64) -> (f64, f64) {
-    const PIO2_HI: f64 = 1.570_796_326_734_125_6;
-    const PIO2_LO: f64 = 6.077_100_506_506_192e-11;
-    let k = (x * std::f64::consts::FRAC_2_PI).round();
-    let r = (x - k * PIO2_HI) - k * PIO2_LO;
-    let r2 = r * r;
-    let s = r + r
-        * r2
-        * (-1.0 / 6.0
-            + r2 * (1.0 / 120.0
-                + r2 * (-1.0 / 5040.0
-                    + r2 * (1.0 / 362_880.0
-                        + r2 * (-1.0 / 39_916_800.0 + r2 * (1.0 / 6_227_020_800.0))))));
-    let c = 1.0
-        + r2 * (-0.5
-            + r2 * (1.0 / 24.0
-                + r2 * (-1.0 / 720.0
-                    + r2 * (1.0 / 40_320.0
-                        + r2 * (-1.0 / 3_628_800.0
-                            + r2 * (1.0 / 479_001_600.0 + r2 * (-1.0 / 87_178_291_200.0)))))));
-    match (k as i64).rem_euclid(4) {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
-}
-
-/// Half the cell width, widened for the rounding of the cell mapping.
-pub(crate) fn half_width(domain: &Circle) -> f64 {
-    0.5 * domain.cell_width() * (1.0 + 1e-9)
-}
-
-/// `(Σ k² (|a_k| + |b_k|), m)`: the second-derivative bound without its
-/// factor `ω²` (see [`curvature_term`]) and the evaluation-error margin for
-/// coefficients `[a0, a1, b1, …]` (module docs).
-pub(crate) fn bounds(coef: &[f64]) -> (f64, f64) {
-    let terms = coef.len().saturating_sub(1) / 2;
-    let mut m2 = 0.0;
-    let mut sum = coef.first().map_or(0.0, |a| a.abs());
-    for k in 1..=terms {
-        let r = coef[2 * k - 1].abs() + coef[2 * k].abs();
-        m2 += (k * k) as f64 * r;
-        sum += r;
-    }
-    let kk = (terms + 2) as f64;
-    (m2, evaluation_margin(kk, sum) + f64::MIN_POSITIVE)
-}
-
-/// The evaluation-error margin `m = 64 (K+2)² ε Σ|coef|` of a series with
-/// `K` harmonics, from `kk = K + 2` and `abs_sum = Σ|coef|` (module docs:
-/// the Clenshaw error is O(K² ε Σ|coef|), Oliver 1977). One formula for
-/// the built function ([`bounds`]) and the planner's scan.
-pub(crate) fn evaluation_margin(kk: f64, abs_sum: f64) -> f64 {
-    64.0 * kk * kk * f64::EPSILON * abs_sum
-}
-
-/// `M₂ h²/2` (module docs) from `Σ k² (|a_k| + |b_k|)`, with
-/// `M₂ = ω² Σ k² (…)`: `(ω h)²` is formed first (about `(π/N)²`), because
-/// `ω²` alone underflows to 0 for periods above about 10¹⁵⁴ (the term
-/// vanished and the bound broke at cell edges).
-pub(crate) fn curvature_term(k2_sum: f64, omega: f64, h: f64) -> f64 {
-    let oh = omega * h;
-    0.5 * k2_sum * oh * oh * (1.0 + 1e-12)
 }
 
 impl TryFrom<HarmonicWire> for HarmonicFunction {
@@ -884,8 +673,6 @@ impl DirectionalFunction for HarmonicFunction {
             + self.index.heap_bytes()
     }
 }
-
-pub(crate) mod scan;
 
 #[cfg(test)]
 mod tests {

@@ -5,7 +5,7 @@
 //! [`super`]: `dev_c = |f′(t_c)| h + M₂h²/2 + 2m`) can be kept up to date
 //! as harmonics are added.
 
-use super::{MAX_PLANNED_TERMS, curvature_term, evaluation_margin, fit, half_width};
+use super::series::{MAX_PLANNED_TERMS, curvature_term, evaluation_margin, fit, half_width};
 use crate::backend::scan::{ScanFamily, ScanState};
 use crate::domain::Circle;
 use crate::error::StorageError;
