@@ -1,7 +1,7 @@
 //! Bytes per function against one-sided slack (issue 3, performance), for
 //! every backend beside bit-packed dense, on step-rich (synthetic canopy
 //! τ̄, 30/300/3000 leaves) and smooth inputs at N = 256. Not a timing
-//! bench: it prints the table that storage/README.md publishes.
+//! bench: it prints the table that docs/storage-measurements.md publishes.
 //!
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
