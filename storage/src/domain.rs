@@ -118,8 +118,9 @@ impl Circle {
         let last = self.cell_of_angle(window.end);
         // Ends in one cell: the window stays in it, or it wraps all the way
         // round back into it (it is then longer than a cell, or its wrapped
-        // end lies before its start) and touches every cell. An independent
-        // review found the second case counted as one cell (laws 3 and 4).
+        // end lies before its start) and touches every cell; counting the
+        // second case as one cell broke laws 3 and 4 (regression test
+        // `window_just_shorter_than_a_period_touches_every_cell`).
         let wrapped_round = last == first
             && (len > self.cell_width() || self.wrap(window.end) < self.wrap(window.start));
         let count = if wrapped_round {

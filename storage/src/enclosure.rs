@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 ///
 /// This is the ground truth every backend must respect. A deserialised
 /// enclosure is checked as [`Enclosure::try_new`] checks (the `exact`
-/// backend stores one; an independent review found corrupt bytes decoding
-/// to NaN bounds).
+/// backend stores one; unchecked, corrupt bytes decoded to NaN bounds:
+/// regression test `decoded_exact_enclosure_is_validated`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(
     try_from = "EnclosureWire<D>",

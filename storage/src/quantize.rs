@@ -553,7 +553,7 @@ pub(crate) fn feasible_codes(
         // The estimate is within one code of the exact ends: widen by one,
         // then shrink with the exact decoder. Clamped to the grid in f64
         // first: a band far beyond the grid (a huge slack) would saturate
-        // the cast and overflow the `± 1` (found by an independent review).
+        // the cast and overflow the `± 1` (regression test `absurdly_loose_slack_is_met`).
         let near_grid = |q: f64| q.clamp(-1.0, levels as f64 + 1.0) as i64;
         let mut qa = (near_grid(qa) - 1).clamp(0, levels);
         let mut qb = (near_grid(qb) + 1).clamp(0, levels);

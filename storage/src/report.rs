@@ -1,5 +1,5 @@
-//! Size-versus-slack measurement (issue 3, performance: "bytes per function
-//! against one-sided slack"), callable from the CLI and printed by
+//! Size-versus-slack measurement (bytes per function against one-sided
+//! slack), callable from the CLI and printed by
 //! `cargo bench --bench storage_size`.
 
 use crate::codec::dispatch::{AnyFunction, encode};

@@ -41,8 +41,9 @@ pub enum Envelope {
 /// min lo`): a constant at the top (or bottom) of the values, rounded to
 /// any grid the backends use, is within that of every cell, so a looser
 /// target asks for nothing more, while an absurd one (`10³⁰⁰`) would
-/// overflow the backends' grids (found by an independent review: every
-/// compressed planner failed a slack of `10³⁰⁰` on values in `[0, 1]`).
+/// overflow the backends' grids (every compressed planner failed a slack
+/// of `10³⁰⁰` on values in `[0, 1]`; regression test
+/// `absurdly_loose_slack_is_met` in `tests/storage_laws_black_box.rs`).
 /// Meeting the capped slack meets the asked one.
 #[must_use]
 pub fn allowed_slack(precision: Precision, enc: &Enclosure<Circle>) -> Vec<f64> {

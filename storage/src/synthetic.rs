@@ -203,8 +203,8 @@ pub fn canopy_r2(
 }
 
 /// A parent cluster and its two children, for measuring prediction from
-/// the parent (issue 3's "prediction of a cluster's function from its
-/// parent's"): the leaves of [`canopy`] split in two halves by `x`, each
+/// the parent (predicting a cluster's function from its parent's): the
+/// leaves of [`canopy`] split in two halves by `x`, each
 /// half in its own bounding box, as a BVH would split them.
 #[derive(Clone, Debug)]
 pub struct CanopySplit {

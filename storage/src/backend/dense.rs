@@ -54,7 +54,7 @@ pub enum DenseValues {
         lo: Option<RiceCoded>,
     },
     /// Log-scale codes for a non-negative upper envelope (relative
-    /// precision, issue 3): code 0 is the value 0, code `q ≥ 1` is
+    /// precision): code 0 is the value 0, code `q ≥ 1` is
     /// `m0 · ratio^(q−1)` (computed by repeated squaring, pure IEEE
     /// arithmetic), decoded at load into an f32 table rounded up. Upper-only.
     Log {
@@ -275,7 +275,7 @@ impl DenseFunction {
         }
         let shift = downsample.trailing_zeros() as u8;
         let f = 1usize << shift;
-        // Merge cells: max of hi, min of lo (issue 3, dense).
+        // Merge cells: max of hi, min of lo.
         let mhi: Vec<f64> = enc
             .hi()
             .chunks(f)
@@ -367,7 +367,8 @@ impl DenseFunction {
         // One ascending grid over [min lo, max hi] for both envelopes, so
         // that the lower codes can be predicted from the upper ones. If some
         // lower band holds no grid point (a constant that is not an f32: its
-        // one-point grid rounds up past it, found by an independent review),
+        // one-point grid rounds up past it; regression test
+        // `dense_rice_two_sided_constant`),
         // the grid starts at the bottom of the lowest lower band instead.
         let coded = |from: f64| -> Result<Option<(RiceCoded, Option<RiceCoded>)>, StorageError> {
             let span = [from, min_max(enc.hi()).1];

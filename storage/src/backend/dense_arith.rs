@@ -413,7 +413,7 @@ impl ArithFunction {
         }
         let two = envelope == Envelope::TwoSided;
         let shift = downsample.trailing_zeros() as u8;
-        // Merged cells (issue 3, dense): a code must lie in the bands of all
+        // Merged cells: a code must lie in the bands of all
         // the cells it covers — above every hi and below every hi + s (and
         // mirrored for the lower envelope). An empty band has no codes.
         let group = |v: &[f64], s: &[f64], up: bool| -> (Vec<f64>, Vec<f64>) {
@@ -671,8 +671,8 @@ impl ArithFunction {
 }
 
 /// The coded size of an [`ArithFunction`]'s residual streams against other
-/// codes of the *same* residuals (issue 3: "measure bits per cell against
-/// the Rice stream on the same inputs").
+/// codes of the *same* residuals, so that bits per cell can be measured
+/// against the Rice stream on the same inputs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StreamStats {
     /// Coded values (cells × envelopes).

@@ -620,9 +620,9 @@ pub(crate) fn verify_cells<F: crate::function::DirectionalFunction<Domain = Circ
     let w = d.cell_width();
     for c in 0..enc.len() {
         // The centre and both ends of the cell (the last float below the
-        // next edge): continuous evaluators vary inside a cell, and an
-        // independent review found a harmonic one whose bound held at the
-        // centres only. Each probe is judged against the cell it maps to.
+        // next edge): continuous evaluators vary inside a cell, and a
+        // harmonic bound can hold at the centres only (regression test
+        // `harmonic_continuous_on_a_huge_period`). Each probe is judged against the cell it maps to.
         let end = (c + 1) as f64 * w;
         let below_end = if end > 0.0 {
             f64::from_bits(end.to_bits() - 1)

@@ -1,5 +1,5 @@
-//! What the best *linear* predictor of a function leaves to code (issue 3,
-//! size goal): an optimistic estimate of the bits per cell that a
+//! What the best *linear* predictor of a function leaves to code: an
+//! optimistic estimate of the bits per cell that a
 //! predictive coder of that very function needs at a given slack.
 //!
 //! # The estimate
