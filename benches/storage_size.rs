@@ -1,14 +1,14 @@
 //! Bytes per function against one-sided slack (issue 3, performance), for
 //! every backend beside bit-packed dense, on step-rich (synthetic canopy
 //! τ̄, 30/300/3000 leaves) and smooth inputs at N = 256. Not a timing
-//! bench: it prints the table that storage/README.md publishes.
+//! bench: it prints the table that docs/storage-measurements.md publishes.
 //!
 //! Run: `cargo bench --bench storage_size` (add `-- --plans` to print
 //! every chosen plan).
-use mrvis_storage::codec::CodecSpec;
-use mrvis_storage::codec::{Envelope, Precision};
+use mrvis_storage::CodecSpec;
 use mrvis_storage::report::{SizeTable, arith_stream_table, goal_table, size_table};
 use mrvis_storage::synthetic::{canopy, canopy_r2, canopy_split, smooth};
+use mrvis_storage::{Envelope, Precision};
 
 fn main() {
     let verbose = std::env::args().any(|a| a == "--plans");

@@ -34,7 +34,7 @@ impl Circle {
     ///
     /// # Errors
     /// [`StorageError::BadParameter`](crate::StorageError::BadParameter) if `cells` is zero or above 2^20.
-    pub fn half_turn(cells: usize) -> Result<Self, crate::StorageError> {
+    pub fn half_turn(cells: usize) -> Result<Self, crate::error::StorageError> {
         Self::new(cells, std::f64::consts::PI)
     }
 
@@ -43,15 +43,15 @@ impl Circle {
     /// # Errors
     /// [`StorageError::BadParameter`](crate::StorageError::BadParameter) if `cells` is zero or above 2^20,
     /// or the period is not finite and positive.
-    pub fn new(cells: usize, period: f64) -> Result<Self, crate::StorageError> {
+    pub fn new(cells: usize, period: f64) -> Result<Self, crate::error::StorageError> {
         if cells == 0 || cells > (1 << 20) {
-            return Err(crate::StorageError::BadParameter {
+            return Err(crate::error::StorageError::BadParameter {
                 name: "cells",
                 reason: format!("must be in 1..=1048576, found {cells}"),
             });
         }
         if !(period.is_finite() && period > 0.0) {
-            return Err(crate::StorageError::BadParameter {
+            return Err(crate::error::StorageError::BadParameter {
                 name: "period",
                 reason: format!("must be finite and positive, found {period}"),
             });
@@ -118,8 +118,9 @@ impl Circle {
         let last = self.cell_of_angle(window.end);
         // Ends in one cell: the window stays in it, or it wraps all the way
         // round back into it (it is then longer than a cell, or its wrapped
-        // end lies before its start) and touches every cell. An independent
-        // review found the second case counted as one cell (laws 3 and 4).
+        // end lies before its start) and touches every cell; counting the
+        // second case as one cell broke laws 3 and 4 (regression test
+        // `window_just_shorter_than_a_period_touches_every_cell`).
         let wrapped_round = last == first
             && (len > self.cell_width() || self.wrap(window.end) < self.wrap(window.start));
         let count = if wrapped_round {

@@ -1,6 +1,7 @@
 //! Angular enclosures: the input of every backend (DESIGN.md §2.3, §4).
 
-use crate::{Domain, StorageError};
+use crate::domain::Domain;
+use crate::error::StorageError;
 use serde::{Deserialize, Serialize};
 
 /// A function known up to an interval on each cell of a domain: for every
@@ -8,8 +9,8 @@ use serde::{Deserialize, Serialize};
 ///
 /// This is the ground truth every backend must respect. A deserialised
 /// enclosure is checked as [`Enclosure::try_new`] checks (the `exact`
-/// backend stores one; an independent review found corrupt bytes decoding
-/// to NaN bounds).
+/// backend stores one; unchecked, corrupt bytes decoded to NaN bounds:
+/// regression test `decoded_exact_enclosure_is_validated`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(
     try_from = "EnclosureWire<D>",

@@ -1,9 +1,13 @@
-//! Size-versus-slack measurement (issue 3, performance: "bytes per function
-//! against one-sided slack"), callable from the CLI and printed by
+//! Size-versus-slack measurement (bytes per function against one-sided
+//! slack), callable from the CLI and printed by
 //! `cargo bench --bench storage_size`.
 
-use crate::codec::{AnyFunction, CodecSpec, Envelope, Precision, Target, encode, plan};
-use crate::{Circle, Enclosure};
+use crate::codec::dispatch::{AnyFunction, encode};
+use crate::codec::planner::plan;
+use crate::codec::spec::{CodecSpec, Target};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::slack::{Envelope, Precision};
 use std::fmt;
 
 pub mod oracle;
@@ -87,8 +91,8 @@ pub fn packed_dense_baseline(
     enc: &Enclosure<Circle>,
     target: Precision,
     envelope: Envelope,
-) -> Option<crate::codec::Plan> {
-    let allowed = crate::backend::allowed_slack(target, enc);
+) -> Option<crate::codec::choice::Plan> {
+    let allowed = crate::slack::allowed_slack(target, enc);
     for bits in (1..=16u8).chain([0]) {
         let spec = CodecSpec::Dense {
             bits,
@@ -205,7 +209,7 @@ impl fmt::Display for SizeTable<'_> {
 
 /// One line per input and target: the `dense-arith` plan's residual
 /// streams in bits per coded value — range coder, Rice code of the same
-/// residuals, and their order-0 entropy ([`crate::arith::StreamStats`]).
+/// residuals, and their order-0 entropy ([`crate::backend::dense_arith::StreamStats`]).
 #[must_use]
 pub fn arith_stream_table(
     inputs: &[(String, Enclosure<Circle>)],
@@ -326,7 +330,7 @@ impl fmt::Display for GoalLine {
 
 fn goal_line(enc: &Enclosure<Circle>, t: Precision, envelope: Envelope) -> Option<GoalLine> {
     let base = packed_dense_baseline(enc, t, envelope)?;
-    let crate::codec::PlanChoice::Dense { bits, .. } = base.choice else {
+    let crate::codec::choice::PlanChoice::Dense { bits, .. } = base.choice else {
         return None;
     };
     let spec = CodecSpec::DenseArith {

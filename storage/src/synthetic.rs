@@ -6,7 +6,9 @@
 //! *not* a rigorous enclosure of τ̄ (the root crate computes those); it is
 //! a realistic, step- and kink-rich test signal.
 
-use crate::{Circle, Enclosure, StorageError};
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
 
 /// SplitMix64, a tiny seeded generator.
 #[derive(Clone, Debug)]
@@ -201,8 +203,8 @@ pub fn canopy_r2(
 }
 
 /// A parent cluster and its two children, for measuring prediction from
-/// the parent (issue 3's "prediction of a cluster's function from its
-/// parent's"): the leaves of [`canopy`] split in two halves by `x`, each
+/// the parent (predicting a cluster's function from its parent's): the
+/// leaves of [`canopy`] split in two halves by `x`, each
 /// half in its own bounding box, as a BVH would split them.
 #[derive(Clone, Debug)]
 pub struct CanopySplit {

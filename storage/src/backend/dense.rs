@@ -26,9 +26,12 @@
 //!   function is flat.
 
 use super::{WindowIndex, check_circle, corrupt};
-use crate::codec::Envelope;
-use crate::quantize::{PackedCodes, Quantized, RiceCoded, f32_down, f32_up, min_max};
-use crate::{Circle, Enclosure, StorageError};
+use crate::coding::bitpack::PackedCodes;
+use crate::domain::Circle;
+use crate::enclosure::Enclosure;
+use crate::error::StorageError;
+use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
+use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 /// The per-cell values of a [`DenseFunction`].
@@ -51,7 +54,7 @@ pub enum DenseValues {
         lo: Option<RiceCoded>,
     },
     /// Log-scale codes for a non-negative upper envelope (relative
-    /// precision, issue 3): code 0 is the value 0, code `q ≥ 1` is
+    /// precision): code 0 is the value 0, code `q ≥ 1` is
     /// `m0 · ratio^(q−1)` (computed by repeated squaring, pure IEEE
     /// arithmetic), decoded at load into an f32 table rounded up. Upper-only.
     Log {
@@ -272,7 +275,7 @@ impl DenseFunction {
         }
         let shift = downsample.trailing_zeros() as u8;
         let f = 1usize << shift;
-        // Merge cells: max of hi, min of lo (issue 3, dense).
+        // Merge cells: max of hi, min of lo.
         let mhi: Vec<f64> = enc
             .hi()
             .chunks(f)
@@ -364,7 +367,8 @@ impl DenseFunction {
         // One ascending grid over [min lo, max hi] for both envelopes, so
         // that the lower codes can be predicted from the upper ones. If some
         // lower band holds no grid point (a constant that is not an f32: its
-        // one-point grid rounds up past it, found by an independent review),
+        // one-point grid rounds up past it; regression test
+        // `dense_rice_two_sided_constant`),
         // the grid starts at the bottom of the lowest lower band instead.
         let coded = |from: f64| -> Result<Option<(RiceCoded, Option<RiceCoded>)>, StorageError> {
             let span = [from, min_max(enc.hi()).1];
@@ -397,7 +401,7 @@ impl DenseFunction {
 
     /// Encodes a non-negative upper envelope on a log-scale grid for a
     /// relative slack `r` (`Precision::Relative(r)`, floor
-    /// [`RELATIVE_FLOOR`](crate::codec::RELATIVE_FLOOR)): levels
+    /// [`RELATIVE_FLOOR`](crate::slack::RELATIVE_FLOOR)): levels
     /// `0, m0, m0(1+r), m0(1+r)², …` with `m0 = max(r · F · max hi, min
     /// positive hi)` (rounded down to f32), so every
     /// cell's slack is at most `r · max(hi, F · max hi)`. Returns `Ok(None)`
@@ -449,7 +453,7 @@ impl DenseFunction {
             .filter(|&v| v > 0.0)
             .fold(f64::INFINITY, f64::min);
         let m0 = f64::from(f32_down(
-            (r * crate::codec::RELATIVE_FLOOR * vmax).max(if min_pos.is_finite() {
+            (r * crate::slack::RELATIVE_FLOOR * vmax).max(if min_pos.is_finite() {
                 min_pos
             } else {
                 0.0
@@ -625,7 +629,7 @@ impl DenseFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::DirectionalFunction;
+    use crate::function::DirectionalFunction;
 
     fn enc() -> Enclosure<Circle> {
         let d = Circle::half_turn(64).unwrap();

@@ -11,8 +11,8 @@
 //! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (the first 16 terms) + a shared trig table read per further term + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
-//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]), and the
-//! planning scan used by the compressed backends.
+//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]); the
+//! planning scan the compressed backends answer is in [`scan`].
 
 /// Implements [`DirectionalFunction`](crate::DirectionalFunction) for a
 /// backend that answers per cell (`upper_cell`, `lower_cell`), keeps a
@@ -22,10 +22,10 @@
 /// dense, Haar and Daubechies backends (laws in `function.rs`).
 macro_rules! cell_backend_function {
     ($t:ty) => {
-        impl $crate::DirectionalFunction for $t {
-            type Domain = $crate::Circle;
+        impl $crate::function::DirectionalFunction for $t {
+            type Domain = $crate::domain::Circle;
 
-            fn domain(&self) -> &$crate::Circle {
+            fn domain(&self) -> &$crate::domain::Circle {
                 &self.wire.domain
             }
 
@@ -50,13 +50,13 @@ macro_rules! cell_backend_function {
                 ))
             }
 
-            fn max_over(&self, w: $crate::ArcWindow) -> f64 {
+            fn max_over(&self, w: $crate::domain::ArcWindow) -> f64 {
                 let d = &self.wire.domain;
                 self.index
                     .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
             }
 
-            fn min_over(&self, w: $crate::ArcWindow) -> f64 {
+            fn min_over(&self, w: $crate::domain::ArcWindow) -> f64 {
                 if let Some(f) = self.wire.floor {
                     return f;
                 }
@@ -79,12 +79,16 @@ pub(crate) use cell_backend_function;
 
 pub mod daubechies;
 pub mod dense;
+pub mod dense_arith;
 pub mod exact;
 pub mod haar;
 pub mod harmonic;
+pub(crate) mod scan;
 
+use crate::domain::{CellSpan, Circle};
+use crate::error::StorageError;
 use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
-use crate::{CellSpan, Circle, StorageError};
+use crate::slack::allowed_slack;
 use serde::{Deserialize, Serialize};
 
 /// log₂ of the number of cells per entry of the [`WindowIndex`].
@@ -94,7 +98,7 @@ pub const WINDOW_BLOCK_SHIFT: u32 = 4;
 /// the half turn π or `Some(period)` otherwise (4 bytes for N = 256 instead
 /// of 11); deserialisation re-validates.
 pub mod circle_wire {
-    use crate::Circle;
+    use crate::domain::Circle;
     use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
 
     /// Writes the compact form.
@@ -522,18 +526,23 @@ impl BlockOffsets {
     }
 }
 
-/// The offsets a compressed backend's parameters ask for: per-block fixed
-/// width, or (with `rice = Some(precision)`) Rice-coded per cell inside
-/// the slack bands of `precision`.
+/// The offsets that lift a compressed backend's base curve over `enc`:
+/// the per-cell requirements of [`requirements`] for the base `g` with
+/// deviation bound `dev` (`dev` is 0 where the base is exact at the cell),
+/// then per-block fixed width, or (with `rice = Some(precision)`)
+/// Rice-coded per cell inside the slack bands of `precision`. Every
+/// series backend (Haar, Daubechies, harmonic) finishes its build here.
 pub(crate) fn fit_offsets(
-    enc: &crate::Enclosure<Circle>,
+    enc: &crate::enclosure::Enclosure<Circle>,
+    g: &[f64],
     dev: &[f64],
     shift: u8,
     bits: u8,
-    rice: Option<crate::codec::Precision>,
-    up: &[f64],
-    down: Option<&[f64]>,
+    rice: Option<crate::slack::Precision>,
+    two_sided: bool,
 ) -> Result<BlockOffsets, StorageError> {
+    let (up, down) = requirements(g, dev, enc.lo(), enc.hi(), two_sided);
+    let (up, down) = (&up[..], down.as_deref());
     match rice {
         None => BlockOffsets::fit(shift, up, down, bits),
         Some(p) => {
@@ -561,115 +570,6 @@ pub fn block_max(v: &[f64], shift: u8) -> Vec<f64> {
         .collect()
 }
 
-/// The outcome of one state of a planning scan: how far the per-block
-/// offsets leave each cell from its enclosure, before offset quantisation.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct ScanEval {
-    /// max over cells of the slack left by exact (unquantised) offsets.
-    pub within: f64,
-    /// min over cells of `allowed − within slack` (room for quantisation).
-    pub headroom: f64,
-    /// Range of the block offsets (up and down) to be quantised.
-    pub range: f64,
-    /// Number of blocks.
-    pub blocks: usize,
-}
-
-/// Evaluates a base approximation `g` with a per-cell deviation bound `dev`
-/// (0 for cell-constant backends; the between-sample variation for the
-/// harmonic fit) against the enclosure for blocks of `2^shift` cells.
-///
-/// Requirement per cell `r_c = hi_c − g_c + dev_c` (up) and
-/// `g_c + dev_c − lo_c` (down); block offset = max r over the block; the
-/// slack at a cell is at most `offset − r_c + 2 dev_c`.
-pub(crate) fn scan_eval(
-    g: &[f64],
-    dev: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    two_sided: bool,
-    shift: u8,
-    allowed: &[f64],
-) -> ScanEval {
-    let n = g.len();
-    let bs = 1usize << shift;
-    let mut within = 0.0f64;
-    let mut headroom = f64::INFINITY;
-    let (mut umin, mut umax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut dmin, mut dmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut blocks = 0;
-    let mut start = 0;
-    while start < n {
-        let end = (start + bs).min(n);
-        blocks += 1;
-        let mut up = f64::NEG_INFINITY;
-        let mut dn = f64::NEG_INFINITY;
-        for c in start..end {
-            up = up.max(hi[c] - g[c] + dev[c]);
-            if two_sided {
-                dn = dn.max(g[c] + dev[c] - lo[c]);
-            }
-        }
-        umin = umin.min(up);
-        umax = umax.max(up);
-        if two_sided {
-            dmin = dmin.min(dn);
-            dmax = dmax.max(dn);
-        }
-        for c in start..end {
-            let mut s = up - (hi[c] - g[c] + dev[c]) + 2.0 * dev[c];
-            if two_sided {
-                s = s.max(dn - (g[c] + dev[c] - lo[c]) + 2.0 * dev[c]);
-            }
-            within = within.max(s);
-            headroom = headroom.min(allowed[c] - s);
-        }
-        start = end;
-    }
-    let mut range = umax - umin;
-    let mut magnitude = umin.abs().max(umax.abs());
-    if two_sided {
-        range = range.max(dmax - dmin);
-        magnitude = magnitude.max(dmin.abs()).max(dmax.abs());
-    }
-    // The offsets are stored as f32 rounded outward: up to an f32 ulp
-    // (2⁻²³ relative) each, taken twice. Without it a target met with no
-    // margin was estimated as met and then missed by that ulp (found by an
-    // independent review: slack exactly 1 on a 0/1 signal).
-    if magnitude.is_finite() {
-        let f32_rounding = magnitude * 2f64.powi(-22);
-        within += f32_rounding;
-        headroom -= f32_rounding;
-    }
-    ScanEval {
-        within,
-        headroom,
-        range,
-        blocks,
-    }
-}
-
-/// Fewest offset bits whose quantisation step `range / (2^bits − 1)` is at
-/// most `room` (`None` if even 16 bits are too coarse or there is no room).
-pub(crate) fn offset_bits_for(range: f64, room: f64) -> Option<u8> {
-    if room.is_nan() || room < 0.0 {
-        return None;
-    }
-    if range <= 0.0 {
-        return Some(0);
-    }
-    if room == 0.0 {
-        return None;
-    }
-    (1..=16u8).find(|&b| range / f64::from((1u32 << b) - 1) * (1.0 + 1e-9) <= room)
-}
-
-/// Offset bits that fit in `bytes` bytes for `blocks` blocks × `sides`.
-pub(crate) fn offset_bits_in(bytes: usize, blocks: usize, sides: usize) -> u8 {
-    let per = (bytes * 8) / (blocks * sides).max(1);
-    per.min(16) as u8
-}
-
 /// Per-cell requirements for [`BlockOffsets::fit`] from a base `g` and
 /// deviation `dev`, each rounded up (so the offsets cover the exact reals).
 pub(crate) fn requirements(
@@ -691,46 +591,15 @@ pub(crate) fn requirements(
     (up, down)
 }
 
-/// The slack a target allows on each cell.
-///
-/// Each slack is capped at `max(span + max |value|, 1)` (`span = max hi −
-/// min lo`): a constant at the top (or bottom) of the values, rounded to
-/// any grid the backends use, is within that of every cell, so a looser
-/// target asks for nothing more, while an absurd one (`10³⁰⁰`) would
-/// overflow the backends' grids (found by an independent review: every
-/// compressed planner failed a slack of `10³⁰⁰` on values in `[0, 1]`).
-/// Meeting the capped slack meets the asked one.
-#[must_use]
-pub fn allowed_slack(
-    precision: crate::codec::Precision,
-    enc: &crate::Enclosure<Circle>,
-) -> Vec<f64> {
-    use crate::codec::Precision;
-    let hi = enc.hi();
-    let (lo_min, _) = min_max(enc.lo());
-    let (_, hi_max) = min_max(hi);
-    let magnitude = lo_min.abs().max(hi_max.abs());
-    let cap = ((hi_max - lo_min).max(0.0) + magnitude).max(1.0);
-    let raw: Vec<f64> = match precision {
-        Precision::Absolute(s) => vec![s; hi.len()],
-        Precision::Relative(r) => {
-            let (_, m) = min_max(&hi.iter().map(|v| v.abs()).collect::<Vec<_>>());
-            let floor = crate::codec::RELATIVE_FLOOR * m.max(0.0);
-            hi.iter().map(|v| r * v.abs().max(floor)).collect()
-        }
-    };
-    raw.into_iter().map(|a| a.min(cap)).collect()
-}
-
 /// The signal a compressed backend fits: `hi` for an upper-only function,
 /// the midpoint `(lo + hi)/2` for a two-sided one.
 pub(crate) fn fit_signal(
-    enc: &crate::Enclosure<Circle>,
-    envelope: crate::codec::Envelope,
+    enc: &crate::enclosure::Enclosure<Circle>,
+    envelope: crate::slack::Envelope,
 ) -> Vec<f64> {
     match envelope {
-        crate::codec::Envelope::UpperOnly => enc.hi().to_vec(),
-        crate::codec::Envelope::TwoSided => enc
+        crate::slack::Envelope::UpperOnly => enc.hi().to_vec(),
+        crate::slack::Envelope::TwoSided => enc
             .lo()
             .iter()
             .zip(enc.hi())
@@ -742,18 +611,18 @@ pub(crate) fn fit_signal(
 /// Defence in depth after every build: the laws at every cell centre, via
 /// the public query path. A failure is a bug in this crate, reported as an
 /// error rather than a silently wrong function.
-pub(crate) fn verify_cells<F: crate::DirectionalFunction<Domain = Circle>>(
+pub(crate) fn verify_cells<F: crate::function::DirectionalFunction<Domain = Circle>>(
     f: &F,
-    enc: &crate::Enclosure<Circle>,
+    enc: &crate::enclosure::Enclosure<Circle>,
     two_sided: bool,
 ) -> Result<(), StorageError> {
     let d = enc.domain();
     let w = d.cell_width();
     for c in 0..enc.len() {
         // The centre and both ends of the cell (the last float below the
-        // next edge): continuous evaluators vary inside a cell, and an
-        // independent review found a harmonic one whose bound held at the
-        // centres only. Each probe is judged against the cell it maps to.
+        // next edge): continuous evaluators vary inside a cell, and a
+        // harmonic bound can hold at the centres only (regression test
+        // `harmonic_continuous_on_a_huge_period`). Each probe is judged against the cell it maps to.
         let end = (c + 1) as f64 * w;
         let below_end = if end > 0.0 {
             f64::from_bits(end.to_bits() - 1)

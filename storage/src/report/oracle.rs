@@ -1,5 +1,5 @@
-//! What the best *linear* predictor of a function leaves to code (issue 3,
-//! size goal): an optimistic estimate of the bits per cell that a
+//! What the best *linear* predictor of a function leaves to code: an
+//! optimistic estimate of the bits per cell that a
 //! predictive coder of that very function needs at a given slack.
 //!
 //! # The estimate
@@ -26,7 +26,7 @@
 //! fewer bits. It is *not* a bound over every coder: a non-linear model of
 //! the source could go below it.
 
-use crate::arith::order0_entropy_bits;
+use crate::backend::dense_arith::order0_entropy_bits;
 
 /// Bits per cell the order-`order` linear oracle leaves for the upper
 /// envelope `hi` at slack `step` (module docs).
