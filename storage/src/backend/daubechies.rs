@@ -206,13 +206,7 @@ impl TryFrom<DaubechiesWire> for DaubechiesFunction {
                 wire.kept.len()
             )));
         }
-        wire.offsets.validate(n)?;
-        if wire.offsets.two_sided() == wire.floor.is_some() {
-            return Err(corrupt("daubechies: floor present iff upper-only".into()));
-        }
-        if wire.floor.is_some_and(f64::is_nan) {
-            return Err(corrupt("daubechies floor is NaN".into()));
-        }
+        super::check_offsets_and_floor("daubechies", &wire.offsets, wire.floor, n)?;
         let g = reconstruct(&wire, n)?;
         if g.iter().any(|v| !v.is_finite()) {
             return Err(corrupt("daubechies reconstruction is not finite".into()));

@@ -359,13 +359,7 @@ impl TryFrom<HaarWire> for HaarFunction {
                 idx.len()
             )));
         }
-        wire.offsets.validate(n)?;
-        if wire.offsets.two_sided() == wire.floor.is_some() {
-            return Err(corrupt("haar: floor present iff upper-only".into()));
-        }
-        if wire.floor.is_some_and(f64::is_nan) {
-            return Err(corrupt("haar floor is NaN".into()));
-        }
+        super::check_offsets_and_floor("haar", &wire.offsets, wire.floor, n)?;
         wire.kept.shrink_to_fit();
         wire.offsets.shrink();
         wire.coeffs.shrink();

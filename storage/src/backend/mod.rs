@@ -526,6 +526,26 @@ impl BlockOffsets {
     }
 }
 
+/// The checks a series backend (Haar, Daubechies, harmonic) makes on its
+/// deserialised offsets and floor: offsets valid for `n` cells, a floor
+/// present exactly when the offsets are upper-only, and not NaN; `backend`
+/// names the backend in the error.
+pub(crate) fn check_offsets_and_floor(
+    backend: &str,
+    offsets: &BlockOffsets,
+    floor: Option<f64>,
+    n: usize,
+) -> Result<(), StorageError> {
+    offsets.validate(n)?;
+    if offsets.two_sided() == floor.is_some() {
+        return Err(corrupt(format!("{backend}: floor present iff upper-only")));
+    }
+    if floor.is_some_and(f64::is_nan) {
+        return Err(corrupt(format!("{backend} floor is NaN")));
+    }
+    Ok(())
+}
+
 /// The offsets that lift a compressed backend's base curve over `enc`:
 /// the per-cell requirements of [`requirements`] for the base `g` with
 /// deviation bound `dev` (`dev` is 0 where the base is exact at the cell),

@@ -201,13 +201,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
                 wire.coeffs.len()
             )));
         }
-        wire.offsets.validate(n)?;
-        if wire.offsets.two_sided() == wire.floor.is_some() {
-            return Err(corrupt("harmonic: floor present iff upper-only".into()));
-        }
-        if wire.floor.is_some_and(f64::is_nan) {
-            return Err(corrupt("harmonic floor is NaN".into()));
-        }
+        super::check_offsets_and_floor("harmonic", &wire.offsets, wire.floor, n)?;
         wire.coeffs.shrink();
         wire.offsets.shrink();
         let v = wire.coeffs.values();
