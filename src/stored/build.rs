@@ -5,7 +5,8 @@ use mrvis_storage::codec::{self, AnyFunction, CodecSpec, Envelope, Precision, Ta
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
 use serde::{Deserialize, Serialize};
 
-use super::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredHierarchy, StoredMeta, StoredNode};
+use super::records::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredMeta, StoredNode};
+use super::store::StoredHierarchy;
 use crate::hierarchy::{BuildParams, Hierarchy};
 use crate::visibility::precompute::{ClusterEnclosures, PrecomputeParams, Precomputed, precompute};
 use crate::visibility::profile::{NodeProfile, ProfileParams, profile_top};

@@ -15,8 +15,9 @@ use std::sync::OnceLock;
 use mrvis_storage::Circle;
 use serde::{Deserialize, Serialize};
 
+use super::corrupt::corrupt;
+use super::profile_row::{ProfileRow, Seq};
 use crate::MrvisError;
-use crate::formfactor::bound_profile::{ProfileRow, Seq};
 use crate::visibility::profile::{NodeProfile, ProfileParams};
 
 /// Largest raw chunk, in bytes (well below the container's frame limit).
@@ -205,7 +206,7 @@ impl ProfileChunk {
             ));
         }
         // Edge-major output: value (seg, k) of row r at (seg·E + k)·rows + r
-        // (see `bound_profile::Seq`).
+        // (see [`Seq`]).
         let (mut lo, mut hi) = (vec![0.0f32; n], vec![0.0f32; n]);
         for (r, &q) in self.steps.iter().enumerate() {
             if !(q.is_finite() && q >= 0.0) {
@@ -423,8 +424,4 @@ impl Profiles {
             .map(|d| 4 * (d.lo.len() + d.hi.len()))
             .sum()
     }
-}
-
-fn corrupt(reason: String) -> MrvisError {
-    MrvisError::Storage(mrvis_storage::StorageError::Corrupt { offset: 0, reason })
 }
