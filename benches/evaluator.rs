@@ -12,8 +12,8 @@
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, encode_prepared, prepare};
 use mrvis::visibility::profile::ProfileParams;

@@ -18,10 +18,8 @@
 #![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
-use mrvis::formfactor::beam::Beam;
-use mrvis::formfactor::exact::{
-    exact_form_factor, visible_measure_direct, visible_measure_single_sweep,
-};
+use mrvis::formfactor::Beam;
+use mrvis::formfactor::{exact_form_factor, visible_measure_direct, visible_measure_single_sweep};
 use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::{Aabb, DVec2, Segment};
 use std::time::Duration;

@@ -15,8 +15,8 @@ use std::time::Instant;
 #[path = "support/repro.rs"]
 mod support;
 
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::profile::ProfileParams;

@@ -27,8 +27,8 @@ use std::time::Instant;
 #[path = "support/repro.rs"]
 mod support;
 
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::geometry::Interval;
 use mrvis::hierarchy::{BuildParams, Hierarchy};
 use mrvis::stored::{StoreParams, build_stored};

@@ -2,13 +2,13 @@
 //! reference over a list of pairs, in parallel with rayon.
 //!
 //! Each pair is answered independently, by exactly the same computation as a
-//! single call ([`crate::formfactor::recursive::evaluate`],
-//! [`crate::formfactor::exact::exact_form_factor`]). Nothing is shared between
+//! single call ([`crate::formfactor::evaluate`],
+//! [`crate::formfactor::exact_form_factor`]). Nothing is shared between
 //! pairs but the stored hierarchy, whose lazily decoded frames and profile
 //! chunks decode to the same values whichever thread asks first. So every
 //! answer (estimate, bound, counters) is the same for every thread count and
 //! every order of completion; only the wall-clock field
-//! [`EvalStats::elapsed`](crate::formfactor::recursive::EvalStats::elapsed)
+//! [`EvalStats::elapsed`](crate::formfactor::EvalStats::elapsed)
 //! differs between runs. The results come back in input order, one per pair,
 //! and a pair that is refused (degenerate, crossing) is an `Err` in its place
 //! without stopping the others.
@@ -19,8 +19,8 @@ use serde::de::DeserializeOwned;
 use mrvis_storage::{Circle, DirectionalFunction};
 
 use crate::error::MrvisError;
-use crate::formfactor::exact::{ExactFormFactor, exact_form_factor};
-use crate::formfactor::recursive::{EvalParams, EvalResult, evaluate};
+use crate::formfactor::{EvalParams, EvalResult, evaluate};
+use crate::formfactor::{ExactFormFactor, exact_form_factor};
 use crate::geometry::Segment;
 use crate::stored::StoredHierarchy;
 
@@ -60,7 +60,7 @@ pub fn exact_many(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formfactor::recursive::BoundForm;
+    use crate::formfactor::BoundForm;
     use crate::scene::generate::{PaperParams, paper};
     use crate::stored::{StoreParams, build_stored};
     use glam::DVec2;

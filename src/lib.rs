@@ -18,8 +18,8 @@ pub use scene::Scene;
 
 // The workflow, flat (README "Entry points").
 pub use batch::{Pair, evaluate_many, exact_many};
-pub use formfactor::exact::{ExactFormFactor, exact_form_factor};
-pub use formfactor::recursive::{BoundForm, EvalParams, EvalResult, EvalStats, evaluate};
+pub use formfactor::{BoundForm, EvalParams, EvalResult, EvalStats, evaluate};
+pub use formfactor::{ExactFormFactor, exact_form_factor};
 pub use mrvis_storage::{AnyFunction, CodecSpec};
 pub use report::choose::{Choice, Constraint, Quantity, choose};
 pub use report::measure::measure_all;

@@ -7,8 +7,8 @@
 mod eval_support;
 
 use eval_support::{BACKENDS, KINDS, case};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, cluster_bound};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, cluster_bound};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 

@@ -4,7 +4,7 @@
 #[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{eval_vis, mrvis_with, precompute, stderr};
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::{DVec2, Scene, Segment};
 
 #[test]

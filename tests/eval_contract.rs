@@ -7,8 +7,8 @@
 mod eval_support;
 
 use eval_support::{BACKENDS, KINDS, case};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 
@@ -33,25 +33,24 @@ fn check(
     params.leaf_size = 4;
     let prepared = prepare(&scene, &params, None).unwrap();
     let exact = exact_prepared(&prepared, &params).unwrap();
-    let run =
-        |name: &str, r: mrvis::formfactor::recursive::EvalResult, eps: f64, form: BoundForm| {
-            let err = (r.form_factor - reference.form_factor).abs();
-            prop_assert!(r.certified);
-            prop_assert!(
-                err <= r.bound + REFERENCE_ACCURACY,
-                "{name} {form}: |F̂ − F| = {err:e} > bound {:e} (F̂ {}, F {}, ε {eps:e}, {:?})",
-                r.bound,
-                r.form_factor,
-                reference.form_factor,
-                r.stats
-            );
-            prop_assert!(
-                r.bound <= eps,
-                "{name} {form}: bound {:e} > ε {eps:e}",
-                r.bound
-            );
-            Ok((r.stats.accepted, r.stats.recombinations))
-        };
+    let run = |name: &str, r: mrvis::formfactor::EvalResult, eps: f64, form: BoundForm| {
+        let err = (r.form_factor - reference.form_factor).abs();
+        prop_assert!(r.certified);
+        prop_assert!(
+            err <= r.bound + REFERENCE_ACCURACY,
+            "{name} {form}: |F̂ − F| = {err:e} > bound {:e} (F̂ {}, F {}, ε {eps:e}, {:?})",
+            r.bound,
+            r.form_factor,
+            reference.form_factor,
+            r.stats
+        );
+        prop_assert!(
+            r.bound <= eps,
+            "{name} {form}: bound {:e} > ε {eps:e}",
+            r.bound
+        );
+        Ok((r.stats.accepted, r.stats.recombinations))
+    };
     let mut add = |c: (u64, u64)| {
         counts.0 += c.0;
         counts.1 += c.1;

@@ -3,8 +3,8 @@
 //! `[F − ε, F + ε]`, the bound never exceeds ε, and the estimate converges to
 //! `F` as ε → 0.
 
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::scene::generate;
 use mrvis::stored::{StoreParams, encode_prepared, prepare};
 

@@ -9,8 +9,8 @@
 mod eval_support;
 
 use eval_support::{KINDS, canopy, case, seg};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate, profile_bound};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate, profile_bound};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare};
 use mrvis::visibility::profile::ProfileParams;

@@ -10,8 +10,8 @@
 mod eval_support;
 
 use eval_support::{canopy, seg};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate, profile_bound};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate, profile_bound};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use mrvis::visibility::profile::ProfileParams;

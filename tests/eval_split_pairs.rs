@@ -3,8 +3,8 @@
 //! piece carries weight 1, so the pieces must share ε (recursive.rs module
 //! docs). Regression for a reported bound of 1.5 ε on such a pair.
 
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::scene::generate::{CanopyParams, canopy};
 use mrvis::stored::{StoreParams, exact_prepared, prepare};
 use mrvis::{Aabb, DVec2, Segment};

@@ -6,7 +6,7 @@
 mod eval_support;
 
 use eval_support::{Kind, case};
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored};
 use mrvis_storage::codec::AnyFunction;
 

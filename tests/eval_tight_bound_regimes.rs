@@ -16,9 +16,9 @@
 mod eval_support;
 
 use eval_support::{canopy, seg};
-use mrvis::formfactor::beam::Beam;
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
+use mrvis::formfactor::Beam;
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{
     Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare,
@@ -261,18 +261,17 @@ fn judge(
         let f0 = reference.unoccluded;
         for frac in [0.3, 0.03, 1e-3] {
             for form in [BoundForm::Tight, BoundForm::Paper] {
-                let stores: Vec<(&str, mrvis::formfactor::recursive::EvalResult)> =
-                    std::iter::once((
-                        "exact",
-                        evaluate(&exact, s1, s2, &EvalParams::new(frac * f0, form)).unwrap(),
-                    ))
-                    .chain(coded.iter().map(|(n, st)| {
-                        (
-                            *n,
-                            evaluate(st, s1, s2, &EvalParams::new(frac * f0, form)).unwrap(),
-                        )
-                    }))
-                    .collect();
+                let stores: Vec<(&str, mrvis::formfactor::EvalResult)> = std::iter::once((
+                    "exact",
+                    evaluate(&exact, s1, s2, &EvalParams::new(frac * f0, form)).unwrap(),
+                ))
+                .chain(coded.iter().map(|(n, st)| {
+                    (
+                        *n,
+                        evaluate(st, s1, s2, &EvalParams::new(frac * f0, form)).unwrap(),
+                    )
+                }))
+                .collect();
                 for (name, r) in stores {
                     let err = (r.form_factor - reference.form_factor).abs();
                     assert!(

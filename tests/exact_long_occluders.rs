@@ -3,7 +3,7 @@
 //! long-segment clip, and stores built from such scenes (unusual leaf
 //! sizes, frames, profiles) that must save, load and answer as before.
 
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::{DVec2, Segment};
 
 fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
@@ -54,7 +54,7 @@ fn long_diagonal_wall_control_with_exact_translation() {
 }
 
 use mrvis::Scene;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, encode_prepared, prepare};
 
 fn store_params(codec: &str, leaf: usize) -> StoreParams {
@@ -102,7 +102,7 @@ fn evaluator_on_long_diagonal_wall_within_bound() {
     }
 }
 
-use mrvis::formfactor::beam::Beam;
+use mrvis::formfactor::Beam;
 use mrvis::scene::rng::Rng;
 
 /// Long vertical occluders ending on a diagonal hull edge (S2), from far
@@ -497,7 +497,7 @@ fn long_segments_on_the_boundary_or_touching_a_vertex_clip_to_nothing() {
     }
 }
 
-use mrvis::formfactor::recursive::profile_bound;
+use mrvis::formfactor::profile_bound;
 use mrvis::stored::exact_prepared;
 
 /// An axis-aligned segment clamped to [−8, 8]² (the same line, exact ends);
@@ -596,10 +596,7 @@ mod cli_common;
 /// from the origin.
 #[test]
 fn cli_precompute_files_with_unusual_options_load() {
-    let dir = std::env::temp_dir().join(format!(
-        "mrvis-long-occluders-cli-{}",
-        std::process::id()
-    ));
+    let dir = std::env::temp_dir().join(format!("mrvis-long-occluders-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.txt");
     let mut text = String::new();
@@ -657,11 +654,7 @@ fn cli_precompute_files_with_unusual_options_load() {
     {
         let out = dir.join(format!("s{k}.mrvis"));
         let st = cli_common::precompute(&scene, &out, &opts);
-        assert!(
-            st.status.success(),
-            "{opts:?}: {}",
-            cli_common::stderr(&st)
-        );
+        assert!(st.status.success(), "{opts:?}: {}", cli_common::stderr(&st));
         let ev = cli_common::eval_vis(
             &out,
             "9999999.5,0,10000000.5,0",
@@ -669,11 +662,7 @@ fn cli_precompute_files_with_unusual_options_load() {
             "0.01",
             &[],
         );
-        assert!(
-            ev.status.success(),
-            "{opts:?}: {}",
-            cli_common::stderr(&ev)
-        );
+        assert!(ev.status.success(), "{opts:?}: {}", cli_common::stderr(&ev));
         StoredHierarchy::<AnyFunction>::load(&out).unwrap();
     }
     std::fs::remove_dir_all(&dir).ok();

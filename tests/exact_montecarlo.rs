@@ -3,7 +3,7 @@
 
 mod support;
 
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::scene::rng::Rng;
 use mrvis::{DVec2, Segment};
 use support::{monte_carlo_form_factor, seg};

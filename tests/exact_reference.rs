@@ -5,8 +5,8 @@
 
 mod support;
 
-use mrvis::formfactor::beam::{Beam, BoxPlacement};
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{Beam, BoxPlacement};
 use mrvis::{Aabb, DVec2, MrvisError, Segment};
 use proptest::prelude::*;
 use support::{arb_canopy, arb_grille, arb_segment_pair, seg};
@@ -276,8 +276,8 @@ proptest! {
     ) {
         let b = Beam::new(s1, s2).unwrap();
         let clipped: Vec<Segment> = occ.iter().filter_map(|o| b.clip(o)).collect();
-        let (sweep, _) = mrvis::formfactor::exact::visible_measure(&b, &clipped);
-        let direct = mrvis::formfactor::exact::visible_measure_direct(&b, &clipped).unwrap();
+        let (sweep, _) = mrvis::formfactor::visible_measure(&b, &clipped);
+        let direct = mrvis::formfactor::visible_measure_direct(&b, &clipped).unwrap();
         prop_assert!((sweep - direct).abs() / (2.0 * b.length1()) < TOL, "{} vs {}", sweep, direct);
     }
 
@@ -286,8 +286,8 @@ proptest! {
     fn sweep_equals_direct_integration_on_grilles(g in arb_grille(), y in -0.3..0.3f64) {
         let b = Beam::new(seg(0.0, 0.0, 0.0, 1.0), seg(1.0, y, 1.0, 1.0 + y)).unwrap();
         let clipped: Vec<Segment> = g.iter().filter_map(|o| b.clip(o)).collect();
-        let (sweep, _) = mrvis::formfactor::exact::visible_measure(&b, &clipped);
-        let direct = mrvis::formfactor::exact::visible_measure_direct(&b, &clipped).unwrap();
+        let (sweep, _) = mrvis::formfactor::visible_measure(&b, &clipped);
+        let direct = mrvis::formfactor::visible_measure_direct(&b, &clipped).unwrap();
         prop_assert!((sweep - direct).abs() / (2.0 * b.length1()) < TOL, "{} vs {}", sweep, direct);
     }
 }
@@ -307,8 +307,8 @@ proptest! {
         let b = Beam::new(s1, s2).unwrap();
         for occ in [&dense, &sparse] {
             let clipped: Vec<Segment> = occ.iter().filter_map(|o| b.clip(o)).collect();
-            let (culled, _) = mrvis::formfactor::exact::visible_measure(&b, &clipped);
-            let (single, _) = mrvis::formfactor::exact::visible_measure_single_sweep(&b, &clipped);
+            let (culled, _) = mrvis::formfactor::visible_measure(&b, &clipped);
+            let (single, _) = mrvis::formfactor::visible_measure_single_sweep(&b, &clipped);
             prop_assert!((culled - single).abs() / (2.0 * b.length1()) < TOL, "{} vs {}", culled, single);
         }
     }

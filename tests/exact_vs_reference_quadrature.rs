@@ -13,7 +13,7 @@ mod cli_common;
 #[path = "support/reference.rs"]
 mod reference;
 
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::scene::rng::Rng;
 use mrvis::{DVec2, Segment};
 use reference::{gk15, reference};

@@ -25,8 +25,8 @@ mod eval_support;
 use std::path::PathBuf;
 
 use eval_support::{Kind, case};
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::report::check::check_function;
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored, exact_prepared, prepare};
 use mrvis::visibility::profile::ProfileParams;

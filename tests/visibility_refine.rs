@@ -7,8 +7,8 @@
 
 use std::f64::consts::PI;
 
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::hierarchy::{BuildParams, Hierarchy};
 use mrvis::scene::rng::Rng;
 use mrvis::stored::{StoreParams, build_stored};

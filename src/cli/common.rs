@@ -6,8 +6,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use mrvis::formfactor::beam::LocalFrame;
-use mrvis::formfactor::recursive::BoundForm;
+use mrvis::formfactor::BoundForm;
+use mrvis::formfactor::LocalFrame;
 use mrvis::stored::StoredHierarchy;
 use mrvis::{DVec2, MrvisError, Segment};
 use mrvis_storage::codec::{AnyFunction, CodecSpec};

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 use mrvis::MrvisError;
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::report::comparison::comparison_table;
 use mrvis::report::measure::{FULL_LADDER, QUICK_LADDER, Query, bound_comparison, default_queries};
 use mrvis::report::sweep::{bounds_chart, bounds_table, sweep_chart, sweep_table};

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, EvalResult, evaluate};
+use mrvis::formfactor::{BoundForm, EvalParams, EvalResult, evaluate};
 use mrvis::stored::{StoredHierarchy, build_stored};
 use mrvis::{MrvisError, Segment};
 use mrvis_storage::codec::AnyFunction;
@@ -89,14 +89,14 @@ fn print_unoccluded(
     bound: BoundForm,
 ) -> Result<(), MrvisError> {
     let start = std::time::Instant::now();
-    let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
+    let f0 = mrvis::formfactor::exact_form_factor(s1, s2, &[])?.unoccluded;
     let eps = args.eps.resolve(f0)?;
     let r = EvalResult {
         form_factor: f0,
         bound: 0.0,
         unoccluded: f0,
         certified: true,
-        stats: mrvis::formfactor::recursive::EvalStats {
+        stats: mrvis::formfactor::EvalStats {
             elapsed: start.elapsed(),
             ..Default::default()
         },
@@ -134,7 +134,7 @@ pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
         }
     };
     // F0 for a relative ε (integrated; split pairs sum to the same).
-    let f0 = mrvis::formfactor::exact::exact_form_factor(s1, s2, &[])?.unoccluded;
+    let f0 = mrvis::formfactor::exact_form_factor(s1, s2, &[])?.unoccluded;
     let eps = args.eps.resolve(f0)?;
     let r =
         evaluate(&stored, s1, s2, &EvalParams::new(eps, bound)).map_err(|e| match &args.vis {

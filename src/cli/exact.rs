@@ -3,7 +3,7 @@
 use clap::Args;
 use std::path::PathBuf;
 
-use mrvis::formfactor::exact::exact_form_factor;
+use mrvis::formfactor::exact_form_factor;
 use mrvis::{MrvisError, Segment};
 
 use super::common::{check_pair, parse_segment};

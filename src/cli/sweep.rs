@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::report::sweep::{SweepRow, sweep_chart, sweep_table};
 use mrvis::stored::{StoredHierarchy, build_stored};
 use mrvis::{MrvisError, Segment};

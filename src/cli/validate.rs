@@ -22,8 +22,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use mrvis::formfactor::exact::exact_form_factor;
-use mrvis::formfactor::recursive::{BoundForm, EvalParams, evaluate};
+use mrvis::formfactor::exact_form_factor;
+use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::report::check::{SplitMix64, Violation, check_function};
 use mrvis::report::measure::{Query, default_queries, scene_box};
 use mrvis::stored::{StoreParams, StoredHierarchy, prepare};

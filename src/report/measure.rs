@@ -7,14 +7,14 @@
 //! Nothing here re-implements the library: the hierarchy and enclosures come
 //! from [`crate::stored::prepare`], the encodings from
 //! [`crate::stored::encode_prepared`], the per-cluster bounds from
-//! [`crate::formfactor::recursive::cluster_bound`], the form factors from
-//! [`crate::formfactor::recursive::evaluate`] and the truth from
-//! [`crate::formfactor::exact::exact_form_factor`].
+//! [`crate::formfactor::cluster_bound`], the form factors from
+//! [`crate::formfactor::evaluate`] and the truth from
+//! [`crate::formfactor::exact_form_factor`].
 
 use super::comparison::Measurement;
 use super::timing::upper_ns;
-use crate::formfactor::exact::exact_form_factor;
-use crate::formfactor::recursive::{BoundForm, EvalParams, cluster_bound, evaluate};
+use crate::formfactor::exact_form_factor;
+use crate::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
 use crate::stored::{
     Prepared, StoreParams, StoredHierarchy, backend_name, encode_prepared, exact_prepared,
 };

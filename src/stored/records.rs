@@ -83,4 +83,3 @@ pub struct StoredMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<ProfileMeta>,
 }
-

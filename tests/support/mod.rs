@@ -4,7 +4,7 @@
 //! helpers may add files here.
 #![allow(dead_code)]
 
-use mrvis::formfactor::beam::Beam;
+use mrvis::formfactor::Beam;
 use mrvis::scene::rng::Rng;
 use mrvis::{DVec2, Scene, Segment};
 use proptest::prelude::*;

@@ -28,7 +28,7 @@
 //! contribute 0, so refining the cut down to the leaves drives the bound to 0
 //! (up to rounding): the refinement loop always terminates within budget.
 
-use super::bound::{PieceGeometry, PieceValues};
+use super::tight::{PieceGeometry, PieceValues};
 
 /// `max_{t ∈ [lo, hi]} t (1 − t)`.
 #[must_use]

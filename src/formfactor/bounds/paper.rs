@@ -53,7 +53,7 @@
 //! minimum of `τ̄`'s lower envelope taken negatively, so stored values never
 //! give a smaller bound than exact enclosures.
 
-use super::bound::ClusterBound;
+use super::tight::ClusterBound;
 
 /// What the paper form needs, all conservative.
 #[derive(Clone, Copy, Debug, PartialEq)]

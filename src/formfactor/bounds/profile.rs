@@ -63,9 +63,10 @@
 
 use mrvis_storage::{ArcWindow, Circle};
 
-use super::beam::{Beam, LocalFrame};
-use super::bound::ClusterBound;
-use super::query::Pieces;
+use super::pieces::Pieces;
+use super::tight::ClusterBound;
+use crate::formfactor::exact::beam::Beam;
+use crate::formfactor::exact::frame::LocalFrame;
 use crate::stored::{ProfileRow, Seq};
 use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};

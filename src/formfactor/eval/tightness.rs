@@ -60,8 +60,9 @@ use mrvis_storage::codec::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
 use serde::{Deserialize, Serialize};
 
-use super::exact::exact_form_factor;
-use super::recursive::{BoundForm, cluster_bound};
+use super::params::BoundForm;
+use super::probes::cluster_bound;
+use crate::formfactor::exact::reference::exact_form_factor;
 use crate::stored::{Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared};
 use crate::{MrvisError, Segment};
 

@@ -42,7 +42,7 @@
 //! non-increasing in `−l`, `u`, `D`, `R2`, so stored values never give a
 //! narrower interval than exact enclosures.
 
-use super::bound::{PieceGeometry, PieceValues, slice_discrepancy_bound};
+use super::tight::{PieceGeometry, PieceValues, slice_discrepancy_bound};
 
 /// An interval `[lower, upper]` of `∫_π ∫_W (1 − τ1)(1 − τ2)` on one piece,
 /// before the factor `1/(2 L1)` (module docs).

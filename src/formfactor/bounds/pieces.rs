@@ -5,9 +5,9 @@
 
 use mrvis_storage::{ArcWindow, Circle};
 
-use super::beam::Beam;
-use super::bound::{PieceGeometry, box_projection_integral};
-use super::integrate;
+use super::tight::{PieceGeometry, box_projection_integral};
+use crate::formfactor::exact::beam::Beam;
+use crate::formfactor::exact::integrate;
 use crate::{Aabb, DVec2, MrvisError};
 
 /// The pieces of `Θ` for one query: `Θ = [start, end]` (a real arc, possibly

@@ -1,0 +1,153 @@
+//! The query context: what one query of one supported (sub-)pair carries
+//! through the recursion (the stored hierarchy, the pair in its local frame,
+//! the pieces of Θ, the parameters, the counters and the rounding allowance
+//! accumulated so far), what it knows about one node, and an estimate with
+//! its error bound. The operations on it live in the sibling files.
+
+use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
+use serde::de::DeserializeOwned;
+
+use super::params::{EvalParams, EvalStats};
+use crate::formfactor::bounds::pieces::Pieces;
+use crate::formfactor::bounds::tight::{ClusterBound, PieceGeometry, PieceValues};
+use crate::formfactor::exact::beam::{Beam, BoxPlacement};
+use crate::formfactor::exact::frame::LocalFrame;
+use crate::stored::StoredHierarchy;
+
+/// Floating-point allowance per term, in ulps. The reported bound adds
+/// `ROUNDING_PER_TERM · (U · w + F0 · n)`: `w` counts the weights of every
+/// exact integration (each piece integral `Σ w_k (p_k − c)·∫n` rounds by at
+/// most a few ulps of `R |π|` per weight, with points centred on the beam's
+/// centre `c` and `R` the hull's radius, so `U = R |Θ| / (2 L1)` bounds one
+/// weight's share over `Θ`), and `n` counts the per-piece terms of every sum
+/// of estimates and bounds (each at most `F0` in size). This is an
+/// allowance, not interval arithmetic; it exceeds the observed rounding by
+/// orders of magnitude.
+pub const ROUNDING_PER_TERM: f64 = 16.0 * f64::EPSILON;
+
+/// An estimate `F̂` of a form factor and a bound `e ≥ |F̂ − F|` of its error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Estimate {
+    /// The estimate `F̂`.
+    pub value: f64,
+    /// The bound `e` of `|F̂ − F|`.
+    pub error: f64,
+}
+
+impl Estimate {
+    /// An exact value (error 0).
+    #[must_use]
+    pub(crate) fn exact(value: f64) -> Self {
+        Self { value, error: 0.0 }
+    }
+}
+
+/// What the evaluator knows about one node in one query.
+pub(crate) struct NodeData {
+    /// The node's id.
+    pub id: u32,
+    /// Where its box lies relative to the hull (outside, between the
+    /// supporting lines, or straddling).
+    pub placement: BoxPlacement,
+    /// Whether it is a leaf.
+    pub leaf: bool,
+    /// Per-piece geometry (all pieces of Θ).
+    pub geom: Vec<PieceGeometry>,
+    /// Per-piece stored values, `None` where the box misses the beam.
+    pub vals: Vec<Option<PieceValues>>,
+    /// The estimate and bound of the chosen form (meaningful when inside).
+    pub bound: ClusterBound,
+    /// Whether the box covers the beam (`W ⊆ P` on Θ).
+    pub covers: bool,
+}
+
+/// The query context of one supported (sub-)pair (module docs).
+pub(crate) struct QueryContext<'a, F> {
+    /// The hierarchy the query runs through.
+    pub stored: &'a StoredHierarchy<F>,
+    /// The frame the beam and every translated node live in
+    /// ([`LocalFrame`]: coordinates relative to the query's `s1.a`).
+    pub frame: LocalFrame,
+    /// The (sub-)pair, in `frame`.
+    pub beam: Beam,
+    /// The pieces of Θ at the hierarchy's cell edges.
+    pub pieces: Pieces,
+    /// The evaluation's parameters.
+    pub params: EvalParams,
+    /// The counters of this (sub-)pair.
+    pub stats: EvalStats,
+    /// `F0`, the unoccluded form factor of the (sub-)pair.
+    pub unoccluded: f64,
+    /// `1/(2 L1)`: a line measure as a form factor.
+    pub form_factor_per_measure: f64,
+    /// The rounding allowance accumulated so far (in form-factor units).
+    pub rounding: f64,
+    /// `U = R |Θ| / (2 L1)` of [`ROUNDING_PER_TERM`].
+    pub round_unit: f64,
+}
+
+/// The centre of the end points of S1 and S2.
+fn beam_centre(beam: &Beam) -> crate::DVec2 {
+    let (s1, s2) = (beam.s1(), beam.s2());
+    (s1.a + s1.b + s2.a + s2.b) * 0.25
+}
+
+impl<'a, F> QueryContext<'a, F>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    /// The context of one supported pair with direction set `theta` and
+    /// unoccluded form factor `f0`.
+    pub(super) fn new(
+        stored: &'a StoredHierarchy<F>,
+        frame: LocalFrame,
+        beam: Beam,
+        theta: ArcWindow,
+        f0: f64,
+        params: EvalParams,
+    ) -> Self {
+        let mut ctx = QueryContext {
+            stored,
+            frame,
+            pieces: Pieces::new(theta, stored.domain(), beam_centre(&beam)),
+            form_factor_per_measure: 1.0 / (2.0 * beam.length1()),
+            beam,
+            params,
+            stats: EvalStats::default(),
+            unoccluded: f0,
+            rounding: 0.0,
+            round_unit: 0.0,
+        };
+        ctx.round_unit = ctx.rounding_unit();
+        // F0 by integration (Beam::unoccluded): two window weights over Θ
+        // and at most 8 pieces (the breaks of 4 points), each rounding at
+        // `R' ≤ 2R` (points taken from s1.a): charged as 4 weights of `U`.
+        ctx.charge(4.0, 8.0);
+        ctx
+    }
+
+    /// `U = R |Θ| / (2 L1)` of [`ROUNDING_PER_TERM`] for this beam.
+    fn rounding_unit(&self) -> f64 {
+        let c = self.pieces.centre;
+        let r = self
+            .beam
+            .hull()
+            .iter()
+            .map(|p| (*p - c).length())
+            .fold(0.0, f64::max);
+        r * (self.pieces.theta.end - self.pieces.theta.start) * self.form_factor_per_measure
+    }
+
+    /// Adds the rounding allowance of an integration with `weights` weights
+    /// and a sum of `terms` per-piece terms ([`ROUNDING_PER_TERM`]).
+    pub(crate) fn charge(&mut self, weights: f64, terms: f64) {
+        self.rounding +=
+            ROUNDING_PER_TERM * (self.round_unit * weights + self.unoccluded * (terms + 1.0));
+    }
+
+    /// The rounding allowance accumulated so far plus the final terms'
+    /// (as `evaluate` adds it).
+    pub(super) fn allowance(&self) -> f64 {
+        self.rounding + ROUNDING_PER_TERM * self.round_unit * 16.0
+    }
+}

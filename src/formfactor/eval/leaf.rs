@@ -1,0 +1,52 @@
+//! Exact evaluation: a leaf's occluders, or a whole subtree's, clipped to
+//! the hull and swept by the exact reference (DESIGN.md §2.2).
+
+use mrvis_storage::{Circle, DirectionalFunction};
+use serde::de::DeserializeOwned;
+
+use super::context::QueryContext;
+use crate::formfactor::exact::beam::BoxPlacement;
+use crate::formfactor::exact::reference::visible_measure;
+use crate::{MrvisError, Segment};
+
+impl<F> QueryContext<'_, F>
+where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    /// The exact `F_C` of a leaf: the exact sweep on its occluders clipped
+    /// to the hull (DESIGN.md §2.2 reference evaluator).
+    pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
+        let clipped: Vec<Segment> = occluders
+            .iter()
+            .filter_map(|o| self.beam.clip_in(&self.frame, o))
+            .collect();
+        let (measure, events) = visible_measure(&self.beam, &clipped);
+        // One weight pair per event and gap; the reference sweep takes its
+        // points from s1.a, at most 2R from any point of the hull: ×2.
+        self.charge(
+            4.0 * (events as f64 + 2.0 * clipped.len() as f64 + 4.0),
+            0.0,
+        );
+        measure * self.form_factor_per_measure
+    }
+
+    /// The exact `F_C` over all of `C`'s occluders (clipped).
+    pub(super) fn exact_subtree(&mut self, id: u32) -> Result<f64, MrvisError> {
+        let stored = self.stored;
+        let mut occ = Vec::new();
+        let mut stack = vec![id];
+        while let Some(n) = stack.pop() {
+            let node = stored.node(n)?;
+            match node.children {
+                Some([a, b]) => {
+                    if self.beam.classify(&self.frame.aabb(&node.bbox)) != BoxPlacement::Outside {
+                        stack.push(a);
+                        stack.push(b);
+                    }
+                }
+                None => occ.extend_from_slice(&node.occluders),
+            }
+        }
+        Ok(self.exact_occluders(&occ))
+    }
+}
