@@ -24,12 +24,7 @@ fn main() -> Result<(), MrvisError> {
     let stored = StoredHierarchy::<AnyFunction>::load(&path)?;
 
     let eps = 0.005;
-    let answer = evaluate(
-        &stored,
-        setup.s1,
-        setup.s2,
-        &EvalParams::new(eps, BoundForm::Tight),
-    )?;
+    let answer = evaluate(&stored, setup.s1, setup.s2, &EvalParams::new(eps, BoundForm::Tight))?;
     let exact = exact_form_factor(setup.s1, setup.s2, &setup.scene.occluders)?;
     println!(
         "F ≈ {:.6} ± {:.2e} (ε = {eps}), exact {:.6}, {} clusters visited, {} µs",

@@ -341,10 +341,7 @@ fn malformed_arguments_exit_2_in_every_command() {
     assert_eq!(o.status.code(), Some(2), "exact: {}", stderr(&o));
     for (what, o) in [
         ("eval --s1 x", eval_vis(&vis, "x", UNIT_S2, "1%", &[])),
-        (
-            "eval --eps abc",
-            eval_vis(&vis, UNIT_S1, UNIT_S2, "abc", &[]),
-        ),
+        ("eval --eps abc", eval_vis(&vis, UNIT_S1, UNIT_S2, "abc", &[])),
         (
             "eval --bound x",
             eval_vis(&vis, UNIT_S1, UNIT_S2, "1%", &["--bound", "x"]),
@@ -878,10 +875,7 @@ fn folders_and_missing_files_as_inputs() {
         ("inspect a-folder", mrvis(&["inspect", s(&dir)])),
         ("inspect missing.mrvis", mrvis(&["inspect", s(&missing)])),
         ("eval --vis a-folder", eval_unit_pair(&dir)),
-        (
-            "validate --vis missing.mrvis",
-            validate(&missing, &dir, &[]),
-        ),
+        ("validate --vis missing.mrvis", validate(&missing, &dir, &[])),
     ] {
         assert_exit(&o, 1, what);
         assert!(

@@ -95,17 +95,7 @@ pub fn precompute(scene: &Path, out: &Path, extra: &[&str]) -> Output {
 /// `mrvis eval --vis VIS --s1 S1 --s2 S2 --eps EPS EXTRA…`.
 pub fn eval_vis(vis: &Path, s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
     mrvis_with(
-        &[
-            "eval",
-            "--vis",
-            arg(vis),
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--eps",
-            eps,
-        ],
+        &["eval", "--vis", arg(vis), "--s1", s1, "--s2", s2, "--eps", eps],
         extra,
     )
 }
@@ -141,10 +131,7 @@ pub fn exact(scene: &Path, s1: &str, s2: &str, extra: &[&str]) -> Output {
 
 /// `mrvis validate --vis VIS --scene SCENE EXTRA…`.
 pub fn validate(vis: &Path, scene: &Path, extra: &[&str]) -> Output {
-    mrvis_with(
-        &["validate", "--vis", arg(vis), "--scene", arg(scene)],
-        extra,
-    )
+    mrvis_with(&["validate", "--vis", arg(vis), "--scene", arg(scene)], extra)
 }
 
 /// `mrvis sweep --scene SCENE --s1 S1 --s2 S2 EXTRA… --out OUT`.
