@@ -181,7 +181,7 @@ impl<F: DirectionalFunction<Domain = Circle>> StoredHierarchy<F> {
     /// node, increasing ids, all with the same cells and bins) computed with
     /// `params` ([`crate::visibility::profile::profile_top`]) to an in-memory
     /// hierarchy; the evaluator's tight form then also tries the profile
-    /// form ([`crate::formfactor::bound_profile`]) on those nodes.
+    /// form ([`crate::formfactor::bounds::profile`]) on those nodes.
     ///
     /// # Errors
     /// [`MrvisError::BadParameter`] if the profiles are empty, inconsistent,

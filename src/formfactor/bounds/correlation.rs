@@ -19,7 +19,7 @@
 //! and for each child `i` (full-line `τ_i ≤` chord `τ_i`):
 //! - `∫_{W∩P_i}(1 − τ_i) ≤ ∫_{P_i}(1 − τ_i) = (1 − τ̄_i)|P_i|`;
 //! - `∫_{W∩P_i}(1 − τ_i) = (1 − τ̄_i)|W∩P_i| − ∫_{W∩P_i}(τ_i − τ̄_i)`, the last
-//!   integral bounded as the tight form's first term ([`super::bound::slice_discrepancy_bound`]).
+//!   integral bounded as the tight form's first term ([`super::tight::slice_discrepancy_bound`]).
 //!
 //! Sharper (ours): with `Q = W ∩ P1 ∩ P2`, an interval inside both boxes'
 //! projections, `∫_Q (1 − τ_i) = (1 − τ̄_i)|Q| − ∫_Q (τ_i − τ̄_i)`, and the last

@@ -4,7 +4,7 @@
 //!
 //! # Derivation
 //!
-//! Setting as in [`super::bound`]: one cluster met by beam lines only on their chords, `A(θ) =
+//! Setting as in [`super::tight`]: one cluster met by beam lines only on their chords, `A(θ) =
 //! W(θ) ∩ P(θ)`. Work in the frame centred at the box centre `c`
 //! (INTERFACES.md): `s = ρ − c·n(θ)`, `τ_θ(s) = τ(θ, c·n(θ) + s)`, so the
 //! box projection is `[−r(θ), r(θ)]` with `r(θ) = (e_x|cos θ| + e_y|sin θ|)/2`,

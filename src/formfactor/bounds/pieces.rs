@@ -1,7 +1,7 @@
 //! Per-query geometry for the evaluator: the beam's direction set `Θ` cut into
 //! pieces at cell edges, and exact per-piece integrals of `|W ∩ P_C|` and
 //! `|W ∩ P_1 ∩ P_2|` (DESIGN.md §2.4, §2.8) through the exact integrator
-//! ([`crate::formfactor::integrate`]).
+//! ([`crate::formfactor::exact::integrate`]).
 
 use mrvis_storage::{ArcWindow, Circle};
 

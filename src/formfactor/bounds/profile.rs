@@ -3,7 +3,7 @@
 //!
 //! # The identity
 //! For a cluster `C` whose box lies between the supporting lines of S1 and
-//! S2 (every beam line meets it on its chord, [`super::query::between_supporting_lines`]),
+//! S2 (every beam line meets it on its chord, [`super::pieces::between_supporting_lines`]),
 //! with blocked set `B(θ)` in its centred frame and beam window
 //! `W(θ) = [w0(θ), w1(θ)]` (centred: `w = ρ − c·n(θ)`),
 //!
@@ -42,8 +42,9 @@
 //! box's projection, which reaches at most `η` beyond `±r` in the rounded
 //! centred frame: `c = (min + max)/2` and the half extent are rounded, by
 //! at most `ε(|c| + half)` per axis, taken as
-//! `η = 4ε(|c_x| + |c_y| + half_x + half_y)` (found by an independent review:
-//! without it a wall at x ≈ 2^20 broke the bound by 4 %). So `hi_K + η`
+//! `η = 4ε(|c_x| + |c_y| + half_x + half_y)` (without it a wall at
+//! x ≈ 2^20 broke the bound by 4 %: eval_profile_bound_regimes.rs,
+//! `cap_and_beyond_box_end_miss_the_rounded_box_centre`). So `hi_K + η`
 //! bounds both, and the cap below uses `r_hi + η`.
 //!
 //! `w0`, `w1` are a max of minima and a min of maxima of end-point

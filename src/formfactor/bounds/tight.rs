@@ -8,7 +8,7 @@
 //! line meets its box only on the chord between the two surfaces: true for a
 //! box inside `conv(S1 ∪ S2)` (DESIGN.md §2.2) and, more generally, for a box
 //! strictly between the supporting lines of `S1` and `S2`
-//! ([`super::query::between_supporting_lines`]). Write
+//! ([`super::pieces::between_supporting_lines`]). Write
 //! `τ = τ_C(θ, ρ)` (1 outside `P(θ) = proj_θ box(C)`), `W = W(θ)` the beam
 //! window and `A(θ) = |W ∩ P|`. Then (DESIGN.md §2.2)
 //!

@@ -5,8 +5,8 @@
 //! hierarchy under `C`: clusters of the cut are replaced by their per-cell
 //! stored `τ̂` on their box projection, leaves keep their exact occluders. The
 //! product is integrated exactly (the pieces between projection swaps and cell
-//! edges, [`crate::formfactor::integrate`]), and its error is bounded by the
-//! sum over the cut of `∫∫ |τ_k − τ̂_k|` ([`super::bound_product`]), which
+//! edges, [`crate::formfactor::exact::integrate`]), and its error is bounded by the
+//! sum over the cut of `∫∫ |τ_k − τ̂_k|` ([`crate::formfactor::bounds::product`]), which
 //! needs no independence assumption.
 //!
 //! # Refinement

@@ -11,20 +11,20 @@
 //! 2. `box(C)` strictly between the supporting lines of S1 and S2 (every beam
 //!    line meets it on its chord; [`between_supporting_lines`], which accepts
 //!    every box inside the hull and more) and `BVE(C) ≤ ε`: the estimate of the chosen
-//!    bound form ([`BoundForm::Tight`]: [`super::bound`], [`BoundForm::Paper`]:
-//!    [`super::bound_paper`]). With the tight form, a cluster that has a
+//!    bound form ([`BoundForm::Tight`]: [`crate::formfactor::bounds::tight`], [`BoundForm::Paper`]:
+//!    [`crate::formfactor::bounds::paper`]). With the tight form, a cluster that has a
 //!    cumulative blocked profile and whose §2.6 bound exceeds ε also gets
-//!    the profile form ([`super::bound_profile`]), and the smaller is used.
+//!    the profile form ([`crate::formfactor::bounds::profile`]), and the smaller is used.
 //! 3. A leaf (BVE too large, or straddling a supporting line): exact, with the
 //!    exact reference's sweep on the leaf's occluders clipped to the hull.
 //! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
 //!    correlation interval `ε12 ∈ [ε̲12, ε̂12]` is narrow enough,
-//!    `(ε̂12 − ε̲12)/2 ≤ share·ε` ([`super::bound_correlation`]): recombine
+//!    `(ε̂12 − ε̲12)/2 ≤ share·ε` ([`crate::formfactor::bounds::correlation`]): recombine
 //!    `F̂ = F̂1 + F̂2 − F0 + (ε̲12 + ε̂12)/2`. The budget left,
 //!    `ε − (ε̂12 − ε̲12)/2`, is shared greedily (paper §6): the child with the smaller
 //!    bound goes first with a share proportional to its bound, and the error
 //!    it actually used is taken back, the rest going to the second child.
-//! 5. Otherwise HFormFactor ([`super::hform`]), whose bound is proven and
+//! 5. Otherwise HFormFactor ([`hform`]), whose bound is proven and
 //!    always fits (it refines down to exact leaves if it must).
 //!
 //! The errors add up: `e_C = e_1 + e_2 + (ε̂12 − ε̲12)/2 ≤ ε`. Every bound is proven
@@ -35,9 +35,11 @@
 //! be too: the pair, the node boxes and the occluders are taken in the
 //! pair's [`LocalFrame`] (relative to `s1.a`, as the exact reference does),
 //! and F0 is integrated rather than taken from crossed strings
-//! ([`Beam::unoccluded`]). An independent review found both: at offsets of
-//! 10⁷ a clipped end rounded at the offset's scale, and for a pair 10⁵
-//! apart crossed strings lost 1.6·10⁻³ of F0 (`tests/eval_tight_adversarial.rs`).
+//! ([`Beam::unoccluded`]). Without the frame, at offsets of 10⁷ a clipped
+//! end rounded at the offset's scale; with crossed strings, for a pair 10⁵
+//! apart F0 lost 1.6·10⁻³ (eval_tight_bound_regimes.rs,
+//! `offset_leaf_crossing_s1_is_clipped_at_the_offset` and
+//! `far_pair_estimate_inherits_the_cancellation_of_crossed_strings`).
 //!
 //! # Pairs the beam does not support directly
 //!

@@ -88,7 +88,7 @@ where
         })
     }
 
-    /// Replaces `data`'s bound by the profile form ([`super::bound_profile`])
+    /// Replaces `data`'s bound by the profile form ([`crate::formfactor::bounds::profile`])
     /// when the node is profiled, the tight form is in use, the box lies
     /// between the supporting lines and the profile form is smaller. Only
     /// called where the bound matters (its cost is per fine cell of Θ).
@@ -110,7 +110,7 @@ where
         Ok(())
     }
 
-    /// The profile form of a profiled node ([`super::bound_profile`]).
+    /// The profile form of a profiled node ([`crate::formfactor::bounds::profile`]).
     pub(super) fn profile_bound(
         &mut self,
         slot: usize,
@@ -136,7 +136,7 @@ where
         Ok(b)
     }
 
-    /// The paper form for one node (DESIGN.md §2.5; [`super::bound_paper`]).
+    /// The paper form for one node (DESIGN.md §2.5; [`crate::formfactor::bounds::paper`]).
     fn paper_bound(
         &self,
         node: &StoredNode<F>,

@@ -81,12 +81,12 @@ pub struct EvalStats {
     pub exact_leaves: u64,
     /// Clusters accepted by the BVE test.
     pub accepted: u64,
-    /// Profile forms computed ([`super::bound_profile`]; tight form only).
+    /// Profile forms computed ([`crate::formfactor::bounds::profile`]; tight form only).
     #[serde(default)]
     pub profile_bounds: u64,
     /// With the paper form: accepted clusters that do not cover the beam
     /// (`W ⊄ P` somewhere on Θ), where the generalised paper form of
-    /// [`super::bound_paper`] was used (it stays valid; see its docs).
+    /// [`crate::formfactor::bounds::paper`] was used (it stays valid; see its docs).
     pub paper_partial_coverage: u64,
     /// Wall-clock time of the evaluation.
     #[serde(with = "duration_micros")]

@@ -73,7 +73,7 @@ where
     )
 }
 
-/// The profile form alone ([`super::bound_profile`]) of a profiled node for
+/// The profile form alone ([`crate::formfactor::bounds::profile`]) of a profiled node for
 /// one pair, as the evaluator computes it (with its rounding allowance):
 /// `None` if the node has no profile or its box is not between the
 /// supporting lines. For validation and tightness reports; the pair must be

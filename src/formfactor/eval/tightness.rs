@@ -1,4 +1,4 @@
-//! Tightness of the bounds (issue 4 item 6): for clusters of a prepared
+//! Tightness of the bounds: for clusters of a prepared
 //! hierarchy and query pairs, the ratio of the reported bound to the true
 //! error of replacing the cluster by its stored `τ̄`, per backend and bound
 //! form, and the bound inflation (bound from stored values ÷ bound from the
@@ -107,7 +107,7 @@ pub const TRUE_ERROR_FLOOR: f64 = 1e-10;
 
 /// The tightness report for `backends` (label, store parameters) on the
 /// clusters of `prepared` with at most `max_occluders` occluders, over the
-/// `pairs` (each must be a pair [`crate::formfactor::beam::Beam::new`] accepts).
+/// `pairs` (each must be a pair [`crate::formfactor::exact::beam::Beam::new`] accepts).
 ///
 /// # Errors
 /// Codec, geometry and storage errors.

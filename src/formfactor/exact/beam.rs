@@ -131,8 +131,8 @@ fn integrated_unoccluded(
 ) -> Result<f64, MrvisError> {
     // Relative to S1's first end point: S1's own ends are then exact where
     // Sterbenz applies, so a short S1's window is not the difference of two
-    // O(R) numbers (found by an independent review: with the centroid as
-    // origin the error grew like ε/L1, 1e-11 at L1 = 1e-7).
+    // O(R) numbers (with the centroid as origin the error grows like ε/L1,
+    // 1e-11 at L1 = 1e-7).
     let c = s1.a;
     let pts = [s1.a - c, s1.b - c, s2.a - c, s2.b - c];
     let total = integrate::integrate_pieces(&pts, theta, &[], |_, proj, w| {
@@ -179,14 +179,14 @@ impl Beam {
             (true, false) => {
                 return Err(MrvisError::Unsupported(
                     "S1 is not on the boundary of conv(S1 ∪ S2): the supporting line of S2 \
-                     cuts S1 (split S1 there, see formfactor::beam::split_pair)"
+                     cuts S1 (split S1 there, see formfactor::split_pair)"
                         .into(),
                 ));
             }
             (false, true) => {
                 return Err(MrvisError::Unsupported(
                     "S2 is not on the boundary of conv(S1 ∪ S2): the supporting line of S1 \
-                     cuts S2 (split S2 there, see formfactor::beam::split_pair)"
+                     cuts S2 (split S2 there, see formfactor::split_pair)"
                         .into(),
                 ));
             }
@@ -281,9 +281,11 @@ impl Beam {
     /// allowance. Hottel's crossed strings
     /// ([`Beam::unoccluded_crossed_strings`]) cancel instead: for a pair at
     /// distance `d ≫ L1` their two sums of lengths agree to `≈ L/d`, so
-    /// their difference keeps only `≈ log₂(L/d)` fewer bits (found by an
-    /// independent review: at `d = 10⁵`, `L1 = 10⁻³` crossed strings were off
-    /// by 1.6·10⁻³ relative, and the tight form's bound by a factor 3).
+    /// their difference keeps only `≈ log₂(L/d)` fewer bits (at `d = 10⁵`,
+    /// `L1 = 10⁻³` crossed strings are off by 1.6·10⁻³ relative, and the
+    /// tight form's bound was off by a factor 3 when it used them:
+    /// eval_tight_bound_regimes.rs,
+    /// `far_pair_estimate_inherits_the_cancellation_of_crossed_strings`).
     #[must_use]
     pub fn unoccluded(&self) -> f64 {
         self.unoccluded

@@ -6,9 +6,9 @@
 //! times longer than the hull, `t` is resolved to `2^−53` of the segment,
 //! i.e. `2^(k−53)` hull sizes, and the clipped ends `a + t·d` round by an ulp
 //! of `|a|`: for `k ≳ 50` the hull's entry and exit round to the same `t`
-//! and the occluder vanishes (found by an independent review: a wall from
-//! `x = −10¹⁶` to `x = 2` across a unit beam was clipped away, `F = F0`
-//! "certified").
+//! and the occluder vanishes (a wall from `x = −10¹⁶` to `x = 2` across a
+//! unit beam would be clipped away, `F = F0` "certified":
+//! exact_long_occluders.rs, `long_diagonal_wall_equals_its_precut_piece`).
 //!
 //! # How
 //! The clipped ends are computed from the hull's side instead: the line of
@@ -85,9 +85,11 @@ fn cross(u: Dd2, w: Dd2) -> f64 {
 /// `a` and `b` are in the original coordinates and `hull` in the frame of
 /// origin `origin` (`hull` ≈ its points `− origin`): the segment is
 /// translated inside the double-double arithmetic, so its far ends never
-/// round at their own scale (an independent review found that translating
-/// them first moved a long diagonal's line next to the pair by up to an
-/// ulp of its ends, 0.16 of F). The ends returned are in the hull's frame.
+/// round at their own scale (translating them first moves a long
+/// diagonal's line next to the pair by up to an ulp of its ends, 0.16 of F:
+/// exact_long_occluders.rs, `long_diagonal_wall_equals_its_precut_piece`
+/// and its control `long_diagonal_wall_control_with_exact_translation`).
+/// The ends returned are in the hull's frame.
 pub(crate) fn clip_long(
     hull: &[DVec2],
     a: DVec2,

@@ -11,9 +11,11 @@ use crate::{Aabb, DVec2, MrvisError, Segment};
 /// ([`Beam::tolerance`], relative to the largest coordinate) round at the
 /// scale of the coordinates. For a pair of size `L` at distance `X ≫ L`
 /// from the origin that is `ε X`, which can exceed everything else the pair
-/// rounds by (found by an independent review: plates `2⁻²⁰` apart at
-/// `(−10⁷, 10⁷)` lost 10⁻⁴ of F to one clipped end; a slat 8 ulps above S1
-/// was dropped as lying on it). In the local frame the same operations
+/// rounds by (plates `2⁻²⁰` apart at `(−10⁷, 10⁷)` lost 10⁻⁴ of F to one
+/// clipped end, and a slat 8 ulps above S1 was dropped as lying on it:
+/// eval_tight_bound_regimes.rs,
+/// `offset_leaf_crossing_s1_is_clipped_at_the_offset` and
+/// `offset_slat_near_s1_is_dropped_by_the_coordinate_tolerance`). In the local frame the same operations
 /// round at the scale of the pair.
 ///
 /// Translation `p ↦ fl(p − o)` is exact when each coordinate of `p` is

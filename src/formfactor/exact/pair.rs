@@ -31,16 +31,17 @@ pub(super) fn check_segment(s: &Segment, name: &str) -> Result<(), MrvisError> {
 /// The margin of [`check_resolvable`] over the predicate tolerance: 4, so a
 /// segment is refused only where it is within a few tolerances of a point.
 /// 64 refused a unit plate under a plate of 10¹³, which the side tests
-/// still resolve with a margin of 30 (found by an independent review).
+/// still resolve with a margin of 30 (exact_long_occluders.rs,
+/// `unit_plate_under_a_very_long_plate`).
 pub const RESOLVABLE_FACTOR: f64 = 4.0;
 
 /// Refuses a pair that f64 cannot resolve: a segment no longer than
 /// [`RESOLVABLE_FACTOR`]× the pair's predicate tolerance ([`REL_TOLERANCE`]
 /// of its extent and coordinates) is a point to every side test, so the
 /// pair would read as collinear or degenerate and `F` come out as 0 or NaN
-/// (found by an independent review: an S1 of length 1 under an S2 of
-/// length 2·10¹⁵, and an S1 of length 10⁻²⁰ or 10⁻²⁰⁰, were all
-/// "certified"). Called by the exact reference and the evaluator on the
+/// (an S1 of length 1 under an S2 of length 2·10¹⁵, and an S1 of length
+/// 10⁻²⁰ or 10⁻²⁰⁰, would all be "certified": cli_hostile_arguments.rs,
+/// `exact_and_eval_answer_a_tiny_s1_accurately_or_refuse_it`). Called by the exact reference and the evaluator on the
 /// pair as given, in its [`LocalFrame`].
 ///
 /// # Errors
