@@ -151,3 +151,155 @@ where
         self.rounding + ROUNDING_PER_TERM * self.round_unit * 16.0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use mrvis_storage::Enclosure;
+
+    use super::*;
+    use crate::formfactor::eval::evaluate::{BUDGET_RESERVE, evaluate};
+    use crate::formfactor::eval::params::BoundForm;
+    use crate::stored::{StoreParams, exact_prepared, prepare};
+    use crate::{DVec2, Scene, Segment};
+
+    fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
+        Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))
+    }
+
+    /// Facing unit plates at distance 1.
+    fn plates() -> (Segment, Segment) {
+        (seg(0.0, 0.0, 1.0, 0.0), seg(0.0, 1.0, 1.0, 1.0))
+    }
+
+    /// A stored hierarchy of `occluders` with exact enclosures, two
+    /// occluders per leaf on 64 cells.
+    fn stored(occluders: Vec<Segment>) -> StoredHierarchy<Enclosure<Circle>> {
+        let mut p = StoreParams::new("exact".parse().unwrap());
+        p.cells = 64;
+        p.leaf_size = 2;
+        let prepared = prepare(&Scene { occluders }, &p, None).unwrap();
+        exact_prepared(&prepared, &p).unwrap()
+    }
+
+    /// A small canopy of slats between the plates.
+    fn canopy() -> Vec<Segment> {
+        (0..8)
+            .map(|i| {
+                let x = 0.05 + 0.12 * f64::from(i);
+                let y = 0.3 + 0.05 * f64::from(i % 3);
+                seg(x, y, x + 0.06, y + 0.01)
+            })
+            .collect()
+    }
+
+    /// The context `evaluate` builds for an unsplit pair.
+    fn context<'a, F>(
+        stored: &'a StoredHierarchy<F>,
+        s1: Segment,
+        s2: Segment,
+        params: EvalParams,
+    ) -> QueryContext<'a, F>
+    where
+        F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+    {
+        let (frame, s1, s2) = LocalFrame::pair(&s1, &s2).unwrap();
+        let beam = Beam::new(s1, s2).unwrap();
+        let theta = beam.theta_range().unwrap();
+        let f0 = beam.unoccluded();
+        QueryContext::new(stored, frame, beam, theta, f0, params)
+    }
+
+    #[test]
+    fn an_exact_estimate_has_no_error() {
+        let e = Estimate::exact(0.375);
+        assert_eq!(e.value, 0.375);
+        assert_eq!(e.error, 0.0);
+        assert_eq!(
+            e,
+            Estimate {
+                value: 0.375,
+                error: 0.0
+            }
+        );
+    }
+
+    #[test]
+    fn a_new_context_carries_the_pair_and_charges_its_unoccluded_integral() {
+        let h = stored(canopy());
+        let (s1, s2) = plates();
+        let ctx = context(&h, s1, s2, EvalParams::new(1e-3, BoundForm::Tight));
+        assert_eq!(ctx.unoccluded, ctx.beam.unoccluded());
+        assert_eq!(ctx.form_factor_per_measure, 0.5);
+        assert!(ctx.round_unit > 0.0);
+        // The F0 integration is charged as 4 weights and 8 terms.
+        let want = ROUNDING_PER_TERM * (ctx.round_unit * 4.0 + ctx.unoccluded * 9.0);
+        assert_eq!(ctx.rounding, want);
+        assert_eq!(ctx.stats, EvalStats::default());
+    }
+
+    #[test]
+    fn charging_adds_to_the_rounding_allowance() {
+        let h = stored(canopy());
+        let (s1, s2) = plates();
+        let mut ctx = context(&h, s1, s2, EvalParams::new(1e-3, BoundForm::Tight));
+        let before = ctx.allowance();
+        ctx.charge(2.0, 3.0);
+        let added = ROUNDING_PER_TERM * (ctx.round_unit * 2.0 + ctx.unoccluded * 4.0);
+        assert_eq!(ctx.allowance(), before + added);
+        assert!(ctx.allowance() > before);
+    }
+
+    #[test]
+    fn refining_the_root_of_an_unsplit_pair_gives_what_evaluate_reports() {
+        let h = stored(canopy());
+        let (s1, s2) = plates();
+        for form in [BoundForm::Tight, BoundForm::Paper] {
+            for eps in [1e-1, 1e-3, 1e-6] {
+                let params = EvalParams::new(eps, form);
+                let mut ctx = context(&h, s1, s2, params);
+                let e = ctx
+                    .refine(h.root(), eps * (1.0 - BUDGET_RESERVE), None)
+                    .unwrap();
+                let r = evaluate(&h, s1, s2, &params).unwrap();
+                assert_eq!(r.form_factor, e.value, "{form} ε {eps:e}");
+                assert_eq!(r.bound, e.error + ctx.allowance(), "{form} ε {eps:e}");
+                assert_eq!(r.stats.clusters_visited, ctx.stats.clusters_visited);
+                assert!(e.error <= eps, "{form} ε {eps:e}: error {:e}", e.error);
+            }
+        }
+    }
+
+    #[test]
+    fn refining_a_hierarchy_outside_the_hull_gives_f0_exactly() {
+        let far: Vec<Segment> = (0..4)
+            .map(|i| seg(5.0 + f64::from(i), 5.0, 5.5 + f64::from(i), 5.2))
+            .collect();
+        let h = stored(far);
+        let (s1, s2) = plates();
+        let mut ctx = context(&h, s1, s2, EvalParams::new(1e-3, BoundForm::Tight));
+        let e = ctx.refine(h.root(), 1e-3, None).unwrap();
+        assert_eq!(e, Estimate::exact(ctx.unoccluded));
+        assert_eq!(ctx.stats.clusters_visited, 1);
+        assert_eq!(ctx.stats.exact_leaves, 0);
+    }
+
+    #[test]
+    fn a_leaf_root_is_evaluated_exactly_when_its_bound_does_not_fit() {
+        let h = stored(vec![seg(0.3, 0.5, 0.7, 0.5)]);
+        let (s1, s2) = plates();
+        let mut ctx = context(&h, s1, s2, EvalParams::new(1e-12, BoundForm::Tight));
+        let e = ctx.refine(h.root(), 1e-12, None).unwrap();
+        let exact = crate::formfactor::exact::reference::exact_form_factor(
+            s1,
+            s2,
+            &[seg(0.3, 0.5, 0.7, 0.5)],
+        )
+        .unwrap();
+        assert_eq!(e.error, 0.0);
+        assert_eq!(ctx.stats.exact_leaves, 1);
+        assert!(
+            (e.value - exact.form_factor).abs() <= 1e-14,
+            "{e:?} vs {exact:?}"
+        );
+    }
+}
