@@ -269,6 +269,70 @@ mod tests {
         }
     }
 
+    /// The bits of `F̂` and of the bound (with its allowance) on the canopy
+    /// between facing plates, as the evaluator answered them when RFormFactor,
+    /// HFormFactor and the node bounds still lived in one file: moving the
+    /// operations apart must not change one bit.
+    #[test]
+    fn refining_the_canopy_answers_the_pinned_bits() {
+        let h = stored(canopy());
+        let (s1, s2) = plates();
+        let pinned: [(BoundForm, f64, u64, u64, u64); 6] = [
+            (
+                BoundForm::Tight,
+                1e-1,
+                0x3fca1ff850c8e8c6,
+                0x3fa16f3ccef12ec1,
+                1,
+            ),
+            (
+                BoundForm::Tight,
+                1e-3,
+                0x3fcabdbe9e4075af,
+                0x3f4a66c4aaea3e5b,
+                7,
+            ),
+            (
+                BoundForm::Tight,
+                1e-6,
+                0x3fcaa357d995ea7f,
+                0x3d691fb2d492893a,
+                3,
+            ),
+            (
+                BoundForm::Paper,
+                1e-1,
+                0x3fcabdbe9e4075af,
+                0x3f566bfca3ea977f,
+                7,
+            ),
+            (
+                BoundForm::Paper,
+                1e-3,
+                0x3fcabdbe9e4075af,
+                0x3f4a66c4aaea3e5b,
+                7,
+            ),
+            (
+                BoundForm::Paper,
+                1e-6,
+                0x3fcaa357d995ea7f,
+                0x3d691fb2d492893a,
+                3,
+            ),
+        ];
+        for (form, eps, value, bound, visited) in pinned {
+            let mut ctx = context(&h, s1, s2, EvalParams::new(eps, form));
+            let e = ctx
+                .refine(h.root(), eps * (1.0 - BUDGET_RESERVE), None)
+                .unwrap();
+            let what = format!("{form} ε {eps:e}: {e:?}");
+            assert_eq!(e.value.to_bits(), value, "{what}");
+            assert_eq!((e.error + ctx.allowance()).to_bits(), bound, "{what}");
+            assert_eq!(ctx.stats.clusters_visited, visited, "{what}");
+        }
+    }
+
     #[test]
     fn refining_a_hierarchy_outside_the_hull_gives_f0_exactly() {
         let far: Vec<Segment> = (0..4)
