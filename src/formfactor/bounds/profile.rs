@@ -3,7 +3,7 @@
 //!
 //! # The identity
 //! For a cluster `C` whose box lies between the supporting lines of S1 and
-//! S2 (every beam line meets it on its chord, [`super::query::between_supporting_lines`]),
+//! S2 (every beam line meets it on its chord, [`super::pieces::between_supporting_lines`]),
 //! with blocked set `B(θ)` in its centred frame and beam window
 //! `W(θ) = [w0(θ), w1(θ)]` (centred: `w = ρ − c·n(θ)`),
 //!
@@ -42,8 +42,9 @@
 //! box's projection, which reaches at most `η` beyond `±r` in the rounded
 //! centred frame: `c = (min + max)/2` and the half extent are rounded, by
 //! at most `ε(|c| + half)` per axis, taken as
-//! `η = 4ε(|c_x| + |c_y| + half_x + half_y)` (found by an independent review:
-//! without it a wall at x ≈ 2^20 broke the bound by 4 %). So `hi_K + η`
+//! `η = 4ε(|c_x| + |c_y| + half_x + half_y)` (without it a wall at
+//! x ≈ 2^20 broke the bound by 4 %: eval_profile_bound_regimes.rs,
+//! `cap_and_beyond_box_end_miss_the_rounded_box_centre`). So `hi_K + η`
 //! bounds both, and the cap below uses `r_hi + η`.
 //!
 //! `w0`, `w1` are a max of minima and a min of maxima of end-point
@@ -63,49 +64,13 @@
 
 use mrvis_storage::{ArcWindow, Circle};
 
-use super::beam::{Beam, LocalFrame};
-use super::bound::ClusterBound;
-use super::query::Pieces;
+use super::pieces::Pieces;
+use super::tight::ClusterBound;
+use crate::formfactor::exact::beam::Beam;
+use crate::formfactor::exact::frame::LocalFrame;
+use crate::stored::{ProfileRow, Seq};
 use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};
-
-/// One sequence `X_0..=X_K` of a fine cell's profile, read with a stride:
-/// decoded chunks are stored edge-major (for each edge, the chunk's cells
-/// in order), so that the pieces of Θ, which walk the cells in order with
-/// window ends that drift slowly across the edges, read memory almost
-/// sequentially.
-#[derive(Clone, Copy)]
-pub(crate) struct Seq<'a> {
-    pub data: &'a [f32],
-    pub base: usize,
-    pub stride: usize,
-    /// `K`.
-    pub last: usize,
-}
-
-impl Seq<'_> {
-    /// `X_k` as f64.
-    #[inline]
-    fn at(&self, k: usize) -> f64 {
-        f64::from(self.data[self.base + k * self.stride])
-    }
-
-    /// `X_0..=X_K` (for reports and validation).
-    pub fn to_vec(self) -> Vec<f32> {
-        (0..=self.last)
-            .map(|k| self.data[self.base + k * self.stride])
-            .collect()
-    }
-}
-
-/// One fine cell's profile row ([`crate::visibility::profile`]):
-/// `O_0..=O_K` and `I_0..=I_K`, lower and upper ends.
-pub(crate) struct ProfileRow<'a> {
-    pub o_lo: Seq<'a>,
-    pub o_hi: Seq<'a>,
-    pub i_lo: Seq<'a>,
-    pub i_hi: Seq<'a>,
-}
 
 /// A lower bound of `X(x)` for `s(x) ≥ s_min` (bin units) from the lower
 /// ends `lo` of a cumulative measure of density ≤ 1 (module docs).

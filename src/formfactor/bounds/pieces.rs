@@ -1,13 +1,13 @@
 //! Per-query geometry for the evaluator: the beam's direction set `Θ` cut into
 //! pieces at cell edges, and exact per-piece integrals of `|W ∩ P_C|` and
 //! `|W ∩ P_1 ∩ P_2|` (DESIGN.md §2.4, §2.8) through the exact integrator
-//! ([`crate::formfactor::integrate`]).
+//! ([`crate::formfactor::exact::integrate`]).
 
 use mrvis_storage::{ArcWindow, Circle};
 
-use super::beam::Beam;
-use super::bound::{PieceGeometry, box_projection_integral};
-use super::integrate;
+use super::tight::{PieceGeometry, box_projection_integral};
+use crate::formfactor::exact::beam::Beam;
+use crate::formfactor::exact::integrate;
 use crate::{Aabb, DVec2, MrvisError};
 
 /// The pieces of `Θ` for one query: `Θ = [start, end]` (a real arc, possibly

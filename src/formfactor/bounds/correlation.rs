@@ -19,7 +19,7 @@
 //! and for each child `i` (full-line `τ_i ≤` chord `τ_i`):
 //! - `∫_{W∩P_i}(1 − τ_i) ≤ ∫_{P_i}(1 − τ_i) = (1 − τ̄_i)|P_i|`;
 //! - `∫_{W∩P_i}(1 − τ_i) = (1 − τ̄_i)|W∩P_i| − ∫_{W∩P_i}(τ_i − τ̄_i)`, the last
-//!   integral bounded as the tight form's first term ([`super::bound::slice_discrepancy_bound`]).
+//!   integral bounded as the tight form's first term ([`super::tight::slice_discrepancy_bound`]).
 //!
 //! Sharper (ours): with `Q = W ∩ P1 ∩ P2`, an interval inside both boxes'
 //! projections, `∫_Q (1 − τ_i) = (1 − τ̄_i)|Q| − ∫_Q (τ_i − τ̄_i)`, and the last
@@ -42,7 +42,7 @@
 //! non-increasing in `−l`, `u`, `D`, `R2`, so stored values never give a
 //! narrower interval than exact enclosures.
 
-use super::bound::{PieceGeometry, PieceValues, slice_discrepancy_bound};
+use super::tight::{PieceGeometry, PieceValues, slice_discrepancy_bound};
 
 /// An interval `[lower, upper]` of `∫_π ∫_W (1 − τ1)(1 − τ2)` on one piece,
 /// before the factor `1/(2 L1)` (module docs).

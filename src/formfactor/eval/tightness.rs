@@ -1,4 +1,4 @@
-//! Tightness of the bounds (issue 4 item 6): for clusters of a prepared
+//! Tightness of the bounds: for clusters of a prepared
 //! hierarchy and query pairs, the ratio of the reported bound to the true
 //! error of replacing the cluster by its stored `τ̄`, per backend and bound
 //! form, and the bound inflation (bound from stored values ÷ bound from the
@@ -60,8 +60,9 @@ use mrvis_storage::AnyFunction;
 use mrvis_storage::{Circle, Enclosure};
 use serde::{Deserialize, Serialize};
 
-use super::exact::exact_form_factor;
-use super::recursive::{BoundForm, cluster_bound};
+use super::params::BoundForm;
+use super::probes::cluster_bound;
+use crate::formfactor::exact::reference::exact_form_factor;
 use crate::stored::{Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared};
 use crate::{MrvisError, Segment};
 
@@ -106,7 +107,7 @@ pub const TRUE_ERROR_FLOOR: f64 = 1e-10;
 
 /// The tightness report for `backends` (label, store parameters) on the
 /// clusters of `prepared` with at most `max_occluders` occluders, over the
-/// `pairs` (each must be a pair [`crate::formfactor::beam::Beam::new`] accepts).
+/// `pairs` (each must be a pair [`crate::formfactor::exact::beam::Beam::new`] accepts).
 ///
 /// # Errors
 /// Codec, geometry and storage errors.
