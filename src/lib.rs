@@ -8,6 +8,7 @@ pub mod formfactor;
 pub mod geometry;
 pub mod hierarchy;
 pub mod report;
+pub mod rounding;
 pub mod scene;
 pub mod stored;
 pub mod visibility;

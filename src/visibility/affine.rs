@@ -78,7 +78,7 @@
 
 use crate::DVec2;
 
-use super::enclosure::{fmax, fmin};
+use crate::rounding::{fmax, fmin};
 
 /// An interval `[l(Δ), u(Δ)] = [lo0 + lo1·Δ, hi0 + hi1·Δ]` over a cell.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

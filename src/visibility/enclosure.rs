@@ -58,43 +58,20 @@
 //! functions), so interval ends are pushed outwards (outer) or inwards
 //! (inner) by [`ROUNDING`]` · R` with `R` the node's half diagonal, lengths
 //! summed over `k` intervals by `(k + 2) · ROUNDING · R`, and final values
-//! by a few ulps ([`up`], [`down`]).
+//! by a few ulps ([`up`], [`down`], in [`crate::rounding`]).
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+use crate::rounding::{fmax, fmin};
 use crate::{DVec2, Interval};
+
+// transitional re-export
+pub use crate::rounding::{down, sinusoid_range_between, up};
+// transitional re-export
+pub use crate::rounding::norm;
 
 /// Relative rounding allowance, in units of a node's half diagonal.
 pub const ROUNDING: f64 = 16.0 * f64::EPSILON;
-
-/// `max(a, b)` for non-NaN inputs, compiled to one instruction (`f64::max`
-/// also handles NaN, which never occurs here and costs a blend).
-#[must_use]
-#[inline(always)]
-pub fn fmax(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
-}
-
-/// `min(a, b)` for non-NaN inputs (see [`fmax`]).
-#[must_use]
-#[inline(always)]
-pub fn fmin(a: f64, b: f64) -> f64 {
-    if a < b { a } else { b }
-}
-
-/// `x` rounded up by a few ulps (for upper bounds).
-#[must_use]
-#[inline]
-pub fn up(x: f64) -> f64 {
-    x + x.abs() * (4.0 * f64::EPSILON) + f64::MIN_POSITIVE
-}
-
-/// `x` rounded down by a few ulps (for lower bounds).
-#[must_use]
-#[inline]
-pub fn down(x: f64) -> f64 {
-    x - x.abs() * (4.0 * f64::EPSILON) - f64::MIN_POSITIVE
-}
 
 /// One sub-range of width `< π/2`, with the cosines and sines of its ends.
 #[derive(Clone, Copy, Debug, Default)]
@@ -117,26 +94,6 @@ impl Piece {
     fn range(&self, v: DVec2) -> (f64, f64) {
         sinusoid_range_between(v, (self.cs, self.ss), (self.ce, self.se))
     }
-}
-
-/// Exact range (up to rounding) of `v·n(θ)` for θ between two angles less
-/// than π/2 apart, given `(cos, sin)` of each: the values at the ends, and
-/// `±|v|` where the derivative `v·n′` changes sign inside (module docs).
-#[must_use]
-#[inline]
-pub fn sinusoid_range_between(v: DVec2, (cs, ss): (f64, f64), (ce, se): (f64, f64)) -> (f64, f64) {
-    let fa = v.x * cs + v.y * ss;
-    let fb = v.x * ce + v.y * se;
-    let da = -v.x * ss + v.y * cs;
-    let db = -v.x * se + v.y * ce;
-    let mut lo = fmin(fa, fb);
-    let mut hi = fmax(fa, fb);
-    if da > 0.0 && db < 0.0 {
-        hi = norm(v);
-    } else if da < 0.0 && db > 0.0 {
-        lo = -norm(v);
-    }
-    (lo, hi)
 }
 
 /// A closed angle range `[start, end]` prepared for exact extremes of
@@ -301,28 +258,14 @@ pub fn transmittance_bounds(bo: f64, bi: f64, pmin: f64, pmax: f64) -> (f64, f64
 /// `B · ((P − B)/P)`: the quotient lies in `[0, 1]` and is either 0 or at
 /// least `2⁻⁵³` (`P − B ≥ ulp(P)`), so the product rounds by `ε/2`
 /// relative, or, if it underflows, by less than `MIN_POSITIVE`, which
-/// [`up`]/[`down`] add. `B (P − B)` first underflowed for boxes below
-/// ≈ 10⁻¹⁵⁴ (found by an independent review: R2's upper end fell short of
-/// the truth, and D, capped by R2², with it).
+/// [`up`]/[`down`] add. The plain `B (P − B)` underflows for boxes below
+/// ≈ 10⁻¹⁵⁴, and R2's upper end (and D, capped by R2²) then fell short of
+/// the truth (regression tests `r2_and_d_upper_bounds_underflow_at_tiny_scale`
+/// and `r2_upper_bound_loses_precision_in_subnormal_products` in
+/// tests/visibility_enclosures_vs_truth.rs).
 #[inline]
 fn r2_squared(b: f64, p: f64) -> f64 {
     if p > 0.0 { b * ((p - b) / p) } else { 0.0 }
-}
-
-/// `|v|` without the intermediate underflow (or overflow) of
-/// `√(x² + y²)`, which loses precision below ≈ 10⁻¹⁵⁴ and returns 0 below
-/// ≈ 10⁻¹⁶² (found by an independent review: |P|'s upper end fell below the
-/// truth at cluster sizes of 10⁻¹⁷⁰). Within 1 ulp, like the plain form in
-/// its safe range, where the plain form is kept for speed.
-#[must_use]
-#[inline]
-pub fn norm(v: DVec2) -> f64 {
-    let l = v.length();
-    if l > 1e-150 && l < 1e150 {
-        l
-    } else {
-        v.x.hypot(v.y)
-    }
 }
 
 /// Bounds `[lo, hi]` of R2 = √(B(P − B)/P) given `B ∈ [bi, bo]`,

@@ -68,11 +68,10 @@ use serde::{Deserialize, Serialize};
 use super::affine::{
     AffineInterval, CellFrame, max_window_at, measure_affine, part_spread, push_inner, push_outer,
 };
-use super::enclosure::{
-    AngleRange, ROUNDING, down, fmax, fmin, norm, r2_bounds, transmittance_bounds, up,
-};
+use super::enclosure::{AngleRange, ROUNDING, r2_bounds, transmittance_bounds};
 use super::profile::{HalfWidth, ProfileScratch, edge_bounds};
 use crate::hierarchy::Hierarchy;
+use crate::rounding::{down, fmax, fmin, norm, up};
 use crate::{DVec2, MrvisError};
 
 /// Default number of cells N on `[0, π)`.

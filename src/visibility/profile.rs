@@ -79,9 +79,9 @@ use mrvis_storage::Circle;
 use serde::{Deserialize, Serialize};
 
 use super::affine::AffineInterval;
-use super::enclosure::{down, fmax, fmin, up};
 use crate::MrvisError;
 use crate::hierarchy::Hierarchy;
+use crate::rounding::{down, fmax, fmin, up};
 
 /// Parameters of [`profile_top`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
