@@ -143,6 +143,25 @@ impl Hierarchy {
         self.depth
     }
 
+    /// The ids of the nodes at depth ≤ `depth` (the root has depth 0),
+    /// sorted: the clusters that refinement and profiles treat.
+    #[must_use]
+    pub fn top_nodes(&self, depth: usize) -> Vec<NodeId> {
+        let mut out = Vec::new();
+        let mut stack = vec![(self.root(), 0usize)];
+        while let Some((id, d)) = stack.pop() {
+            out.push(id);
+            if d < depth {
+                if let Some([a, b]) = self.node(id).children {
+                    stack.push((b, d + 1));
+                    stack.push((a, d + 1));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
     /// Number of nodes.
     #[must_use]
     pub fn len(&self) -> usize {

@@ -12,11 +12,16 @@
 //! - [`affine`]: outer / inner blocked lists whose ends move affinely with
 //!   the angle over a cell, with rigorous errors — what the precomputation
 //!   propagates bottom-up;
-//! - [`precompute`]: per-cell angular enclosures of every cluster, parallel
-//!   over cells, including the R1 ladder by chains;
-//! - [`refine`]: tighter enclosures of the top clusters on finer cells;
-//! - [`profile`]: cumulative blocked profiles of the top clusters across
-//!   their projection, on fine cells.
+//! - `pass`: the pass engine — per cell and sub-range, one bottom-up walk
+//!   building every cluster's affine lists, handed to a driver's hook —
+//!   and the base enclosures (τ̄, R2, D, |P|) of a cluster from its lists;
+//! - [`precompute`]: the driver computing per-cell angular enclosures of
+//!   every cluster, parallel over cells, including the R1 ladder by chains;
+//! - [`precomputed`]: its result, which [`refine`] tightens;
+//! - [`refine`]: the driver computing tighter enclosures of the top
+//!   clusters on finer cells;
+//! - [`profile`]: the driver computing cumulative blocked profiles of the
+//!   top clusters across their projection, on fine cells.
 //!
 //! Conventions (INTERFACES.md): lines `L(θ, ρ) = {x : x·n(θ) = ρ}`,
 //! `n(θ) = (cos θ, sin θ)`; per-cluster functions in the frame centred at
@@ -28,7 +33,9 @@
 pub mod affine;
 pub mod enclosure;
 pub mod functions;
+pub(crate) mod pass;
 pub mod precompute;
+pub mod precomputed;
 pub mod profile;
 pub mod refine;
 pub mod slice;

@@ -1,5 +1,5 @@
 //! Cumulative blocked profiles of the top clusters (ours, beyond the paper;
-//! issue 4 "Known limits" of README).
+//! README "Known limits").
 //!
 //! # Why
 //! A cluster's `τ̄(θ)` is the mean of `τ` over the whole projection
@@ -79,6 +79,9 @@ use mrvis_storage::Circle;
 use serde::{Deserialize, Serialize};
 
 use super::affine::AffineInterval;
+use super::enclosure::ROUNDING;
+use super::pass::engine::{NodeLists, Pass, PassHook, Subrange};
+use super::pass::geometry::half_width_affine;
 use crate::MrvisError;
 use crate::hierarchy::Hierarchy;
 use crate::rounding::{down, fmax, fmin, up};
@@ -297,11 +300,11 @@ impl NodeProfile {
 
 /// Affine bounds of the half-width, `r_lo(Δ) = l0 + l1 Δ`, `r_hi(Δ) = h0 + h1 Δ`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct HalfWidth {
-    pub l0: f64,
-    pub l1: f64,
-    pub h0: f64,
-    pub h1: f64,
+struct HalfWidth {
+    l0: f64,
+    l1: f64,
+    h0: f64,
+    h1: f64,
 }
 
 /// Prefix sums of `u − l` at `−h` and at `h` (`sums[i]` = the first `i`).
@@ -318,7 +321,7 @@ fn prefix_lengths(list: &[AffineInterval], h: f64, out: &mut Vec<[f64; 2]>) {
 
 /// Scratch space of [`edge_bounds`].
 #[derive(Default)]
-pub(crate) struct ProfileScratch {
+struct ProfileScratch {
     outer: Vec<[f64; 2]>,
     inner: Vec<[f64; 2]>,
 }
@@ -366,7 +369,7 @@ fn list_bounds(
 /// `lo[E..]`/`hi[E..]` `I`'s. `slack` is the blocked-length rounding
 /// allowance, `radius` the node's half diagonal.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn edge_bounds(
+fn edge_bounds(
     outer: &[AffineInterval],
     inner: &[AffineInterval],
     r: HalfWidth,
@@ -381,7 +384,7 @@ pub(crate) fn edge_bounds(
     let bins = edges - 1;
     prefix_lengths(outer, h, &mut scratch.outer);
     prefix_lengths(inner, h, &mut scratch.inner);
-    let eslack = slack + super::enclosure::ROUNDING * radius;
+    let eslack = slack + ROUNDING * radius;
     let (rl, rh) = (
         [r.l0 - r.l1 * h, r.l0 + r.l1 * h],
         [r.h0 - r.h1 * h, r.h0 + r.h1 * h],
@@ -444,21 +447,159 @@ pub(crate) fn to_f32(x: f64, up: bool) -> f32 {
     }
 }
 
-/// The ids of the nodes at depth ≤ `depth`, sorted.
-pub(crate) fn top_nodes(h: &Hierarchy, depth: usize) -> Vec<u32> {
-    let mut out = Vec::new();
-    let mut stack = vec![(h.root(), 0usize)];
-    while let Some((id, d)) = stack.pop() {
-        out.push(id);
-        if d < depth {
-            if let Some([a, b]) = h.node(id).children {
-                stack.push((b, d + 1));
-                stack.push((a, d + 1));
+/// The per-cell profile enclosures of the kept nodes of one cell
+/// (module docs), combined over the cell's sub-ranges.
+struct ProfileSink<'a> {
+    /// Node id → slot in `lo`/`hi`, `usize::MAX` if not profiled.
+    slot: &'a [usize],
+    edges: usize,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    tmp_lo: Vec<f64>,
+    tmp_hi: Vec<f64>,
+    scratch: ProfileScratch,
+}
+
+impl ProfileSink<'_> {
+    /// Computes node `id`'s bounds on one sub-range with `f(lo, hi, scratch)`
+    /// and writes (`first`) or hulls them into the cell's.
+    fn record(
+        &mut self,
+        id: usize,
+        first: bool,
+        f: impl FnOnce(&mut [f64], &mut [f64], &mut ProfileScratch),
+    ) {
+        let s = self.slot[id];
+        if s == usize::MAX {
+            return;
+        }
+        let e = self.edges;
+        self.tmp_lo.resize(e, 0.0);
+        self.tmp_hi.resize(e, 0.0);
+        f(&mut self.tmp_lo, &mut self.tmp_hi, &mut self.scratch);
+        let (lo, hi) = (
+            &mut self.lo[s * e..(s + 1) * e],
+            &mut self.hi[s * e..(s + 1) * e],
+        );
+        if first {
+            lo.copy_from_slice(&self.tmp_lo);
+            hi.copy_from_slice(&self.tmp_hi);
+        } else {
+            for (d, &v) in lo.iter_mut().zip(&self.tmp_lo) {
+                *d = fmin(*d, v);
+            }
+            for (d, &v) in hi.iter_mut().zip(&self.tmp_hi) {
+                *d = fmax(*d, v);
             }
         }
     }
-    out.sort_unstable();
-    out
+}
+
+/// The profile driver of the pass engine: the profile enclosures of the
+/// kept nodes on every fine cell, from the lists of each sub-range.
+struct ProfileHook<'a> {
+    /// Node id → slot in `keep`, `usize::MAX` if not profiled.
+    slot: &'a [usize],
+    kept: usize,
+    edges: usize,
+    /// Per kept node, `(lo, hi)` with `cells × edges` values.
+    out: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl<'a> PassHook for ProfileHook<'a> {
+    type Cell = ProfileSink<'a>;
+
+    fn wants(&self, id: usize) -> bool {
+        self.slot[id] != usize::MAX
+    }
+
+    fn begin_cell(&self, _c: usize) -> ProfileSink<'a> {
+        ProfileSink {
+            slot: self.slot,
+            edges: self.edges,
+            lo: vec![0.0; self.kept * self.edges],
+            hi: vec![0.0; self.kept * self.edges],
+            tmp_lo: Vec::new(),
+            tmp_hi: Vec::new(),
+            scratch: ProfileScratch::default(),
+        }
+    }
+
+    fn visit(&self, cell: &mut ProfileSink<'a>, sub: &Subrange<'_>, node: &NodeLists<'_>) {
+        let (frame, range) = (sub.frame, sub.range);
+        let h = frame.h;
+        let g = node.geom;
+        let m = g.margin;
+        let (outer, inner) = (node.outer, node.inner);
+        let slack = node.slack();
+        // The half-width's bounds: affine over the sub-range (None only for
+        // N = 1), else its static extremes.
+        let (rmin, rmax) = range.half_width_range(g.extent);
+        let half_aff = half_width_affine(frame, range, g.extent);
+        let r = match half_aff {
+            Some((l0, l1, h0, h1)) => HalfWidth {
+                l0: l0 - m,
+                l1,
+                h0: h0 + m,
+                h1,
+            },
+            None => HalfWidth {
+                l0: rmin - m,
+                l1: 0.0,
+                h0: rmax + m,
+                h1: 0.0,
+            },
+        };
+        cell.record(node.id, sub.first(), |lo, hi, scratch| {
+            edge_bounds(outer, inner, r, h, slack, g.radius, scratch, lo, hi);
+        });
+    }
+
+    fn collect(&mut self, first: usize, cells: Vec<ProfileSink<'a>>) {
+        let edges = self.edges;
+        for (ci, sink) in cells.iter().enumerate() {
+            let c = first + ci;
+            for (s, (dl, dh)) in self.out.iter_mut().enumerate() {
+                dl[c * edges..(c + 1) * edges]
+                    .copy_from_slice(&sink.lo[s * edges..(s + 1) * edges]);
+                dh[c * edges..(c + 1) * edges]
+                    .copy_from_slice(&sink.hi[s * edges..(s + 1) * edges]);
+            }
+        }
+    }
+}
+
+/// The cumulative blocked profiles (module docs) of the nodes `keep` with
+/// `bins` bins over the cells of `domain`, from the same affine passes as
+/// the precompute: per kept node, `(lo, hi)` with `cells × 2 (bins + 1)`
+/// values, row-major by cell (each row: `O_0..=O_K`, then `I_0..=I_K`).
+/// Values that are not finite are kept (the caller checks).
+fn profile_rows(
+    h: &Hierarchy,
+    domain: &Circle,
+    keep: &[u32],
+    bins: usize,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let n = domain.cells();
+    let pass = Pass::new(h);
+    // Per edge: O and I ([`edge_bounds`]).
+    let edges = 2 * (bins + 1);
+    let mut slot = vec![usize::MAX; pass.nodes()];
+    for (s, &id) in keep.iter().enumerate() {
+        slot[id as usize] = s;
+    }
+    let mut hook = ProfileHook {
+        slot: &slot,
+        kept: keep.len(),
+        edges,
+        out: keep
+            .iter()
+            .map(|_| (vec![0.0; n * edges], vec![0.0; n * edges]))
+            .collect(),
+    };
+    pass.run(domain, progress, &mut hook);
+    hook.out
 }
 
 /// Profiles the clusters at depth ≤ `params.depth` of `h` on
@@ -475,10 +616,10 @@ pub fn profile_top(
     params: ProfileParams,
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
 ) -> Result<Vec<NodeProfile>, MrvisError> {
-    let keep = top_nodes(h, params.depth);
+    let keep = h.top_nodes(params.depth);
     let fine = params.validate(cells, keep.len())?;
     let domain = Circle::half_turn(fine)?;
-    let rows = super::precompute::profile_rows(h, &domain, &keep, params.bins, progress);
+    let rows = profile_rows(h, &domain, &keep, params.bins, progress);
     let values = 2 * (params.bins + 1);
     keep.iter()
         .zip(rows)

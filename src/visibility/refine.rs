@@ -1,5 +1,5 @@
-//! Tighter angular enclosures for the top of the hierarchy (issue 4,
-//! README "Known limits").
+//! Tighter angular enclosures for the top of the hierarchy (README "Known
+//! limits").
 //!
 //! # Why
 //! Over one cell of `Circle::half_turn(N)` the leaf shadows of a large
@@ -40,8 +40,10 @@
 
 use mrvis_storage::{Circle, Enclosure};
 
-use super::precompute::{Precomputed, base_rows};
-use super::profile::top_nodes;
+use super::pass::base::{BaseCell, D_HI, P_HI, P_LO, R2_HI, R2_LO, TAU_HI, TAU_LO};
+use super::pass::engine::{NodeLists, Pass, PassHook, Subrange};
+use super::pass::geometry::SUBRANGES;
+use super::precomputed::Precomputed;
 use crate::MrvisError;
 use crate::hierarchy::Hierarchy;
 
@@ -90,6 +92,84 @@ impl Default for RefineParams {
             factor: 16,
         }
     }
+}
+
+/// The refine driver of the pass engine: the base rows of the kept nodes
+/// only, one chain part per sub-range (the chain sums are not used here, and
+/// R2, hence D's cap, is boxed over [`SUBRANGES`] parts per cell instead of
+/// the precompute's `CHAIN_PARTS`: valid, marginally looser, 0.03 % on R2 at
+/// the root of the README canopy).
+struct RefineHook<'a> {
+    /// Node id → slot in `keep`, `usize::MAX` if not kept.
+    slot: Vec<usize>,
+    keep: &'a [u32],
+    /// Per kept node, per-cell rows `[τ̄ lo, τ̄ hi, R2 lo, R2 hi, D hi, |P| lo, |P| hi]`.
+    out: Vec<[Vec<f64>; 7]>,
+}
+
+impl PassHook for RefineHook<'_> {
+    type Cell = BaseCell;
+
+    fn wants(&self, id: usize) -> bool {
+        self.slot[id] != usize::MAX
+    }
+
+    fn begin_cell(&self, _c: usize) -> BaseCell {
+        BaseCell::new(self.keep.len(), SUBRANGES)
+    }
+
+    fn begin_subrange(&self, cell: &mut BaseCell, sub: &Subrange<'_>) {
+        cell.begin_subrange(sub);
+    }
+
+    fn visit(&self, cell: &mut BaseCell, sub: &Subrange<'_>, node: &NodeLists<'_>) {
+        cell.record(self.slot[node.id], sub, node);
+    }
+
+    fn collect(&mut self, first: usize, cells: Vec<BaseCell>) {
+        for (ci, cell) in cells.iter().enumerate() {
+            for (k, dst) in self.out.iter_mut().enumerate() {
+                let o = cell.row(k);
+                let r = [
+                    o[TAU_LO], o[TAU_HI], o[R2_LO], o[R2_HI], o[D_HI], o[P_LO], o[P_HI],
+                ];
+                for (slot, v) in dst.iter_mut().enumerate() {
+                    v[first + ci] = r[slot];
+                }
+            }
+        }
+    }
+}
+
+/// The base enclosures `(τ̄, R2, D, |P|)` of the nodes `keep` over the cells
+/// of `domain`, from the same affine passes as the precompute (no R1
+/// ladder): `out[k]` holds, for `keep[k]`, the per-cell rows
+/// `[τ̄ lo, τ̄ hi, R2 lo, R2 hi, D hi, |P| lo, |P| hi]`. Every node's lists
+/// are still built (parents merge their children's), so the cost is that of
+/// a full pass per cell; only the kept rows are stored. `progress(done,
+/// total)` is called after each cell.
+pub(crate) fn base_rows(
+    h: &Hierarchy,
+    domain: &Circle,
+    keep: &[u32],
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Vec<[Vec<f64>; 7]> {
+    let n = domain.cells();
+    let pass = Pass::new(h);
+    let mut slot = vec![usize::MAX; pass.nodes()];
+    for (s, &id) in keep.iter().enumerate() {
+        slot[id as usize] = s;
+    }
+    let mut hook = RefineHook {
+        slot,
+        keep,
+        out: keep
+            .iter()
+            .map(|_| std::array::from_fn(|_| vec![0.0; n]))
+            .collect(),
+    };
+    pass.run(domain, progress, &mut hook);
+    hook.out
 }
 
 /// `(min, max)` of `lo`/`hi` over each run of `factor` fine cells, or
@@ -175,7 +255,7 @@ pub fn refine_top(
         });
     }
     let fine = Circle::half_turn(fine_cells)?;
-    let keep = top_nodes(h, params.depth);
+    let keep = h.top_nodes(params.depth);
     if keep.len().saturating_mul(7 * fine_cells) > MAX_FINE_VALUES {
         return Err(MrvisError::BadParameter {
             name: "refine depth",
