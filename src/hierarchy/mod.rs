@@ -174,3 +174,50 @@ impl Hierarchy {
         self.nodes.is_empty()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{DVec2, Scene, Segment};
+
+    use super::{BuildParams, Hierarchy};
+
+    fn grid(n: usize) -> Hierarchy {
+        let occluders = (0..n)
+            .map(|i| {
+                let x = i as f64;
+                Segment::new(DVec2::new(x, 0.0), DVec2::new(x + 0.5, 0.3 * x))
+            })
+            .collect();
+        Hierarchy::build(&Scene { occluders }, BuildParams { leaf_size: 1 }).unwrap()
+    }
+
+    /// The depth of node `id` below the root.
+    fn depth_of(h: &Hierarchy, id: u32) -> usize {
+        let mut path = vec![(h.root(), 0usize)];
+        while let Some((n, d)) = path.pop() {
+            if n == id {
+                return d;
+            }
+            if let Some([a, b]) = h.node(n).children {
+                path.push((a, d + 1));
+                path.push((b, d + 1));
+            }
+        }
+        panic!("node {id} not reachable");
+    }
+
+    #[test]
+    fn top_nodes_are_the_sorted_nodes_within_the_depth() {
+        let h = grid(37);
+        assert_eq!(h.top_nodes(0), vec![h.root()]);
+        for depth in 0..h.depth() + 2 {
+            let top = h.top_nodes(depth);
+            assert!(top.windows(2).all(|w| w[0] < w[1]), "sorted, no duplicates");
+            let want: Vec<u32> = (0..h.len() as u32)
+                .filter(|&id| depth_of(&h, id) <= depth)
+                .collect();
+            assert_eq!(top, want, "depth {depth}");
+        }
+        assert_eq!(h.top_nodes(h.depth()).len(), h.len());
+    }
+}
