@@ -60,8 +60,10 @@ pub fn projection_half_width(extent: crate::DVec2, theta: f64) -> f64 {
 /// `(corner − c)·n(θ)` over the corners, `c = bbox.center()` as rounded.
 /// Not `[−r, r]`: at large offsets the rounded centre is off the true one by
 /// up to an ulp of the coordinates, and clipping the blocked set to
-/// `[−r, r]` then cut real occluders or kept nothing (found by an
-/// independent review: τ̄ = 1/6 for a box whose truth is 0, at x = 10⁷).
+/// `[−r, r]` then cut real occluders or kept nothing (τ̄ = 1/6 for a box
+/// whose truth is 0, at x = 10⁷: regression test
+/// `exact_values_oracle_clips_to_a_rounded_centre` in
+/// tests/visibility_enclosures_vs_truth.rs).
 #[must_use]
 pub fn centred_projection(bbox: &crate::Aabb, theta: f64) -> Interval {
     let (c, n) = (bbox.center(), normal(theta));

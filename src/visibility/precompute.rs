@@ -9,8 +9,10 @@
 //! lists in its centred frame ([`super::affine`]): leaves from their
 //! occluders, a parent by merging its children's lists moved into its frame
 //! by the (affine) shift of the centres. Cells are independent and run in
-//! parallel (rayon). From the lists, per cluster and sub-range (the cell's
-//! enclosure is the hull of its sub-ranges'):
+//! parallel (rayon). The walk is the pass engine (`super::pass`), shared
+//! with [`super::refine`] and [`super::profile`]; this module is its
+//! precompute driver. From the lists, per cluster and sub-range (the cell's
+//! enclosure is the hull of its sub-ranges'; `super::pass::base`):
 //!
 //! - `|B(θ_m + Δ)| ∈ [Bi(Δ), Bo(Δ)]`, both affine in Δ;
 //! - τ̄: the static box `[1 − Bo′/P_min, 1 − Bi/P_max]` (DESIGN.md §2.3,

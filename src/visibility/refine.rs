@@ -97,8 +97,8 @@ impl Default for RefineParams {
 /// The refine driver of the pass engine: the base rows of the kept nodes
 /// only, one chain part per sub-range (the chain sums are not used here, and
 /// R2, hence D's cap, is boxed over [`SUBRANGES`] parts per cell instead of
-/// the precompute's `CHAIN_PARTS`: valid, marginally looser, 0.03 % on R2 at
-/// the root of the README canopy).
+/// the precompute's `CHAIN_PARTS`: valid, marginally looser, by about
+/// 0.03 % on R2).
 struct RefineHook<'a> {
     /// Node id → slot in `keep`, `usize::MAX` if not kept.
     slot: Vec<usize>,

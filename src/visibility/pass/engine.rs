@@ -425,7 +425,8 @@ mod tests {
     #[test]
     fn drivers_on_the_engine_match_the_fingerprints_of_the_passes_before_it() {
         let h = paper_hierarchy(300, 8);
-        let cases: [(usize, usize, u64, Option<(u64, u64)>); 4] = [
+        // (cells, R1 levels, precompute, Some((refine, profile)) fingerprints).
+        let cases = [
             (
                 64,
                 4,
