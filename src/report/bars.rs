@@ -1,7 +1,9 @@
 //! Grouped bar charts: several quantities side by side per category (e.g.
 //! the paper's bound, the tight bound and the true error per configuration).
 
-use super::{Axis, CHART_SIZE, Scale, color, draw_error, require};
+use super::axis::{Axis, Scale};
+use super::chart::{CHART_SIZE, Frame, color, draw_error, legend, mesh, plot, render, require};
+use super::write::write_text;
 use crate::MrvisError;
 use plotters::prelude::*;
 use std::path::Path;
@@ -81,26 +83,14 @@ impl BarChart {
                 String::new()
             }
         };
-        let mut buf = String::new();
-        {
-            let root = SVGBackend::with_string(&mut buf, CHART_SIZE).into_drawing_area();
-            root.fill(&WHITE).map_err(draw_error)?;
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&self.title, ("sans-serif", 22))
-                .margin(16)
-                .x_label_area_size(48)
-                .y_label_area_size(64)
-                .build_cartesian_2d(Axis::categorical(n), ya)
-                .map_err(draw_error)?;
-            chart
-                .configure_mesh()
-                .x_desc(self.x_label.as_str())
-                .y_desc(self.y_label.as_str())
-                .x_label_formatter(&name_of)
-                .disable_x_mesh()
-                .light_line_style(WHITE)
-                .draw()
-                .map_err(draw_error)?;
+        render(CHART_SIZE, |root| {
+            let mut chart = plot(
+                root,
+                Frame::Captioned(&self.title),
+                Axis::categorical(n),
+                ya,
+            )?;
+            mesh(&mut chart, &self.x_label, &self.y_label, Some(&name_of))?;
             let k = self.series.len() as f64;
             let width = 0.8 / k;
             for (si, s) in self.series.iter().enumerate() {
@@ -123,16 +113,8 @@ impl BarChart {
                         Rectangle::new([(x - 6, y - 6), (x + 6, y + 6)], c.filled())
                     });
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_error)?;
-            root.present().map_err(draw_error)?;
-        }
-        Ok(buf)
+            legend(&mut chart, SeriesLabelPosition::UpperRight)
+        })
     }
 
     /// Renders and writes the chart to `path` atomically.
@@ -141,7 +123,7 @@ impl BarChart {
     /// As [`BarChart::render_svg`], or [`MrvisError::Storage`] naming the
     /// path if writing fails.
     pub fn write_svg(&self, path: &Path) -> Result<(), MrvisError> {
-        super::write_text(path, &self.render_svg()?)
+        write_text(path, &self.render_svg()?)
     }
 }
 

@@ -3,7 +3,7 @@
 //! (which constraint binds) and the runner-up.
 
 use super::comparison::Measurement;
-use super::format_number;
+use super::number::format_number;
 use crate::MrvisError;
 
 /// A measured quantity a user can constrain or minimise.

@@ -1,9 +1,13 @@
 //! Backend comparison: one measured row per (backend, parameters), the
 //! table users read, and charts (a) access time against memory and (b) bound
-//! inflation against bytes (issue 5; DESIGN.md §5 "what matters is
-//! inflation").
+//! inflation against bytes (DESIGN.md §5 "what matters is inflation").
 
-use super::{Scale, ScatterChart, ScatterPoint, ScatterSeries, Table, format_number};
+#[cfg(feature = "charts")]
+use super::axis::Scale;
+use super::number::format_number;
+#[cfg(feature = "charts")]
+use super::scatter::{ScatterChart, ScatterPoint, ScatterSeries};
+use super::table::Table;
 use serde::Serialize;
 
 /// What was measured for one backend and parameter set on one scene.
@@ -84,6 +88,7 @@ pub fn comparison_table(rows: &[Measurement]) -> Table {
     t
 }
 
+#[cfg(feature = "charts")]
 fn by_backend(
     rows: &[Measurement],
     x: impl Fn(&Measurement) -> f64,
@@ -110,6 +115,7 @@ fn by_backend(
 /// Chart (a): ns per lookup against *resident* bytes per cluster (the memory
 /// a lookup runs in; some backends decode to tables at load time), one
 /// series per backend, Pareto front marked.
+#[cfg(feature = "charts")]
 #[must_use]
 pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
@@ -125,6 +131,7 @@ pub fn access_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
 
 /// Chart (b): median bound inflation against serialised bytes per cluster
 /// (what storage and transfer cost), Pareto front marked (both are costs).
+#[cfg(feature = "charts")]
 #[must_use]
 pub fn inflation_chart(rows: &[Measurement], scene: &str) -> ScatterChart {
     ScatterChart {
@@ -168,6 +175,7 @@ mod tests {
         assert!(s.contains("bits=8") && s.contains("1.2000") && s.contains("12"));
     }
 
+    #[cfg(feature = "charts")]
     #[test]
     fn charts_group_by_backend_and_render() {
         let rows = [

@@ -2,7 +2,12 @@
 //! (the paper's §8.2 chart: |error| and bound against ε above, time and
 //! clusters used against ε below).
 
-use super::{Axis, CHART_SIZE, Scale, color, draw_error, require};
+use super::axis::{Axis, Scale};
+use super::chart::{
+    CHART_SIZE, Frame, TITLE_FONT, color, draw_error, legend, line_swatch, mesh, plot, render,
+    require,
+};
+use super::write::write_text;
 use crate::MrvisError;
 use plotters::prelude::*;
 use std::path::Path;
@@ -67,14 +72,8 @@ impl LineChart {
             self.x_scale,
         )?;
         let height = CHART_SIZE.1.max(300 * self.panels.len() as u32);
-        let mut buf = String::new();
-        {
-            let root =
-                SVGBackend::with_string(&mut buf, (CHART_SIZE.0, height)).into_drawing_area();
-            root.fill(&WHITE).map_err(draw_error)?;
-            let root = root
-                .titled(&self.title, ("sans-serif", 22))
-                .map_err(draw_error)?;
+        render((CHART_SIZE.0, height), |root| {
+            let root = root.titled(&self.title, TITLE_FONT).map_err(draw_error)?;
             let areas = root.split_evenly((self.panels.len(), 1));
             let mut colour_index = 0;
             for (panel, area) in self.panels.iter().zip(&areas) {
@@ -85,55 +84,30 @@ impl LineChart {
                         .flat_map(|s| s.points.iter().map(|q| q.1)),
                     panel.y_scale,
                 )?;
-                let mut chart = ChartBuilder::on(area)
-                    .margin(14)
-                    .x_label_area_size(44)
-                    .y_label_area_size(64)
-                    .build_cartesian_2d(xa.clone(), ya)
-                    .map_err(draw_error)?;
-                chart
-                    .configure_mesh()
-                    .x_desc(self.x_label.as_str())
-                    .y_desc(panel.y_label.as_str())
-                    .light_line_style(WHITE)
-                    .draw()
-                    .map_err(draw_error)?;
+                let mut chart = plot(area, Frame::Panel, xa.clone(), ya)?;
+                mesh(&mut chart, &self.x_label, &panel.y_label, None)?;
                 for s in &panel.series {
                     let c = color(colour_index);
                     colour_index += 1;
                     let style = c.stroke_width(2);
-                    if s.dashed {
-                        chart
-                            .draw_series(DashedLineSeries::new(s.points.clone(), 8, 5, style))
-                            .map_err(draw_error)?
-                            .label(s.name.as_str())
-                            .legend(move |(x, y)| {
-                                PathElement::new(vec![(x - 10, y), (x + 10, y)], style)
-                            });
+                    let drawn = if s.dashed {
+                        chart.draw_series(DashedLineSeries::new(s.points.clone(), 8, 5, style))
                     } else {
                         chart
                             .draw_series(plotters::series::LineSeries::new(s.points.clone(), style))
-                            .map_err(draw_error)?
-                            .label(s.name.as_str())
-                            .legend(move |(x, y)| {
-                                PathElement::new(vec![(x - 10, y), (x + 10, y)], style)
-                            });
-                    }
+                    };
+                    drawn
+                        .map_err(draw_error)?
+                        .label(s.name.as_str())
+                        .legend(line_swatch(style));
                     chart
                         .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, c.filled())))
                         .map_err(draw_error)?;
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(draw_error)?;
+                legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
             }
-            root.present().map_err(draw_error)?;
-        }
-        Ok(buf)
+            Ok(())
+        })
     }
 
     /// Renders and writes the chart to `path` atomically.
@@ -142,7 +116,7 @@ impl LineChart {
     /// As [`LineChart::render_svg`], or [`MrvisError::Storage`] naming the
     /// path if writing fails.
     pub fn write_svg(&self, path: &Path) -> Result<(), MrvisError> {
-        super::write_text(path, &self.render_svg()?)
+        write_text(path, &self.render_svg()?)
     }
 }
 

@@ -1,7 +1,12 @@
 //! Scatter charts of one cost against another, with labelled points per
 //! series and the Pareto front marked (e.g. ns per lookup against bytes).
 
-use super::{Axis, CHART_SIZE, Scale, color, draw_error, pareto_front, require};
+use super::axis::{Axis, Scale};
+use super::chart::{
+    CHART_SIZE, Frame, color, draw_error, legend, line_swatch, mesh, plot, render, require,
+};
+use super::pareto::pareto_front;
+use super::write::write_text;
 use crate::MrvisError;
 use plotters::prelude::*;
 use std::path::Path;
@@ -78,24 +83,9 @@ impl ScatterChart {
         require(!all.is_empty(), "a scatter chart needs at least one point")?;
         let xa = Axis::fit(all.iter().map(|p| p.x), self.x_scale)?;
         let ya = Axis::fit(all.iter().map(|p| p.y), self.y_scale)?;
-        let mut buf = String::new();
-        {
-            let root = SVGBackend::with_string(&mut buf, CHART_SIZE).into_drawing_area();
-            root.fill(&WHITE).map_err(draw_error)?;
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&self.title, ("sans-serif", 22))
-                .margin(16)
-                .x_label_area_size(48)
-                .y_label_area_size(64)
-                .build_cartesian_2d(xa, ya)
-                .map_err(draw_error)?;
-            chart
-                .configure_mesh()
-                .x_desc(self.x_label.as_str())
-                .y_desc(self.y_label.as_str())
-                .light_line_style(WHITE)
-                .draw()
-                .map_err(draw_error)?;
+        render(CHART_SIZE, |root| {
+            let mut chart = plot(root, Frame::Captioned(&self.title), xa, ya)?;
+            mesh(&mut chart, &self.x_label, &self.y_label, None)?;
             for (i, s) in self.series.iter().enumerate() {
                 let c = color(i);
                 chart
@@ -139,9 +129,7 @@ impl ScatterChart {
                     .draw_series(DashedLineSeries::new(stairs, 8, 5, BLACK.stroke_width(2)))
                     .map_err(draw_error)?
                     .label("Pareto front")
-                    .legend(|(x, y)| {
-                        PathElement::new(vec![(x - 10, y), (x + 10, y)], BLACK.stroke_width(2))
-                    });
+                    .legend(line_swatch(BLACK.stroke_width(2)));
                 chart
                     .draw_series(
                         front
@@ -150,16 +138,8 @@ impl ScatterChart {
                     )
                     .map_err(draw_error)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_error)?;
-            root.present().map_err(draw_error)?;
-        }
-        Ok(buf)
+            legend(&mut chart, SeriesLabelPosition::UpperRight)
+        })
     }
 
     /// Renders and writes the chart to `path` atomically.
@@ -168,7 +148,7 @@ impl ScatterChart {
     /// As [`ScatterChart::render_svg`], or [`MrvisError::Storage`] naming
     /// the path if writing fails.
     pub fn write_svg(&self, path: &Path) -> Result<(), MrvisError> {
-        super::write_text(path, &self.render_svg()?)
+        write_text(path, &self.render_svg()?)
     }
 }
 

@@ -1,7 +1,14 @@
 //! The ε sweep (the paper's §8.2 experiment, DESIGN.md §2.9) and the
 //! bound-form comparison: their rows, tables (and CSV) and charts (c), (d).
 
-use super::{BarChart, BarSeries, LineChart, LineSeries, Panel, Scale, Table, format_number};
+#[cfg(feature = "charts")]
+use super::axis::Scale;
+#[cfg(feature = "charts")]
+use super::bars::{BarChart, BarSeries};
+#[cfg(feature = "charts")]
+use super::lines::{LineChart, LineSeries, Panel};
+use super::number::format_number;
+use super::table::Table;
 use serde::Serialize;
 
 /// One evaluation of the sweep at one ε.
@@ -81,6 +88,7 @@ pub fn sweep_table(rows: &[SweepRow]) -> Table {
 /// time (middle) and clusters used (bottom) against ε; one set of lines per
 /// bound form present in `rows`. Zero errors are drawn at the floor of the
 /// log axis.
+#[cfg(feature = "charts")]
 #[must_use]
 pub fn sweep_chart(rows: &[SweepRow], title: &str) -> LineChart {
     let mut forms: Vec<&str> = Vec::new();
@@ -205,6 +213,7 @@ pub fn bounds_table(rows: &[BoundRow]) -> Table {
 
 /// Chart (d): paper bound, tight bound and true error side by side per
 /// configuration (log scale; a missing paper bound is an empty slot).
+#[cfg(feature = "charts")]
 #[must_use]
 pub fn bounds_chart(rows: &[BoundRow], title: &str) -> BarChart {
     BarChart {
@@ -261,15 +270,8 @@ mod tests {
         assert!(csv.lines().nth(1).unwrap().ends_with(",true,true"));
     }
 
-    #[test]
-    fn charts_render() {
-        let rows: Vec<SweepRow> = [1e-4, 1e-3, 1e-2, 1e-1]
-            .iter()
-            .map(|&e| row(e, e * 0.01, e * 0.5))
-            .collect();
-        let svg = sweep_chart(&rows, "sweep").render_svg().unwrap();
-        assert!(svg.contains("reported bound, tight") && svg.contains("clusters visited"));
-        let b = [
+    fn bound_rows() -> [BoundRow; 2] {
+        [
             BoundRow {
                 name: "c1".into(),
                 description: "canopy".into(),
@@ -284,10 +286,25 @@ mod tests {
                 tight_bound: 0.01,
                 true_error: 0.0,
             },
-        ];
-        let svg = bounds_chart(&b, "bounds").render_svg().unwrap();
+        ]
+    }
+
+    #[cfg(feature = "charts")]
+    #[test]
+    fn charts_render() {
+        let rows: Vec<SweepRow> = [1e-4, 1e-3, 1e-2, 1e-1]
+            .iter()
+            .map(|&e| row(e, e * 0.01, e * 0.5))
+            .collect();
+        let svg = sweep_chart(&rows, "sweep").render_svg().unwrap();
+        assert!(svg.contains("reported bound, tight") && svg.contains("clusters visited"));
+        let svg = bounds_chart(&bound_rows(), "bounds").render_svg().unwrap();
         assert!(svg.contains("paper bound") && svg.contains("c2"));
-        let t = bounds_table(&b).render();
+    }
+
+    #[test]
+    fn bounds_table_shows_ratios_missing_paper_bounds_and_zero_errors() {
+        let t = bounds_table(&bound_rows()).render();
         assert!(
             t.contains("300") && t.contains("n/a") && t.contains("inf"),
             "{t}"

@@ -1,5 +1,6 @@
 //! Plain-text tables with aligned columns, and the same data as CSV.
 
+use super::write::write_text;
 use crate::MrvisError;
 use std::path::Path;
 
@@ -110,7 +111,7 @@ impl Table {
     /// # Errors
     /// [`MrvisError::Storage`] wrapping the I/O error, which names the path.
     pub fn write_csv(&self, path: &Path) -> Result<(), MrvisError> {
-        super::write_text(path, &self.to_csv())
+        write_text(path, &self.to_csv())
     }
 }
 
