@@ -160,3 +160,209 @@ pub(crate) fn legend<'a, 'b: 'a>(
 pub(crate) fn line_swatch(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], style)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{
+        BarChart, BarSeries, LineChart, LineSeries, Panel, Scale, ScatterChart, ScatterPoint,
+        ScatterSeries,
+    };
+    use super::*;
+
+    fn count(svg: &str, tag: &str) -> usize {
+        svg.matches(tag).count()
+    }
+
+    /// The document header every chart starts with: its pixel size.
+    fn assert_size(svg: &str, (w, h): (u32, u32)) {
+        let header = format!(r#"<svg width="{w}" height="{h}" viewBox="0 0 {w} {h}""#);
+        assert!(svg.starts_with(&header), "{}", &svg[..80]);
+    }
+
+    #[test]
+    fn frame_draws_surface_caption_axes_and_legend() {
+        let svg = render(CHART_SIZE, |root| {
+            let x = Axis::fit([0.0, 10.0], Scale::Linear)?;
+            let y = Axis::fit([1.0, 1000.0], Scale::Log)?;
+            let mut p = plot(root, Frame::Captioned("frame caption"), x, y)?;
+            mesh(&mut p, "x description", "y description", None)?;
+            let style = color(0).stroke_width(2);
+            p.draw_series(plotters::series::LineSeries::new(
+                [(0.0, 1.0), (10.0, 1000.0)],
+                style,
+            ))
+            .map_err(draw_error)?
+            .label("one line")
+            .legend(line_swatch(style));
+            legend(&mut p, SeriesLabelPosition::UpperLeft)
+        })
+        .unwrap();
+        assert_size(&svg, CHART_SIZE);
+        // The white surface comes first, over the whole chart.
+        let background = svg.lines().nth(1).unwrap();
+        assert!(
+            background.starts_with(r#"<rect x="0" y="0" width="960" height="640""#)
+                && background.contains(r##"fill="#FFFFFF""##),
+            "{background}"
+        );
+        for needle in [
+            "frame caption",
+            "x description",
+            "y description",
+            "one line",
+        ] {
+            assert!(svg.contains(needle), "missing {needle}");
+        }
+        // Surface, legend fill and legend border.
+        assert_eq!(count(&svg, "<rect"), 1 + 2);
+    }
+
+    #[test]
+    fn categorical_mesh_names_the_categories() {
+        let names = ["first", "second", "third"];
+        let name_of = |v: &f64| names[v.floor() as usize].to_string();
+        let svg = render((400, 300), |root| {
+            let y = Axis::fit([0.0, 1.0], Scale::Linear)?;
+            let mut p = plot(root, Frame::Panel, Axis::categorical(3), y)?;
+            mesh(&mut p, "category", "value", Some(&name_of))
+        })
+        .unwrap();
+        assert_size(&svg, (400, 300));
+        for needle in ["first", "second", "third", "category", "value"] {
+            assert!(svg.contains(needle), "missing {needle}");
+        }
+    }
+
+    #[test]
+    fn errors_of_a_drawing_are_returned() {
+        let e = render(CHART_SIZE, |_| Err(draw_error("no room"))).unwrap_err();
+        assert!(e.to_string().contains("could not draw the chart: no room"));
+        assert!(require(false, "needs data").is_err());
+        assert!(require(true, "needs data").is_ok());
+    }
+
+    #[test]
+    fn colours_cycle_through_the_palette() {
+        assert_eq!(color(0), color(PALETTE.len()));
+        assert_ne!(color(0), color(1));
+    }
+
+    /// Bar, line and scatter charts on fixed data: each has its size, title,
+    /// axis descriptions, legend names and one mark per value.
+    #[test]
+    fn each_chart_kind_has_title_axis_labels_legend_and_every_point() {
+        let bars = BarChart {
+            title: "bar title".into(),
+            x_label: "bar x".into(),
+            y_label: "bar y".into(),
+            y_scale: Scale::Linear,
+            categories: vec!["cat a".into(), "cat b".into()],
+            series: vec![
+                BarSeries {
+                    name: "bars one".into(),
+                    values: vec![1.0, 2.0],
+                },
+                BarSeries {
+                    name: "bars two".into(),
+                    values: vec![3.0, f64::NAN],
+                },
+            ],
+        }
+        .render_svg()
+        .unwrap();
+        assert_size(&bars, CHART_SIZE);
+        for needle in [
+            "bar title",
+            "bar x",
+            "bar y",
+            "cat a",
+            "cat b",
+            "bars one",
+            "bars two",
+        ] {
+            assert!(bars.contains(needle), "missing {needle}");
+        }
+        // Surface, 3 finite bars, 2 legend swatches, legend fill and border.
+        assert_eq!(count(&bars, "<rect"), 1 + 3 + 2 + 2);
+
+        let lines = LineChart {
+            title: "line title".into(),
+            x_label: "line x".into(),
+            x_scale: Scale::Linear,
+            panels: vec![
+                Panel {
+                    y_label: "upper y".into(),
+                    y_scale: Scale::Linear,
+                    series: vec![LineSeries {
+                        name: "solid".into(),
+                        points: vec![(0.0, 1.0), (1.0, 2.0), (2.0, 1.5)],
+                        dashed: false,
+                    }],
+                },
+                Panel {
+                    y_label: "lower y".into(),
+                    y_scale: Scale::Linear,
+                    series: vec![LineSeries {
+                        name: "dashed".into(),
+                        points: vec![(0.0, 5.0), (2.0, 6.0)],
+                        dashed: true,
+                    }],
+                },
+            ],
+        }
+        .render_svg()
+        .unwrap();
+        assert_size(&lines, CHART_SIZE);
+        for needle in [
+            "line title",
+            "line x",
+            "upper y",
+            "lower y",
+            "solid",
+            "dashed",
+        ] {
+            assert!(lines.contains(needle), "missing {needle}");
+        }
+        assert_eq!(count(&lines, "<circle"), 3 + 2, "one marker per vertex");
+        // Surface and one legend box (fill and border) per panel.
+        assert_eq!(count(&lines, "<rect"), 1 + 2 * 2);
+
+        let scatter = ScatterChart {
+            title: "scatter title".into(),
+            x_label: "scatter x".into(),
+            y_label: "scatter y".into(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
+            series: vec![ScatterSeries {
+                name: "dots".into(),
+                points: vec![
+                    ScatterPoint {
+                        x: 1.0,
+                        y: 3.0,
+                        label: Some("p1".into()),
+                    },
+                    ScatterPoint {
+                        x: 2.0,
+                        y: 1.0,
+                        label: None,
+                    },
+                    ScatterPoint {
+                        x: 3.0,
+                        y: 2.0,
+                        label: None,
+                    },
+                ],
+            }],
+            mark_pareto: false,
+        }
+        .render_svg()
+        .unwrap();
+        assert_size(&scatter, CHART_SIZE);
+        for needle in ["scatter title", "scatter x", "scatter y", "dots", "p1"] {
+            assert!(scatter.contains(needle), "missing {needle}");
+        }
+        // 3 points and 1 legend marker.
+        assert_eq!(count(&scatter, "<circle"), 3 + 1);
+        assert_eq!(count(&scatter, "<rect"), 1 + 2);
+    }
+}
