@@ -5,9 +5,8 @@ use clap::{ArgGroup, Args, ValueEnum};
 use mrvis::MrvisError;
 use mrvis::report::choose::{Constraint, Quantity, choose};
 use mrvis::report::comparison::comparison_table;
-use mrvis::report::measure::default_queries;
 
-use super::compare::{LadderArgs, run_ladder};
+use super::compare::LadderArgs;
 
 /// What to minimise among the configurations that meet the limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -75,17 +74,7 @@ pub fn run(args: &ChooseArgs) -> Result<(), MrvisError> {
             }
             other => Err(other),
         })?;
-    let a = &args.ladder;
-    let scene = mrvis::scene::load_scene(&a.scene)?;
-    let queries = default_queries(&scene)?;
-    let rows = run_ladder(
-        &scene,
-        a.cells,
-        a.leaf_size,
-        &a.codecs(),
-        &queries,
-        a.eps_percent,
-    )?;
+    let (_, rows) = args.ladder.measure()?;
     if args.table {
         print!("{}", comparison_table(&rows).render());
         println!();

@@ -187,6 +187,25 @@ pub fn output_path(dir: &Path, name: &str, inputs: &[&Path]) -> Result<PathBuf, 
     Ok(out)
 }
 
+/// Writes the file `dir/name` with `write`, refusing a path that is one of
+/// the `inputs` ([`output_path`]), and appends its path to `written`.
+///
+/// # Errors
+/// [`MrvisError::BadParameter`] when the output would be an input, or what
+/// `write` returns.
+pub fn write_output(
+    written: &mut Vec<PathBuf>,
+    dir: &Path,
+    name: &str,
+    inputs: &[&Path],
+    write: impl FnOnce(&Path) -> Result<(), MrvisError>,
+) -> Result<(), MrvisError> {
+    let p = output_path(dir, name, inputs)?;
+    write(&p)?;
+    written.push(p);
+    Ok(())
+}
+
 /// Creates `dir` if needed.
 ///
 /// # Errors
@@ -273,5 +292,30 @@ mod tests {
             Err(MrvisError::BadParameter { name, .. }) => assert_eq!(name, "s1"),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn write_output_records_what_it_wrote_and_never_writes_over_an_input() {
+        let dir = std::env::temp_dir().join(format!("mrvis-write-output-{}", std::process::id()));
+        ensure_dir(&dir).unwrap();
+        let input = dir.join("scene.txt");
+        std::fs::write(&input, "0 0 1 0\n").unwrap();
+        let mut written = Vec::new();
+        write_output(&mut written, &dir, "out.csv", &[&input], |p| {
+            mrvis::report::write_text(p, "a,b\n")
+        })
+        .unwrap();
+        assert_eq!(written, vec![dir.join("out.csv")]);
+        assert_eq!(std::fs::read_to_string(&written[0]).unwrap(), "a,b\n");
+        let refused = write_output(&mut written, &dir, "scene.txt", &[&input], |_| {
+            panic!("an input must not be written")
+        });
+        assert!(matches!(
+            refused,
+            Err(MrvisError::BadParameter { name: "out", .. })
+        ));
+        assert_eq!(written.len(), 1);
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "0 0 1 0\n");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -16,7 +16,7 @@ use mrvis::scene::Scene;
 use mrvis::stored::{StoreParams, prepare};
 use mrvis_storage::codec::CodecSpec;
 
-use super::common::{ensure_dir, output_path, parse_codec};
+use super::common::{ensure_dir, output_path, parse_codec, write_output};
 
 /// Which configurations to measure and on what hierarchy (shared by
 /// `compare` and `choose`).
@@ -52,6 +52,26 @@ impl LadderArgs {
             (None, true) => QUICK_LADDER.iter().map(|s| s.to_string()).collect(),
             (None, false) => FULL_LADDER.iter().map(|s| s.to_string()).collect(),
         }
+    }
+
+    /// Loads the scene, makes its default queries and measures every
+    /// configuration on them ([`run_ladder`]); returns the queries and the
+    /// measurements.
+    ///
+    /// # Errors
+    /// Scene, parameter, codec, evaluator and storage errors.
+    pub fn measure(&self) -> Result<(Vec<Query>, Vec<Measurement>), MrvisError> {
+        let scene = mrvis::scene::load_scene(&self.scene)?;
+        let queries = default_queries(&scene)?;
+        let rows = run_ladder(
+            &scene,
+            self.cells,
+            self.leaf_size,
+            &self.codecs(),
+            &queries,
+            self.eps_percent,
+        )?;
+        Ok((queries, rows))
     }
 }
 
@@ -157,18 +177,16 @@ pub fn write_comparison(
     let [csv, txt, access, inflation] = COMPARISON_FILES;
     let table = comparison_table(rows);
     let mut written = Vec::new();
-    let p = output_path(dir, csv, inputs)?;
-    table.write_csv(&p)?;
-    written.push(p);
-    let p = output_path(dir, txt, inputs)?;
-    mrvis::report::write_text(&p, &table.render())?;
-    written.push(p);
-    let p = output_path(dir, access, inputs)?;
-    access_chart(rows, scene_name).write_svg(&p)?;
-    written.push(p);
-    let p = output_path(dir, inflation, inputs)?;
-    inflation_chart(rows, scene_name).write_svg(&p)?;
-    written.push(p);
+    write_output(&mut written, dir, csv, inputs, |p| table.write_csv(p))?;
+    write_output(&mut written, dir, txt, inputs, |p| {
+        mrvis::report::write_text(p, &table.render())
+    })?;
+    write_output(&mut written, dir, access, inputs, |p| {
+        access_chart(rows, scene_name).write_svg(p)
+    })?;
+    write_output(&mut written, dir, inflation, inputs, |p| {
+        inflation_chart(rows, scene_name).write_svg(p)
+    })?;
     Ok(written)
 }
 
@@ -192,16 +210,7 @@ pub fn run(args: &CompareArgs) -> Result<(), MrvisError> {
             output_path(dir, name, &[&a.scene])?;
         }
     }
-    let scene = mrvis::scene::load_scene(&a.scene)?;
-    let queries = default_queries(&scene)?;
-    let rows = run_ladder(
-        &scene,
-        a.cells,
-        a.leaf_size,
-        &a.codecs(),
-        &queries,
-        a.eps_percent,
-    )?;
+    let (queries, rows) = a.measure()?;
     if args.json {
         let text = serde_json::to_string_pretty(&rows)
             .map_err(|e| MrvisError::Unsupported(format!("cannot write JSON: {e}")))?;

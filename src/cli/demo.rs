@@ -15,7 +15,7 @@ use mrvis::scene::generate::{PaperParams, paper};
 use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use mrvis_storage::codec::CodecSpec;
 
-use super::common::{ensure_dir, output_path};
+use super::common::{ensure_dir, output_path, write_output};
 use super::compare::{progress, run_ladder, write_comparison};
 use super::sweep::{eps_ladder, forms, sweep_rows};
 
@@ -107,16 +107,16 @@ pub fn run(args: &DemoArgs) -> Result<(), MrvisError> {
         &eps,
         &forms("both"),
     )?;
-    let p = output_path(&args.out, "sweep.csv", &[])?;
-    sweep_table(&sweep).write_csv(&p)?;
-    written.push(p);
-    let p = output_path(&args.out, "sweep.svg", &[])?;
-    sweep_chart(
-        &sweep,
-        "Paper §8.2: error and bound, time and clusters against ε (S1-S2, dense 8-bit)",
-    )
-    .write_svg(&p)?;
-    written.push(p);
+    write_output(&mut written, &args.out, "sweep.csv", &[], |p| {
+        sweep_table(&sweep).write_csv(p)
+    })?;
+    write_output(&mut written, &args.out, "sweep.svg", &[], |p| {
+        sweep_chart(
+            &sweep,
+            "Paper §8.2: error and bound, time and clusters against ε (S1-S2, dense 8-bit)",
+        )
+        .write_svg(p)
+    })?;
     let broken = sweep.iter().filter(|r| !r.holds()).count();
     println!(
         "\nε sweep on S1-S2: F = {:.9}, F0 = {:.9}; {} of {} evaluations within |F̃ − F| ≤ bound ≤ ε",
@@ -141,16 +141,16 @@ pub fn run(args: &DemoArgs) -> Result<(), MrvisError> {
         "\nBound forms per configuration (exact values; true error of the tight form's estimate):\n"
     );
     print!("{}", table.render());
-    let p = output_path(&args.out, "bounds.csv", &[])?;
-    table.write_csv(&p)?;
-    written.push(p);
-    let p = output_path(&args.out, "bounds.svg", &[])?;
-    bounds_chart(
-        &bounds,
-        "Paper bound, tight bound and true error per configuration",
-    )
-    .write_svg(&p)?;
-    written.push(p);
+    write_output(&mut written, &args.out, "bounds.csv", &[], |p| {
+        table.write_csv(p)
+    })?;
+    write_output(&mut written, &args.out, "bounds.svg", &[], |p| {
+        bounds_chart(
+            &bounds,
+            "Paper bound, tight bound and true error per configuration",
+        )
+        .write_svg(p)
+    })?;
 
     println!("\nWrote:");
     for p in &written {

@@ -33,16 +33,21 @@ enum Profile {
     Layered,
 }
 
-/// Parses `x0,y0,x1,y1` into a box (corners in any order).
-fn parse_box(s: &str) -> Result<Aabb, String> {
-    let v: Vec<f64> = s
-        .split(',')
+/// Parses comma-separated numbers (each trimmed); the message names the
+/// first field that is not a number.
+fn parse_numbers(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
         .map(|f| {
             f.trim()
                 .parse::<f64>()
                 .map_err(|_| format!("\"{f}\" is not a number"))
         })
-        .collect::<Result<_, _>>()?;
+        .collect()
+}
+
+/// Parses `x0,y0,x1,y1` into a box (corners in any order).
+fn parse_box(s: &str) -> Result<Aabb, String> {
+    let v = parse_numbers(s)?;
     if v.len() != 4 || v.iter().any(|x| !x.is_finite()) {
         return Err(format!(
             "expected 4 finite numbers x0,y0,x1,y1, found \"{s}\""
@@ -53,14 +58,7 @@ fn parse_box(s: &str) -> Result<Aabb, String> {
 }
 
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|f| {
-            f.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("\"{f}\" is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
+    let v = parse_numbers(s)?;
     if v.len() != 2 {
         return Err(format!("expected 2 numbers a,b, found \"{s}\""));
     }
