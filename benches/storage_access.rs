@@ -1,4 +1,4 @@
-//! Access time of the storage backends (issue 3, performance): ns per
+//! Access time of the storage backends: ns per
 //! `upper()` and per `max_over()` at N = 64, 256, 1024, beside a plain
 //! `Vec<f32>` index (the baseline: the same cell mapping,
 //! `backend::cell_index`, + one load).

@@ -1,4 +1,4 @@
-//! Bytes per function against one-sided slack (issue 3, performance), for
+//! Bytes per function against one-sided slack (storage/README.md), for
 //! every backend beside bit-packed dense, on step-rich (synthetic canopy
 //! τ̄, 30/300/3000 leaves) and smooth inputs at N = 256. Not a timing
 //! bench: it prints the table that storage/README.md publishes.
@@ -55,11 +55,11 @@ fn main() {
     let rows = size_table(&r2, &rel, Envelope::UpperOnly);
     println!("\n### Bytes per function, N = {n}, R2-like upper envelopes, relative slack\n");
     println!("{}", SizeTable(&rows));
-    // Prediction from the parent (issue 3's lever): a parent of 2L leaves
-    // split by x into two children of L leaves each; bytes of dense-arith
-    // for each, and for the second child's residual once predicted from the
-    // parent and the first child by inclusion–exclusion (an optimistic
-    // proxy, see `synthetic::CanopySplit`).
+    // Prediction from the parent (a way towards the 2× size goal): a parent
+    // of 2L leaves split by x into two children of L leaves each; bytes of
+    // dense-arith for each, and for the second child's residual once
+    // predicted from the parent and the first child by inclusion–exclusion
+    // (an optimistic proxy, see `synthetic::CanopySplit`).
     println!(
         "\n### Prediction from the parent: dense-arith bytes, N = {n} (upper-only / two-sided)\n"
     );

@@ -1,7 +1,7 @@
 //! `dense-arith` against bit-packed dense on the τ̄ of *real* clusters
-//! (issue 3, size goal): the rigorous per-cell enclosures the precompute
-//! stores (DESIGN.md §2.3, §4), not the storage crate's five-sample
-//! synthetic canopies.
+//! (the 2× size goal of storage/README.md): the rigorous per-cell
+//! enclosures the precompute stores (DESIGN.md §2.3, §4), not the storage
+//! crate's five-sample synthetic canopies.
 //!
 //! `cargo run --release --example cluster_sizes [-- COUNT:LENGTH ...]`
 //! (default `3000:0.005 3000:0.01 10000:0.003 1000:0.03`). Each scene is

@@ -1,6 +1,6 @@
 //! The root's profile form ([`mrvis::formfactor::bound_profile`]) against
 //! its parameters: a reproducible measurement behind README.md's "Speed at
-//! tight ε" (issue 4).
+//! tight ε".
 //!
 //! `cargo run --release --example profile_budget [-- BINS:FACTOR ...]`
 //! (default `512:16 1024:16 512:32 1024:32`, the README table). Scene and pair as

@@ -1,6 +1,6 @@
 //! Where the error budget goes at the top of the hierarchy: a reproducible
 //! measurement behind the "Speed at tight ε" entry of README.md's known
-//! limits (issue 4).
+//! limits.
 //!
 //! `cargo run --release --example root_budget [-- CELLS...]` (default cells:
 //! 256 1024). The scene is the canopy of the README's repro (10⁴ isotropic
