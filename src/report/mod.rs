@@ -3,8 +3,8 @@
 //! between two costs (DESIGN.md §1: "every comparison between backends or
 //! bound forms is shown as a chart of one against the other").
 //!
-//! The charts ([`BarChart`], [`LineChart`], [`ScatterChart`], their axes and
-//! the chart builders of [`sweep`] and [`comparison`]) need the `charts`
+//! The charts (`BarChart`, `LineChart`, `ScatterChart`, their axes, and the
+//! chart builders of [`sweep`] and [`comparison`]) need the `charts`
 //! feature (on by default, through `cli`); tables, CSV, measurements,
 //! checks and [`choose`] are always there.
 //!
