@@ -3,6 +3,11 @@
 //! between two costs (DESIGN.md §1: "every comparison between backends or
 //! bound forms is shown as a chart of one against the other").
 //!
+//! The charts (`BarChart`, `LineChart`, `ScatterChart`, their axes, and the
+//! chart builders of [`sweep`] and [`comparison`]) need the `charts`
+//! feature (on by default, through `cli`); tables, CSV, measurements,
+//! checks and [`choose`] are always there.
+//!
 //! Every file is written atomically through
 //! [`mrvis_storage::write_atomic`]: charts are rendered to a `String`
 //! first, then written, so a failed run never leaves a half-written file.
@@ -18,78 +23,38 @@
 //! assert!(t.render().contains("dense"));
 //! ```
 
+#[cfg(feature = "charts")]
 mod axis;
+#[cfg(feature = "charts")]
 mod bars;
+#[cfg(feature = "charts")]
+mod chart;
 pub mod check;
 pub mod choose;
 pub mod comparison;
+#[cfg(feature = "charts")]
 mod lines;
 pub mod measure;
+mod number;
 mod pareto;
+#[cfg(feature = "charts")]
 mod scatter;
 pub mod sweep;
 mod table;
 pub mod timing;
+mod write;
 
-pub use axis::{Axis, Scale, format_number};
+#[cfg(feature = "charts")]
+pub use axis::{Axis, Scale};
+#[cfg(feature = "charts")]
 pub use bars::{BarChart, BarSeries};
+#[cfg(feature = "charts")]
+pub use chart::CHART_SIZE;
+#[cfg(feature = "charts")]
 pub use lines::{LineChart, LineSeries, Panel};
+pub use number::format_number;
 pub use pareto::pareto_front;
+#[cfg(feature = "charts")]
 pub use scatter::{ScatterChart, ScatterPoint, ScatterSeries};
 pub use table::Table;
-
-use crate::MrvisError;
-use plotters::style::RGBColor;
-use std::path::Path;
-
-/// Writes a text file atomically (temporary file, then rename).
-///
-/// # Errors
-/// [`MrvisError::Storage`] wrapping the I/O error, which names the path.
-pub fn write_text(path: &Path, text: &str) -> Result<(), MrvisError> {
-    mrvis_storage::write_atomic(path, text.as_bytes())?;
-    Ok(())
-}
-
-/// Chart width and height in pixels used by every chart of this module.
-pub const CHART_SIZE: (u32, u32) = (960, 640);
-
-/// The series colours (Tableau 10), cycled.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
-/// The colour of series number `i`.
-fn color(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
-}
-
-/// Maps a plotters drawing error (which can only come from bad data, since
-/// the backend writes to a `String`) to a bad-parameter error.
-fn draw_error<E: std::fmt::Display>(e: E) -> MrvisError {
-    MrvisError::BadParameter {
-        name: "chart",
-        reason: format!("could not draw the chart: {e}"),
-    }
-}
-
-/// Rejects an empty title-less or data-less chart early with a clear message.
-fn require(cond: bool, reason: &str) -> Result<(), MrvisError> {
-    if cond {
-        Ok(())
-    } else {
-        Err(MrvisError::BadParameter {
-            name: "chart",
-            reason: reason.to_string(),
-        })
-    }
-}
+pub use write::write_text;
