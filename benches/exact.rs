@@ -1,4 +1,4 @@
-//! The exact reference form factor (DESIGN.md §2.2) against the number of
+//! The exact reference form factor (docs/design.md §2.2) against the number of
 //! occluders: a canopy in `[0, 1] × [0.25, 0.75]` between a ground segment
 //! S1 = (0,0)–(1,0) and a sky segment S2 = (0,1)–(1,1).
 //!

@@ -1,4 +1,4 @@
-//! Precomputing the angular enclosures of every cluster (DESIGN.md §2.3):
+//! Precomputing the angular enclosures of every cluster (docs/design.md §2.3):
 //! canopies of 10³, 10⁴, 10⁵ occluders at N = 256 with the default R1 ladder.
 //! The baseline is the hierarchy build, the step every precomputation starts from.
 #![allow(missing_docs)]

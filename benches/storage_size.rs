@@ -46,7 +46,7 @@ fn main() {
         }
     }
     // Relative precision on R2-like upper envelopes (R1/R2/D tolerate
-    // relative error, DESIGN.md §5).
+    // relative error, docs/design.md §5).
     let r2: Vec<_> = [30usize, 300, 3000]
         .iter()
         .map(|&l| (format!("canopy-{l} R2"), canopy_r2(l, n, 11).expect("r2")))

@@ -1,6 +1,6 @@
 //! `dense-arith` against bit-packed dense on the τ̄ of *real* clusters
 //! (the 2× size goal of storage/README.md): the rigorous per-cell
-//! enclosures the precompute stores (DESIGN.md §2.3, §4), not the storage
+//! enclosures the precompute stores (docs/design.md §2.3, §4), not the storage
 //! crate's five-sample synthetic canopies.
 //!
 //! `cargo run --release --example cluster_sizes [-- COUNT:LENGTH ...]`

@@ -8,7 +8,7 @@
 //! ground segment `(-1,0)–(1,0)` under it and a sky segment `(-1,3)–(1,3)`.
 //!
 //! It prints, for the root cluster:
-//! 1. the tight bound (DESIGN.md §2.6) from the stored dense functions at
+//! 1. the tight bound (docs/design.md §2.6) from the stored dense functions at
 //!    each cell count N, without and with the refined top
 //!    ([`mrvis::visibility::refine`]), and the evaluator's time and bound at
 //!    ε = 30, 15, 10 and 1 % of F0 beside the exact reference;
@@ -37,7 +37,7 @@ use mrvis::visibility::refine::RefineParams;
 use mrvis::visibility::slice::{intersection_measure, node_blocked_set};
 
 /// `(τ̄, D)` of the slice restricted to the bin `[a, b]`, from the sorted,
-/// disjoint blocked intervals `blocked` (DESIGN.md §2.3 definitions applied
+/// disjoint blocked intervals `blocked` (docs/design.md §2.3 definitions applied
 /// to the bin instead of the whole projection).
 fn bin_values(blocked: &[Interval], a: f64, b: f64) -> (f64, f64) {
     let tbar = 1.0 - intersection_measure(blocked, &[Interval::new(a, b)]) / (b - a);

@@ -1,12 +1,12 @@
 //! 2D geometry in f64: segments, axis-aligned boxes, and their line-space
-//! projections `proj_θ` (DESIGN.md §2.1).
+//! projections `proj_θ` (docs/design.md §2.1).
 
 pub use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::MrvisError;
 
-/// The unit normal `n(θ) = (cos θ, sin θ)` of the lines `L(θ, ρ) = {x : x·n(θ) = ρ}` (DESIGN.md §2.1).
+/// The unit normal `n(θ) = (cos θ, sin θ)` of the lines `L(θ, ρ) = {x : x·n(θ) = ρ}` (docs/design.md §2.1).
 #[must_use]
 #[inline]
 pub fn normal(theta: f64) -> DVec2 {
@@ -112,7 +112,7 @@ impl Segment {
         (self.a + self.b) * 0.5
     }
 
-    /// `proj_θ` of the segment: the interval of `ρ` for which `L(θ, ρ)` meets it (DESIGN.md §2.1).
+    /// `proj_θ` of the segment: the interval of `ρ` for which `L(θ, ρ)` meets it (docs/design.md §2.1).
     #[must_use]
     #[inline]
     pub fn projection(&self, theta: f64) -> Interval {
@@ -191,7 +191,7 @@ impl Aabb {
         ]
     }
 
-    /// `P_C(θ) = proj_θ box(C)` (DESIGN.md §2.2): the projection of the box,
+    /// `P_C(θ) = proj_θ box(C)` (docs/design.md §2.2): the projection of the box,
     /// `c·n ± (|n_x| e_x + |n_y| e_y)/2` with centre `c` and extent `e`.
     #[must_use]
     #[inline]

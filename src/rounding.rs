@@ -11,7 +11,7 @@
 //!
 //! # Sinusoid extremes ([`sinusoid_range_between`])
 //! For a point `v` (in a cluster's centred frame), `v·n(θ) = |v| cos(θ − φ)`
-//! with `n(θ) = (cos θ, sin θ)` is a sinusoid (DESIGN.md §2.3, "Angular
+//! with `n(θ) = (cos θ, sin θ)` is a sinusoid (docs/design.md §2.3, "Angular
 //! enclosures"). Between two angles less than π/2 apart it has at most one
 //! stationary point, and there is a maximum inside iff the derivative
 //! `v·n′(θ) = −v_x sin θ + v_y cos θ` is `> 0` at the first angle and `< 0`

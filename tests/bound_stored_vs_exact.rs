@@ -1,4 +1,4 @@
-//! DESIGN.md §2.7: bounds from stored (conservative) values are never below
+//! docs/design.md §2.7: bounds from stored (conservative) values are never below
 //! the bounds from the exact enclosures (`Enclosure<Circle>` as backend), for
 //! every backend and both bound forms, on random configurations; and each
 //! cluster's bound holds against the exact reference on its occluders.

@@ -1,4 +1,4 @@
-//! The paper's §8.2 experiment (DESIGN.md §2.9) on the `paper` scene: for ε
+//! The paper's §8.2 experiment (docs/design.md §2.9) on the `paper` scene: for ε
 //! from near 0 up to the value where nothing is refined, the result stays in
 //! `[F − ε, F + ε]`, the bound never exceeds ε, and the estimate converges to
 //! `F` as ε → 0.

@@ -1,4 +1,4 @@
-//! The tight form (DESIGN.md §2.6 with the stored-value terms of §2.7) and
+//! The tight form (docs/design.md §2.6 with the stored-value terms of §2.7) and
 //! the paper form (§2.5) in the regimes most likely to break them: each
 //! node's bound alone ([`cluster_bound`]) is judged against the exact
 //! form factor of the node's own occluders, and the whole evaluator against

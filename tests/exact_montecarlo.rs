@@ -1,5 +1,5 @@
 //! The exact reference against an independent Monte Carlo line-sampling
-//! estimate (DESIGN.md §2.2): 10⁶ lines per configuration, within 4σ.
+//! estimate (docs/design.md §2.2): 10⁶ lines per configuration, within 4σ.
 
 mod support;
 

@@ -1,4 +1,4 @@
-//! The exact reference (DESIGN.md §2.2) against closed forms: crossed
+//! The exact reference (docs/design.md §2.2) against closed forms: crossed
 //! strings, Howell's catalogue, occluders solved by crossed strings on
 //! sub-configurations; and its laws: invariance under rigid motions,
 //! monotonicity in the occluder set, conventions at the hull boundary.
@@ -258,7 +258,7 @@ proptest! {
         let f1 = ff(s1, s2, &g[..half]);
         let f2 = ff(s1, s2, &g[half..]);
         prop_assert!(f <= f1.min(f2) + TOL);
-        // Recombination (DESIGN.md §2.8): F = F1 + F2 − F0 + ε12 with ε12 ≥ 0.
+        // Recombination (docs/design.md §2.8): F = F1 + F2 − F0 + ε12 with ε12 ≥ 0.
         let f0 = ff(s1, s2, &[]);
         prop_assert!(f >= f1 + f2 - f0 - TOL);
     }

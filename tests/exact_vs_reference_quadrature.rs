@@ -1,6 +1,6 @@
 //! Verification of `exact_form_factor` (and `mrvis exact --json`) against an
 //! independent reference (tests/support/reference.rs: per-θ exact
-//! blocked intervals, adaptive Gauss–Kronrod over θ), DESIGN.md §2.2.
+//! blocked intervals, adaptive Gauss–Kronrod over θ), docs/design.md §2.2.
 //!
 //! The reference is validated first against Hottel's crossed strings,
 //! Howell's closed forms and hand-solved single-occluder cases; then the
@@ -28,7 +28,7 @@ fn seg(x0: f64, y0: f64, x1: f64, y1: f64) -> Segment {
     Segment::new(DVec2::new(x0, y0), DVec2::new(x1, y1))
 }
 
-/// Hottel's crossed strings for a convex-position pair (DESIGN.md §2.2).
+/// Hottel's crossed strings for a convex-position pair (docs/design.md §2.2).
 fn crossed_strings(s1: Segment, s2: Segment) -> f64 {
     let p1 = (s1.a - s2.a).length() + (s1.b - s2.b).length();
     let p2 = (s1.a - s2.b).length() + (s1.b - s2.a).length();

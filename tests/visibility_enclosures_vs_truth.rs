@@ -87,7 +87,7 @@ fn proj(p: DVec2, c: DVec2, cs: f64, sn: f64) -> f64 {
 
 // ---------------------------------------------------------------- truth
 
-/// The true functions of a node at θ (DESIGN.md §2.3), computed directly.
+/// The true functions of a node at θ (docs/design.md §2.3), computed directly.
 #[derive(Clone, Debug)]
 struct Truth {
     plen: f64,
@@ -347,7 +347,8 @@ fn check_cell_values(
         if let Some(tbar) = v.tbar {
             let tt = 2.0 * tb / v.plen + 4.0 * EPS;
             let (tl, th) = (e.transmittance.lo()[c], e.transmittance.hi()[c]);
-            let m = || format!("N {cells} node {id} cell {c} θ {t:e}: τ̄ {tbar:e} ∉ [{tl:e}, {th:e}]");
+            let m =
+                || format!("N {cells} node {id} cell {c} θ {t:e}: τ̄ {tbar:e} ∉ [{tl:e}, {th:e}]");
             rep.note(1, tbar - tl, tt, m);
             rep.note(1, th - tbar, tt, m);
         }
@@ -966,7 +967,7 @@ fn two_leaves(s: f64) -> Scene {
 }
 
 /// REPRODUCER (fails on 936d9f3/fa57a89). R2 and D are scale covariant
-/// (DESIGN.md §2.10: R2 ∝ √s, D ∝ s), so a scene scaled by 1e-200 is as
+/// (docs/design.md §2.10: R2 ∝ √s, D ∝ s), so a scene scaled by 1e-200 is as
 /// legitimate as the original, and its enclosures must contain the scaled
 /// values. They do not: `enclosure::r2_squared` computes `B·(P − B)/P`, and
 /// `B·(P − B) ≈ 1e-400` underflows to 0, so R2's upper end is

@@ -57,7 +57,7 @@ proptest! {
             let v = exact_values(&h, id, theta);
             prop_assert!(v.transmittance.is_finite() && v.r2.is_finite() && v.discrepancy.is_finite());
             prop_assert!((0.0..=1.0).contains(&v.transmittance));
-            // Opaque identity R2² = |P| τ̄ (1 − τ̄) (DESIGN.md §2.3), R2 computed from its definition.
+            // Opaque identity R2² = |P| τ̄ (1 − τ̄) (docs/design.md §2.3), R2 computed from its definition.
             let p = v.projection_len;
             let ident = p * v.transmittance * (1.0 - v.transmittance);
             prop_assert!((v.r2 * v.r2 - ident).abs() <= 1e-12 * (1.0 + p), "{} vs {}", v.r2 * v.r2, ident);

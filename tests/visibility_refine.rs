@@ -81,7 +81,7 @@ proptest! {
                 prop_assert!(f0.discrepancy.hi()[c] <= c0.discrepancy.hi()[c]);
                 let (a, b) = d.cell_range(c);
                 // The cell's edges, their float neighbours on both sides and
-                // points inside the 1e-12 widening (INTERFACES.md) belong to it.
+                // points inside the 1e-12 widening (docs/design.md §6) belong to it.
                 let mut angles = vec![
                     a,
                     b,

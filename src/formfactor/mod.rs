@@ -1,4 +1,4 @@
-//! Form factors between two segments through occluders (DESIGN.md §2.2, §2.4–2.9).
+//! Form factors between two segments through occluders (docs/design.md §2.2, §2.4–2.9).
 //!
 //! - [`exact`]: the beam, the exact integrator, the clipping of long
 //!   occluders and the exact reference (§2.2);

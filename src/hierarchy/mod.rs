@@ -1,4 +1,4 @@
-//! The binary cluster hierarchy over occluders (DESIGN.md §1, stage 1).
+//! The binary cluster hierarchy over occluders (docs/design.md §1, stage 1).
 //!
 //! A [`Hierarchy`] is a binary tree of axis-aligned clusters stored in flat
 //! arrays:

@@ -1,6 +1,6 @@
 //! Checking a stored directional function against the exact enclosure it
 //! must contain (the storage laws of `mrvis_storage::DirectionalFunction`,
-//! DESIGN.md §2.7 and §4), at many angles: cell centres, cell edges and their
+//! docs/design.md §2.7 and §4), at many angles: cell centres, cell edges and their
 //! floating-point neighbours, the wrap-around, and seeded random angles and
 //! windows. Used by `mrvis validate`.
 

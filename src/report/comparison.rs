@@ -1,6 +1,6 @@
 //! Backend comparison: one measured row per (backend, parameters), the
 //! table users read, and charts (a) access time against memory and (b) bound
-//! inflation against bytes (DESIGN.md §5 "what matters is inflation").
+//! inflation against bytes (docs/design.md §5 "what matters is inflation").
 
 #[cfg(feature = "charts")]
 use super::axis::Scale;

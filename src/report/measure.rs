@@ -1,6 +1,6 @@
 //! Measuring every backend and parameter set on one scene: bytes per
 //! cluster, ns per lookup, bound inflation (bound from stored values ÷ bound
-//! from exact values, DESIGN.md §5), evaluator time and the worst
+//! from exact values, docs/design.md §5), evaluator time and the worst
 //! |F̃ − F| / bound against the exact reference. This is what `mrvis
 //! compare`, `choose` and `demo` print and chart.
 //!

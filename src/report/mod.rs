@@ -1,6 +1,6 @@
 //! Reports for people: SVG charts (plotters, SVG backend), aligned text
 //! tables, CSV files, and the Pareto front used to mark the best trade-offs
-//! between two costs (DESIGN.md §1: "every comparison between backends or
+//! between two costs (docs/design.md §1: "every comparison between backends or
 //! bound forms is shown as a chart of one against the other").
 //!
 //! The charts (`BarChart`, `LineChart`, `ScatterChart`, their axes, and the

@@ -1,4 +1,4 @@
-//! The ε sweep (the paper's §8.2 experiment, DESIGN.md §2.9) and the
+//! The ε sweep (the paper's §8.2 experiment, docs/design.md §2.9) and the
 //! bound-form comparison: their rows, tables (and CSV) and charts (c), (d).
 
 #[cfg(feature = "charts")]

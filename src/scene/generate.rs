@@ -275,7 +275,7 @@ impl Default for PeriodicParams {
 }
 
 /// The grille of the paper's Fig. 2 (a bad configuration for recombination,
-/// DESIGN.md §2.8): `2 · slats` segments.
+/// docs/design.md §2.8): `2 · slats` segments.
 ///
 /// # Errors
 /// [`MrvisError::BadParameter`] for invalid parameters.

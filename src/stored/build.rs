@@ -1,5 +1,5 @@
 //! Building a stored hierarchy: hierarchy, exact enclosures, encoding
-//! (DESIGN.md §1 stages 1–3).
+//! (docs/design.md §1 stages 1–3).
 
 use mrvis_storage::{self, AnyFunction, CodecSpec, Envelope, Precision, Target};
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
@@ -15,7 +15,7 @@ use crate::{MrvisError, Scene};
 
 /// Relative slack of the upper-only functions (R1, R2, D) for compressed
 /// codecs: they multiply into a bound, so a relative error is what matters
-/// (DESIGN.md §5 "for R1, R2 and D, relative rather than absolute precision").
+/// (docs/design.md §5 "for R1, R2 and D, relative rather than absolute precision").
 pub const DEFAULT_UPPER_RELATIVE: f64 = 0.05;
 
 /// Which function of a cluster is being encoded.
@@ -388,7 +388,7 @@ pub fn encode_prepared(
 
 /// The exact-values baseline (`F = Enclosure<Circle>`: the precomputed
 /// enclosures themselves, no compression): the reference for bound inflation
-/// (DESIGN.md §5).
+/// (docs/design.md §5).
 ///
 /// # Errors
 /// Only if `p` is inconsistent (never for a [`prepare`] result).

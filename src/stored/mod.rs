@@ -1,5 +1,5 @@
 //! The stored hierarchy: a cluster hierarchy whose directional functions are
-//! held by a storage backend, ready for the evaluator (DESIGN.md §1 stages
+//! held by a storage backend, ready for the evaluator (docs/design.md §1 stages
 //! 1–3, §2.7).
 //!
 //! [`StoredHierarchy<F>`] is generic over the backend

@@ -108,9 +108,9 @@ pub struct ProfileChunk {
 fn dequantise(code: u32, q: f64, up: bool) -> f32 {
     let x = f64::from(code) * q;
     let x = if up {
-        crate::visibility::enclosure::up(x)
+        crate::rounding::up(x)
     } else {
-        crate::visibility::enclosure::down(x).max(0.0)
+        crate::rounding::down(x).max(0.0)
     };
     crate::visibility::profile::to_f32(x, up)
 }
@@ -139,11 +139,11 @@ impl ProfileChunk {
                 .filter(|&k| k != edges)
                 .map(|k| l[k] - l[k - 1])
                 .fold(l[0].max(l[edges]), f32::max);
-            let mut q = crate::visibility::enclosure::up(
+            let mut q = crate::rounding::up(
                 (f64::from(top) / f64::from(MAX_CODE)).max(f64::from(jump) / 250.0),
             );
             while f64::from(dequantise(MAX_CODE, q, true)) < f64::from(top) {
-                q = crate::visibility::enclosure::up(q);
+                q = crate::rounding::up(q);
             }
             for seg in [0, edges] {
                 let mut prev = 0u32;

@@ -14,7 +14,7 @@ pub const CONTAINER_KIND: &str = "mrvis.stored-hierarchy.v1";
 /// touching a part of the hierarchy decodes little more than that part).
 pub const DEFAULT_FRAME_NODES: usize = 32;
 
-/// The stored directional functions of one cluster (DESIGN.md §2.3).
+/// The stored directional functions of one cluster (docs/design.md §2.3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClusterFunctions<F> {
     /// `τ̄`, two-sided (lower and upper envelopes both meaningful).
@@ -56,7 +56,7 @@ impl<F> StoredNode<F> {
 pub struct StoredMeta {
     /// Cells of the angular domain `Circle::half_turn(cells)`.
     pub cells: usize,
-    /// The R1 ladder `δ_j` (INTERFACES.md: `δ_j = 2^j π/N`).
+    /// The R1 ladder `δ_j` (docs/design.md §6: `δ_j = 2^j π/N`).
     pub r1_deltas: Vec<f64>,
     /// Number of nodes (the root is node 0).
     pub node_count: usize,

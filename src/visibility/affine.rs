@@ -1,5 +1,5 @@
 //! Blocked-set bounds whose interval ends move affinely with the angle over
-//! a cell (DESIGN.md §2.3 "Angular enclosures", refined; ours).
+//! a cell (docs/design.md §2.3 "Angular enclosures", refined; ours).
 //!
 //! # Why
 //! Over a cell, a cluster's blocked intervals mostly *translate*: an end

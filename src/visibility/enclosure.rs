@@ -1,5 +1,5 @@
 //! Rigorous enclosures of the directional functions over an angle range
-//! (DESIGN.md §2.3, "Angular enclosures").
+//! (docs/design.md §2.3, "Angular enclosures").
 //!
 //! Everything here bounds a function of θ over a closed angle range
 //! `Ω = [α, β]` (a cell widened by 1e-12 rad, or by the R1 window), in a
@@ -62,13 +62,8 @@
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use crate::rounding::{fmax, fmin};
+use crate::rounding::{down, fmax, fmin, norm, sinusoid_range_between, up};
 use crate::{DVec2, Interval};
-
-// transitional re-export
-pub use crate::rounding::{down, sinusoid_range_between, up};
-// transitional re-export
-pub use crate::rounding::norm;
 
 /// Relative rounding allowance, in units of a node's half diagonal.
 pub const ROUNDING: f64 = 16.0 * f64::EPSILON;
@@ -237,7 +232,7 @@ pub fn occluder_outer_inner(
 }
 
 /// Bounds `[lo, hi]` of τ̄ = 1 − B/P given `B ∈ [bi, bo]`, `P ∈ [pmin, pmax]`
-/// and `B ≤ P` (module documentation; DESIGN.md §2.3).
+/// and `B ≤ P` (module documentation; docs/design.md §2.3).
 #[must_use]
 pub fn transmittance_bounds(bo: f64, bi: f64, pmin: f64, pmax: f64) -> (f64, f64) {
     let bo = bo.min(pmax);
@@ -254,7 +249,7 @@ pub fn transmittance_bounds(bo: f64, bi: f64, pmin: f64, pmax: f64) -> (f64, f64
     (lo.min(hi), hi)
 }
 
-/// `g(B, P) = B (P − B)/P`, the opaque R2² (DESIGN.md §2.3), as
+/// `g(B, P) = B (P − B)/P`, the opaque R2² (docs/design.md §2.3), as
 /// `B · ((P − B)/P)`: the quotient lies in `[0, 1]` and is either 0 or at
 /// least `2⁻⁵³` (`P − B ≥ ulp(P)`), so the product rounds by `ε/2`
 /// relative, or, if it underflows, by less than `MIN_POSITIVE`, which

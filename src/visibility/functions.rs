@@ -1,17 +1,17 @@
-//! Exact per-cluster directional functions at one direction θ (DESIGN.md §2.3).
+//! Exact per-cluster directional functions at one direction θ (docs/design.md §2.3).
 //!
 //! For a cluster `C` with box centre `c`, at direction θ (centred frame):
 //!
 //! - `P(θ) = [−r, r]`, `r = (|n_x| e_x + |n_y| e_y)/2` with `e` the box extent
-//!   (DESIGN.md §2.2, [`crate::Aabb::projection`]); `|P| = 2r`;
+//!   (docs/design.md §2.2, [`crate::Aabb::projection`]); `|P| = 2r`;
 //! - `B(θ)` = the blocked set, the union of the occluders' projections
 //!   ([`super::slice`]); for opaque occluders `τ = 1 − 1_B` on `P`;
-//! - `τ̄ = (1/|P|) ∫_P τ = 1 − |B|/|P|` (DESIGN.md §2.3);
+//! - `τ̄ = (1/|P|) ∫_P τ = 1 − |B|/|P|` (docs/design.md §2.3);
 //! - `R2 = ‖τ − τ̄‖_{L2(P)}`, evaluated from its definition, piece by piece;
 //!   for opaque occluders `R2² = |P| τ̄ (1 − τ̄)` (tested, not assumed);
 //! - `D = max G − min G` with `G(ρ) = ∫_{−r}^{ρ} (τ − τ̄)`, which is piecewise
 //!   linear, so its extremes are among its values at the ends of the blocked
-//!   intervals (DESIGN.md §2.3, ours);
+//!   intervals (docs/design.md §2.3, ours);
 //! - `R1` pair distance `‖τ(θ′, c·n(θ′) + ·) − τ(θ, c·n(θ) + ·)‖_{L2(ℝ)} =
 //!   √|B(θ) Δ B(θ′)|` in the centred frame ([`r1_pair`]).
 //!
@@ -48,7 +48,7 @@ pub struct DirectionalValues {
 }
 
 /// Half-width `r(θ) = (|n_x| e_x + |n_y| e_y)/2` of the projection of a box of
-/// extent `e` (DESIGN.md §2.2, `P_C(θ)` in the centred frame).
+/// extent `e` (docs/design.md §2.2, `P_C(θ)` in the centred frame).
 #[must_use]
 #[inline]
 pub fn projection_half_width(extent: crate::DVec2, theta: f64) -> f64 {
@@ -91,11 +91,11 @@ pub fn values_from_blocked(blocked: &[Interval], p: Interval) -> DirectionalValu
         blen += iv.intersect(&p).len();
     }
     let blen = blen.min(plen);
-    // τ̄ = 1 − |B|/|P| (DESIGN.md §2.3).
+    // τ̄ = 1 − |B|/|P| (docs/design.md §2.3).
     let tbar = (1.0 - blen / plen).clamp(0.0, 1.0);
-    // R2² = ∫_P (τ − τ̄)² by pieces: τ = 0 on B, 1 elsewhere (DESIGN.md §2.3).
+    // R2² = ∫_P (τ − τ̄)² by pieces: τ = 0 on B, 1 elsewhere (docs/design.md §2.3).
     let r2sq = blen * tbar * tbar + (plen - blen).max(0.0) * (1.0 - tbar) * (1.0 - tbar);
-    // D = max G − min G, G(ρ) = ∫_{−r}^{ρ} (τ − τ̄), at the piece ends (DESIGN.md §2.3).
+    // D = max G − min G, G(ρ) = ∫_{−r}^{ρ} (τ − τ̄), at the piece ends (docs/design.md §2.3).
     let (mut g, mut gmax, mut gmin) = (0.0f64, 0.0f64, 0.0f64);
     let mut pos = p.lo;
     for iv in blocked {
@@ -166,7 +166,7 @@ pub fn exact_values(h: &Hierarchy, node: NodeId, theta: f64) -> DirectionalValue
 }
 
 /// The exact functions of **every** node at `theta`, computed bottom-up
-/// (merged children's blocked sets, DESIGN.md §2.3). Indexed by node id.
+/// (merged children's blocked sets, docs/design.md §2.3). Indexed by node id.
 #[must_use]
 pub fn exact_values_all(h: &Hierarchy, theta: f64) -> Vec<DirectionalValues> {
     let sets = bottom_up_blocked_sets(h, theta);
@@ -184,7 +184,7 @@ pub fn exact_values_all(h: &Hierarchy, theta: f64) -> Vec<DirectionalValues> {
 }
 
 /// The centred R1 pair distance of node `node` between directions `theta`
-/// and `theta2` (DESIGN.md §2.3):
+/// and `theta2` (docs/design.md §2.3):
 /// `‖τ(θ₂, c·n(θ₂) + ·) − τ(θ, c·n(θ) + ·)‖_{L2(ℝ)} = √|B(θ) Δ B(θ₂)|`, both
 /// blocked sets in the frame centred at the node's box centre `c`.
 ///

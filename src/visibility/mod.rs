@@ -1,5 +1,5 @@
 //! Exact per-direction visibility and per-cluster directional functions
-//! (DESIGN.md §2.3, the paper's §7.1 and §8.1).
+//! (docs/design.md §2.3, the paper's §7.1 and §8.1).
 //!
 //! - [`slice`](mod@slice): blocked sets at a fixed direction, in a cluster's centred
 //!   frame, and their bottom-up merge;
@@ -23,7 +23,7 @@
 //! - [`profile`]: the driver computing cumulative blocked profiles of the
 //!   top clusters across their projection, on fine cells.
 //!
-//! Conventions (INTERFACES.md): lines `L(θ, ρ) = {x : x·n(θ) = ρ}`,
+//! Conventions (docs/design.md §6): lines `L(θ, ρ) = {x : x·n(θ) = ρ}`,
 //! `n(θ) = (cos θ, sin θ)`; per-cluster functions in the frame centred at
 //! the cluster's box centre `c` (`ρ_local = ρ − c·n(θ)`); cells of
 //! `Circle::half_turn(N)` widened by 1e-12 rad; R1 ladder

@@ -1,10 +1,10 @@
 //! Per-cell angular enclosures of every cluster's directional functions
-//! (DESIGN.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
+//! (docs/design.md §2.3 "Computing them" and "Angular enclosures", paper §7.1).
 //!
 //! # Affine passes
 //! Each cell `c = [cπ/N, (c+1)π/N]` of `Circle::half_turn(N)` is cut into
 //! [`SUBRANGES`] equal sub-ranges, each widened by [`CELL_WIDENING`] on both
-//! sides (so the cell is covered with the widening INTERFACES.md asks for).
+//! sides (so the cell is covered with the widening docs/design.md §6 asks for).
 //! For each sub-range one bottom-up pass over the hierarchy builds every cluster's ordered outer and inner *affine*
 //! lists in its centred frame ([`super::affine`]): leaves from their
 //! occluders, a parent by merging its children's lists moved into its frame
@@ -15,7 +15,7 @@
 //! enclosure is the hull of its sub-ranges'; `super::pass::base`):
 //!
 //! - `|B(θ_m + Δ)| ∈ [Bi(Δ), Bo(Δ)]`, both affine in Δ;
-//! - τ̄: the static box `[1 − Bo′/P_min, 1 − Bi/P_max]` (DESIGN.md §2.3,
+//! - τ̄: the static box `[1 − Bo′/P_min, 1 − Bi/P_max]` (docs/design.md §2.3,
 //!   [`super::enclosure::transmittance_bounds`]) intersected with the affine
 //!   ratios `1 − Bo(Δ)/P_lo(Δ)`, `1 − Bi(Δ)/P_hi(Δ)`, monotone in Δ so taken
 //!   at `±h`;
@@ -49,7 +49,7 @@
 //! and `|B ∩ B′| ≥ S − p_w`, so `|B Δ B′| ≤ min(S, 2p_w − S)`, maximised
 //! over `[s_lo, s_hi]`. The first cap matters for sparse clusters, the
 //! second for dense ones. The chain is tighter than
-//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j` (DESIGN.md
+//! `|Outer(Ω)| − |Inner(Ω)|` over the whole window `Ω = c ± δ_j` (docs/design.md
 //! §2.3's suggestion), whose width counts the motion over `2δ_j + w` instead
 //! of `δ_j`.
 //!
@@ -244,7 +244,7 @@ fn r1_ladder(d: &ChainData<'_>, out: &mut [&mut Vec<f64>]) {
 }
 
 /// Precomputes the enclosures of every cluster of `h` over the cells of
-/// `Circle::half_turn(params.cells)` (DESIGN.md §2.3), in parallel over
+/// `Circle::half_turn(params.cells)` (docs/design.md §2.3), in parallel over
 /// cells. `progress`, if given, is called as `progress(done, total)` after
 /// each finished cell (from worker threads, in no particular order).
 ///
@@ -285,7 +285,7 @@ pub fn precompute(
     let levels = params.r1_levels;
     let domain = Circle::half_turn(n)?;
     let width = domain.cell_width();
-    // R1 ladder δ_j = 2^j · π/N (INTERFACES.md).
+    // R1 ladder δ_j = 2^j · π/N (docs/design.md §6).
     let r1_deltas: Vec<f64> = (0..levels).map(|j| (1u64 << j) as f64 * width).collect();
     // Result arrays: per node, per function (τ̄, R2, D, |P|, R1_0..), lo and
     // hi over cells, plus the R1 chain data; refused before allocating.

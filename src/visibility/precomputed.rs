@@ -1,6 +1,6 @@
 //! What the precomputation produces and the refinement tightens: per
 //! cluster, one enclosure per cell of every directional function
-//! (DESIGN.md §2.3, paper §7.1), and the parameters that shape them.
+//! (docs/design.md §2.3, paper §7.1), and the parameters that shape them.
 
 use mrvis_storage::{Circle, Enclosure};
 use serde::{Deserialize, Serialize};
@@ -61,7 +61,7 @@ pub struct Precomputed {
 }
 
 impl Precomputed {
-    /// The smallest ladder level `j` with `δ_j ≥ delta` (INTERFACES.md), or
+    /// The smallest ladder level `j` with `δ_j ≥ delta` (docs/design.md §6), or
     /// `None` if `delta` exceeds the largest window (or is NaN).
     #[must_use]
     pub fn r1_level_for(&self, delta: f64) -> Option<usize> {

@@ -4,7 +4,7 @@
 //! # Why
 //! A cluster's `τ̄(θ)` is the mean of `τ` over the whole projection
 //! `P(θ)`; a beam window `W(θ)` sees only part of it, and the bound must
-//! allow for the worst sub-window (the discrepancy `D`, DESIGN.md §2.6). On
+//! allow for the worst sub-window (the discrepancy `D`, docs/design.md §2.6). On
 //! a wide canopy the density varies across the box, so even with exact
 //! values the root's bound stays near 9 % of `F0` (README) while the true
 //! error of `τ̄` is 1.5 %. What a window needs is the blocked measure *up
@@ -13,7 +13,7 @@
 //!
 //! # What
 //! For a cluster with centred projection `[−r(θ), r(θ)]`, blocked set
-//! `B(θ) ⊂ [−r, r]` (centred frame, DESIGN.md §2.3) and `K` bins, the
+//! `B(θ) ⊂ [−r, r]` (centred frame, docs/design.md §2.3) and `K` bins, the
 //! edges are `e_k(θ) = α_k r(θ)`, `α_k = 2k/K − 1`, `k = 0..=K`, and the
 //! quantity of interest is `C_k(θ) = |B(θ) ∩ (−∞, e_k(θ)]|`. A window
 //! `[w0, w1]` needs `C(w1) − C(w0)`; bounding each end separately would pay

@@ -1,4 +1,4 @@
-//! Exact blocked sets at a fixed direction θ (DESIGN.md §2.3, "Computing them").
+//! Exact blocked sets at a fixed direction θ (docs/design.md §2.3, "Computing them").
 //!
 //! At a fixed θ the set of offsets whose line meets a cluster's occluders is
 //! a finite union of closed intervals, the projections `proj_θ(seg_i)`. We
@@ -7,7 +7,7 @@
 //! lines of measure zero and are dropped). A parent's list is the union of its
 //! children's lists, a linear merge ([`merge_union_into`]).
 //!
-//! All lists here are in the cluster's **centred frame** (INTERFACES.md
+//! All lists here are in the cluster's **centred frame** (docs/design.md §6
 //! conventions): `ρ_local = ρ − c·n(θ)` with `c` the centre of the cluster's
 //! box, and for an end point `p` the projected value is computed as
 //! `(p − c)·n(θ)` — [`centred_projection`] is the single place that does it, so
@@ -18,7 +18,7 @@ use crate::hierarchy::{Hierarchy, NodeId};
 use crate::{DVec2, Interval, Segment};
 
 /// `(p − c)·n` for an end point `p`, centre `c` and normal `n`: the offset of
-/// the line through `p` in the frame centred at `c` (DESIGN.md §2.1).
+/// the line through `p` in the frame centred at `c` (docs/design.md §2.1).
 #[must_use]
 #[inline]
 pub fn centred_projection(p: DVec2, c: DVec2, n: DVec2) -> f64 {
@@ -157,7 +157,7 @@ pub fn node_blocked_set(h: &Hierarchy, node: NodeId, theta: f64) -> Vec<Interval
 }
 
 /// The blocked sets at `theta` of **all** nodes, each in its own centred
-/// frame, computed bottom-up (DESIGN.md §2.3, paper §7.1): leaves directly,
+/// frame, computed bottom-up (docs/design.md §2.3, paper §7.1): leaves directly,
 /// a parent as the union of its children's lists, each translated by
 /// `(c_child − c_parent)·n(θ)` into the parent's frame. Indexed by node id.
 #[must_use]

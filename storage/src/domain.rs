@@ -2,7 +2,7 @@
 //!
 //! The 2D library stores functions of the line direction θ on the circle
 //! `[0, π)` ([`Circle`]). The [`Domain`] trait keeps callers free of that
-//! assumption so that a sphere domain (3D, DESIGN.md §2.10) can be added
+//! assumption so that a sphere domain (3D, docs/design.md §2.10) can be added
 //! later: a domain only has to map points and windows to cells.
 
 use serde::{Deserialize, Serialize};
@@ -30,7 +30,7 @@ pub struct Circle {
 }
 
 impl Circle {
-    /// The half-turn `[0, π)` on which 2D line directions live (DESIGN.md §2.1).
+    /// The half-turn `[0, π)` on which 2D line directions live (docs/design.md §2.1).
     ///
     /// # Errors
     /// [`StorageError::BadParameter`](crate::StorageError::BadParameter) if `cells` is zero or above 2^20.

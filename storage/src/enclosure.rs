@@ -1,4 +1,4 @@
-//! Angular enclosures: the input of every backend (DESIGN.md §2.3, §4).
+//! Angular enclosures: the input of every backend (docs/design.md §2.3, §4).
 
 use crate::domain::Domain;
 use crate::error::StorageError;

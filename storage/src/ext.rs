@@ -15,14 +15,14 @@ pub trait DirectionalFunctionExt: DirectionalFunction {
     }
 
     /// The midpoint of [`interval`](Self::interval) — the estimate the
-    /// evaluator uses for τ̄ (DESIGN.md §2.7). Infinite when an end is.
+    /// evaluator uses for τ̄ (docs/design.md §2.7). Infinite when an end is.
     #[must_use]
     fn midpoint(&self, p: <Self::Domain as crate::domain::Domain>::Point) -> f64 {
         let (l, u) = self.interval(p);
         0.5 * l + 0.5 * u
     }
 
-    /// The error of using [`midpoint`](Self::midpoint) (DESIGN.md §2.7):
+    /// The error of using [`midpoint`](Self::midpoint) (docs/design.md §2.7):
     /// `h = max(upper − m, m − lower)`, each difference rounded up, so that
     /// `[m − h, m + h] ⊇ [lower, upper]` exactly, whatever the rounding of
     /// `m`.

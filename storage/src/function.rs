@@ -1,5 +1,5 @@
 //! The storage contract: what a stored directional function promises
-//! (DESIGN.md §2.7, §4).
+//! (docs/design.md §2.7, §4).
 
 use crate::domain::Domain;
 

@@ -1,4 +1,4 @@
-//! Outward rounding and conservative quantisation (DESIGN.md §2.7, §4).
+//! Outward rounding and conservative quantisation (docs/design.md §2.7, §4).
 //!
 //! Every conversion here rounds in the safe direction: a value that must stay
 //! an upper bound is rounded up, one that must stay a lower bound is rounded

@@ -21,7 +21,7 @@ pub enum Precision {
     Absolute(f64),
     /// One-sided slack at most this fraction of `|hi|` (with the floor
     /// [`RELATIVE_FLOOR`]); for upper envelopes R1, R2, D, which are
-    /// multiplied into a bound (DESIGN.md §5).
+    /// multiplied into a bound (docs/design.md §5).
     Relative(f64),
 }
 

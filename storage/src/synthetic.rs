@@ -1,7 +1,7 @@
 //! Seeded synthetic enclosures for tests, benches and size tables. This
 //! crate knows no geometry, so the "canopy" input is computed here from
 //! first principles in a few lines: the directional transmittance τ̄(θ)
-//! (DESIGN.md §2.3) of random opaque leaves in the unit box, each cell's
+//! (docs/design.md §2.3) of random opaque leaves in the unit box, each cell's
 //! enclosure being the min/max of τ̄ at five angles of the cell. That is
 //! *not* a rigorous enclosure of τ̄ (the root crate computes those); it is
 //! a realistic, step- and kink-rich test signal.
@@ -62,14 +62,14 @@ fn union_len(mut iv: Vec<(f64, f64)>, a: f64, b: f64) -> f64 {
 }
 
 /// τ̄(θ) of opaque segments `[x0, y0, x1, y1]` inside the unit box:
-/// 1 − |∪ proj segments| / |proj box| (DESIGN.md §2.3, opaque case).
+/// 1 − |∪ proj segments| / |proj box| (docs/design.md §2.3, opaque case).
 #[must_use]
 pub fn canopy_tau(segs: &[[f64; 4]], theta: f64) -> f64 {
     canopy_tau_in(segs, [0.0, 0.0, 1.0, 1.0], theta)
 }
 
 /// τ̄(θ) of opaque segments inside the box `[x_min, y_min, x_max, y_max]`
-/// (DESIGN.md §2.3, opaque case; the box must contain the segments).
+/// (docs/design.md §2.3, opaque case; the box must contain the segments).
 #[must_use]
 pub fn canopy_tau_in(segs: &[[f64; 4]], bbox: [f64; 4], theta: f64) -> f64 {
     1.0 - canopy_opacity_in(segs, bbox, theta) / box_projection(bbox, theta)
@@ -180,7 +180,7 @@ pub fn smooth(n: usize, seed: u64) -> Result<Enclosure<Circle>, StorageError> {
 }
 
 /// An R2-like upper envelope of a canopy: `R2 = √(|P| τ̄ (1 − τ̄))` for
-/// opaque leaves (DESIGN.md §2.3), `|P| = |cos θ| + |sin θ|` for the unit
+/// opaque leaves (docs/design.md §2.3), `|P| = |cos θ| + |sin θ|` for the unit
 /// box. Non-negative, exactly 0 where the box is fully open or closed.
 ///
 /// # Errors

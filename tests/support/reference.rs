@@ -1,5 +1,5 @@
 //! An independent exact reference for the two-sided 2D form factor
-//! (DESIGN.md §2.2), written without the library's `Beam`, integrator or
+//! (docs/design.md §2.2), written without the library's `Beam`, integrator or
 //! kinetic sweep:
 //!
 //! `F = (1/(2 L1)) ∫_0^π ∫_{W(θ)} v(θ, ρ) dρ dθ`, with `W(θ) = proj_θ S1 ∩ proj_θ S2`
@@ -9,7 +9,7 @@
 //!
 //! # Method
 //!
-//! At fixed θ, a point of `L(θ, ρ)` is `x = ρ n + t n⊥` (DESIGN.md §2.1;
+//! At fixed θ, a point of `L(θ, ρ)` is `x = ρ n + t n⊥` (docs/design.md §2.1;
 //! `n⊥ = (−sin θ, cos θ)`). A segment crosses `L(θ, ρ)` for ρ in its
 //! projection interval, at a `t` that is linear in ρ there. For occluder i the
 //! differences `d1(ρ) = t_i − t_1` and `d2(ρ) = t_i − t_2` are linear on
@@ -279,7 +279,7 @@ impl Reference {
                 if d == DVec2::ZERO {
                     continue;
                 }
-                // p·n(θ) = q·n(θ) iff n(θ) ⊥ (p − q) (DESIGN.md §2.1).
+                // p·n(θ) = q·n(θ) iff n(θ) ⊥ (p − q) (docs/design.md §2.1).
                 let mut t = d.y.atan2(d.x) + 0.5 * PI;
                 while t >= PI {
                     t -= PI;

@@ -1,5 +1,5 @@
 //! The correlation bound of recombination (Soler & Sillion §5, eq. 3;
-//! DESIGN.md §2.8).
+//! docs/design.md §2.8).
 //!
 //! # Derivation
 //!
@@ -98,7 +98,7 @@ pub fn correlation_piece(both: f64, c1: Child<'_>, c2: Child<'_>) -> Correlation
     // Full-line lower ends are lower ends on the chord only for chord-exact children.
     let l1 = if c1.2 { l1 } else { 0.0 };
     let l2 = if c2.2 { l2 } else { 0.0 };
-    // DESIGN.md §2.8 upper end (with Q as the window); Fréchet lower end (ours).
+    // docs/design.md §2.8 upper end (with Q as the window); Fréchet lower end (ours).
     let upper = both.min(h1).min(h2);
     let lower = (l1 + l2 - both).max(0.0).min(upper);
     CorrelationPiece { lower, upper }

@@ -1,4 +1,4 @@
-//! The bound forms (DESIGN.md §2.4–2.8) as pure functions of per-piece data:
+//! The bound forms (docs/design.md §2.4–2.8) as pure functions of per-piece data:
 //! what replacing a cluster by its stored transmittance costs, and what two
 //! siblings' correlation is, for one query.
 //!

@@ -1,4 +1,4 @@
-//! The paper's bound (Soler & Sillion §8.1; DESIGN.md §2.5), with constants
+//! The paper's bound (Soler & Sillion §8.1; docs/design.md §2.5), with constants
 //! derived for our measure `dρ dθ` (no Jacobian) and generalised to partial
 //! coverage.
 //!
@@ -6,12 +6,12 @@
 //!
 //! Setting as in [`super::tight`]: one cluster met by beam lines only on their chords, `A(θ) =
 //! W(θ) ∩ P(θ)`. Work in the frame centred at the box centre `c`
-//! (INTERFACES.md): `s = ρ − c·n(θ)`, `τ_θ(s) = τ(θ, c·n(θ) + s)`, so the
+//! (docs/design.md §6): `s = ρ − c·n(θ)`, `τ_θ(s) = τ(θ, c·n(θ) + s)`, so the
 //! box projection is `[−r(θ), r(θ)]` with `r(θ) = (e_x|cos θ| + e_y|sin θ|)/2`,
 //! and `A_loc(θ) = A(θ) − c·n(θ) ⊆ [−r(θ), r(θ)]`. Let `θ*` be the middle of
 //! `Θ`, `δ = |Θ|/2 = max_Θ |θ − θ*|`, and `τ̂` the midpoint of the stored
 //! enclosure `[l*, u*]` of `τ̄(θ*)`. The estimate is the paper's, with the
-//! coverage of DESIGN.md §2.4: `F̃ = F0 − (1 − τ̂) B`, `B = (1/2L1)∫_Θ |A|`
+//! coverage of docs/design.md §2.4: `F̃ = F0 − (1 − τ̂) B`, `B = (1/2L1)∫_Θ |A|`
 //! (when `W ⊆ P` on `Θ`, `B = F0` and `F̃ = τ̂ F0`, the paper's formula).
 //!
 //! For each `θ`, split `A_loc` at `P*_loc = [−r*, r*]` (`r* = r(θ*)`):
@@ -25,7 +25,7 @@
 //!
 //! (on `A_loc ∖ P*` the line at `θ*` misses the box, so `τ_θ* = 1`).
 //! - (a) `≤ √|A| · ‖τ_θ − τ_θ*‖_{L2(ℝ)} ≤ √|A| · R1(θ*; δ)` (Cauchy–Schwarz; R1
-//!   in the centred frame, the smallest ladder level `δ_j ≥ δ`, DESIGN.md §2.3);
+//!   in the centred frame, the smallest ladder level `δ_j ≥ δ`, docs/design.md §2.3);
 //! - (b) `≤ √|A| · R2(θ*)` (Cauchy–Schwarz on `P*`);
 //! - (c) `≤ |A| (u* − l*)/2`;
 //! - (d) `≤ (1 − l*) · x(θ)`, `x(θ) = |A_loc ∖ P*| ≤ min(|A|, 2 max(0, r(θ) − r*))`.
@@ -81,7 +81,7 @@ pub fn paper_form(unoccluded: f64, length1: f64, p: &PaperInputs) -> ClusterBoun
     let scale = 1.0 / (2.0 * length1);
     let a = p.beam_in_box.max(0.0);
     let tau_hat = 0.5 * (p.tau_lo + p.tau_hi);
-    // DESIGN.md §2.5 with our constants: (R1 + R2) √(|Θ| ∫|A|) + ∫|A| (u−l)/2 + (1 − l) ∫x.
+    // docs/design.md §2.5 with our constants: (R1 + R2) √(|Θ| ∫|A|) + ∫|A| (u−l)/2 + (1 − l) ∫x.
     let error = (p.r1.max(0.0) + p.r2.max(0.0)) * (p.theta_width.max(0.0) * a).sqrt()
         + a * 0.5 * (p.tau_hi - p.tau_lo)
         + (1.0 - p.tau_lo) * p.excess.max(0.0);
@@ -93,7 +93,7 @@ pub fn paper_form(unoccluded: f64, length1: f64, p: &PaperInputs) -> ClusterBoun
 }
 
 /// The smallest ladder level `j` with `deltas[j] ≥ delta`, or `None` if the
-/// ladder is too short (INTERFACES.md: "a query uses the smallest δ_j ≥ needed δ").
+/// ladder is too short (docs/design.md §6: "a query uses the smallest δ_j ≥ needed δ").
 #[must_use]
 pub fn r1_level(deltas: &[f64], delta: f64) -> Option<usize> {
     deltas.iter().position(|&d| d >= delta)

@@ -1,6 +1,6 @@
 //! Per-query geometry for the evaluator: the beam's direction set `Θ` cut into
 //! pieces at cell edges, and exact per-piece integrals of `|W ∩ P_C|` and
-//! `|W ∩ P_1 ∩ P_2|` (DESIGN.md §2.4, §2.8) through the exact integrator
+//! `|W ∩ P_1 ∩ P_2|` (docs/design.md §2.4, §2.8) through the exact integrator
 //! ([`crate::formfactor::exact::integrate`]).
 
 use mrvis_storage::{ArcWindow, Circle};
@@ -83,7 +83,7 @@ impl Pieces {
     }
 
     /// Exact `∫_π |W ∩ P|` for every piece `π`, with `∫_π |P|` in closed form
-    /// (DESIGN.md §2.4 coverage, per piece).
+    /// (docs/design.md §2.4 coverage, per piece).
     ///
     /// # Errors
     /// Propagates the integrator's parameter errors (non-finite box).
@@ -118,7 +118,7 @@ impl Pieces {
             .collect())
     }
 
-    /// Exact `∫_π |W ∩ P1 ∩ P2|` for every piece (DESIGN.md §2.8).
+    /// Exact `∫_π |W ∩ P1 ∩ P2|` for every piece (docs/design.md §2.8).
     ///
     /// # Errors
     /// Propagates the integrator's parameter errors.
@@ -180,7 +180,7 @@ impl Pieces {
 
 /// Whether every line of the beam meets `bbox` only on its chord, so that a
 /// cluster in the box blocks beam lines exactly as its full-line `τ` says
-/// (the condition of the bounds, DESIGN.md §2.2 "clusters inside the hull",
+/// (the condition of the bounds, docs/design.md §2.2 "clusters inside the hull",
 /// widened).
 ///
 /// The test: the box lies strictly inside `H1 ∩ H2`, where `H1` is the closed

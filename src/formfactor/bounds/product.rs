@@ -1,5 +1,5 @@
 //! The bound of HFormFactor: the product of approximate transmittances over a
-//! cut of the hierarchy (Soler & Sillion §5–6; DESIGN.md §2.9, made rigorous).
+//! cut of the hierarchy (Soler & Sillion §5–6; docs/design.md §2.9, made rigorous).
 //!
 //! # Derivation
 //!

@@ -10,7 +10,7 @@
 //! `F_C = F0 − (1/(2 L1)) ∫_Θ |B(θ) ∩ W(θ)| dθ`, and
 //! `|B ∩ W| = C(θ, w1) − C(θ, w0)`, `C(θ, x) = |B(θ) ∩ (−∞, x]|`
 //!
-//! (DESIGN.md §2.2 with `τ = 1 − 1_B` for opaque occluders; `B ⊂ P`).
+//! (docs/design.md §2.2 with `τ = 1 − 1_B` for opaque occluders; `B ⊂ P`).
 //!
 //! # Bounds from the profile (derivation)
 //! The profile stores, per fine cell `j` and edge `k = 0..=K`, enclosures
@@ -68,8 +68,8 @@ use super::pieces::Pieces;
 use super::tight::ClusterBound;
 use crate::formfactor::exact::beam::Beam;
 use crate::formfactor::exact::frame::LocalFrame;
+use crate::rounding::{down, sinusoid_range_between, up};
 use crate::stored::{ProfileRow, Seq};
-use crate::visibility::enclosure::{down, sinusoid_range_between, up};
 use crate::{Aabb, DVec2, MrvisError};
 
 /// A lower bound of `X(x)` for `s(x) ≥ s_min` (bin units) from the lower

@@ -1,22 +1,22 @@
 //! Bounds on the error of replacing a cluster by its directional
 //! transmittance, from stored (conservative) values: the shared piece types
-//! and our tight form (DESIGN.md §2.4, §2.6, §2.7).
+//! and our tight form (docs/design.md §2.4, §2.6, §2.7).
 //!
 //! # Setting
 //!
 //! One cluster `C` is the only occluder between `S1` and `S2`, and every beam
 //! line meets its box only on the chord between the two surfaces: true for a
-//! box inside `conv(S1 ∪ S2)` (DESIGN.md §2.2) and, more generally, for a box
+//! box inside `conv(S1 ∪ S2)` (docs/design.md §2.2) and, more generally, for a box
 //! strictly between the supporting lines of `S1` and `S2`
 //! ([`super::pieces::between_supporting_lines`]). Write
 //! `τ = τ_C(θ, ρ)` (1 outside `P(θ) = proj_θ box(C)`), `W = W(θ)` the beam
-//! window and `A(θ) = |W ∩ P|`. Then (DESIGN.md §2.2)
+//! window and `A(θ) = |W ∩ P|`. Then (docs/design.md §2.2)
 //!
 //! ```text
 //!   F_C = F0 − (1/2L1) ∫_Θ ∫_{W∩P} (1 − τ) dρ dθ.
 //! ```
 //!
-//! # The estimate (ours: piecewise, DESIGN.md §2.4 refined)
+//! # The estimate (ours: piecewise, docs/design.md §2.4 refined)
 //!
 //! Cut `Θ` into pieces `π` at cell edges (and wherever the integrator needs).
 //! On each piece the store gives an enclosure `τ̄(θ) ∈ [l_π, u_π]`; let
@@ -26,12 +26,12 @@
 //!   F̂_C = F0 − (1/2L1) Σ_π (1 − τ̂_π) ∫_π A(θ) dθ.
 //! ```
 //!
-//! With a single piece and `τ̂ = τ̄(θ*)` this is DESIGN.md §2.4's
+//! With a single piece and `τ̂ = τ̄(θ*)` this is docs/design.md §2.4's
 //! `F0 − (1 − τ̄(θ*)) B_C`; using one value per cell instead of one per beam
 //! removes the `B·V` term of §2.6 (the angular variation of the mean is
 //! resolved at cell width).
 //!
-//! # The tight bound (DESIGN.md §2.6, with the stored-value terms of §2.7)
+//! # The tight bound (docs/design.md §2.6, with the stored-value terms of §2.7)
 //!
 //! ```text
 //!   F_C − F̂_C = (1/2L1) Σ_π ∫_π [ ∫_{W∩P} (τ − τ̄(θ)) dρ + A(θ) (τ̄(θ) − τ̂_π) ] dθ.
@@ -43,7 +43,7 @@
 //! *First term, per angle.* `g = τ − τ̄(θ)` has `∫_P g = 0` (definition of
 //! `τ̄`), hence `∫_{W∩P} g = −∫_{P∖W} g`, and with `m = min(|W∩P|, |P∖W|)`:
 //! - `|∫_{W∩P} g| ≤ D(θ)`, since `W∩P` is a sub-interval of `P` and `D` bounds
-//!   `G(b) − G(a)` for every sub-interval (DESIGN.md §2.3);
+//!   `G(b) − G(a)` for every sub-interval (docs/design.md §2.3);
 //! - `≤ √m · R2(θ)`, Cauchy–Schwarz on the smaller of the two sides;
 //! - `≤ m · max(τ̄, 1 − τ̄)`, because `τ ∈ [0, 1]` gives `|g| ≤ max(τ̄, 1 − τ̄)`.
 //!   (This one matters when `m` is tiny: `√m` would inflate rounding noise.)
@@ -58,7 +58,7 @@
 //!
 //! The piece error is the smaller of (first + second) and the trivial term.
 //! Every term is non-decreasing in `u_π`, `−l_π`, `D_π`, `R2_π`, so a wider
-//! stored envelope never gives a smaller bound (DESIGN.md §2.7): the bound
+//! stored envelope never gives a smaller bound (docs/design.md §2.7): the bound
 //! from stored values is ≥ the bound from exact enclosures.
 
 use mrvis_storage::{ArcWindow, Circle, DirectionalFunction};
@@ -85,7 +85,7 @@ impl PieceGeometry {
         (self.theta1 - self.theta0).max(0.0)
     }
 
-    /// An upper bound of `∫_π m`, `m = min(|W∩P|, |P∖W|)` (DESIGN.md §2.6).
+    /// An upper bound of `∫_π m`, `m = min(|W∩P|, |P∖W|)` (docs/design.md §2.6).
     #[must_use]
     pub fn smaller_side(&self) -> f64 {
         let a = self.beam_in_box.max(0.0);
@@ -167,7 +167,7 @@ impl PieceValues {
         }
     }
 
-    /// The piece's estimate `τ̂_π`, the midpoint of the enclosure (DESIGN.md §2.7).
+    /// The piece's estimate `τ̂_π`, the midpoint of the enclosure (docs/design.md §2.7).
     #[must_use]
     pub fn tau_hat(&self) -> f64 {
         0.5 * (self.tau_lo + self.tau_hi)
@@ -207,12 +207,12 @@ pub fn slice_discrepancy_bound(g: &PieceGeometry, v: &PieceValues) -> f64 {
     by_d.min(by_r2).min(by_cap)
 }
 
-/// The tight form on one piece (DESIGN.md §2.6 with §2.7's stored terms).
+/// The tight form on one piece (docs/design.md §2.6 with §2.7's stored terms).
 #[must_use]
 pub fn tight_piece(g: &PieceGeometry, v: &PieceValues) -> PieceBound {
     let a = g.beam_in_box.max(0.0);
     let tau_hat = v.tau_hat();
-    // DESIGN.md §2.6 first term + §2.7 midpoint term, capped by the trivial bound.
+    // docs/design.md §2.6 first term + §2.7 midpoint term, capped by the trivial bound.
     let split = slice_discrepancy_bound(g, v) + a * 0.5 * (v.tau_hi - v.tau_lo);
     let trivial = a * v.deviation_cap();
     PieceBound {
@@ -228,11 +228,11 @@ pub struct ClusterBound {
     pub estimate: f64,
     /// A proven bound of `|F_C − F̂_C|` (up to floating-point rounding).
     pub error: f64,
-    /// `B_C = (1/2L1) ∫_Θ |W ∩ P|` (DESIGN.md §2.4).
+    /// `B_C = (1/2L1) ∫_Θ |W ∩ P|` (docs/design.md §2.4).
     pub coverage: f64,
 }
 
-/// Sums the tight form over the pieces of `Θ` (DESIGN.md §2.6): the pieces
+/// Sums the tight form over the pieces of `Θ` (docs/design.md §2.6): the pieces
 /// must partition `Θ` (each angle in exactly one piece, up to a null set).
 #[must_use]
 pub fn tight_form(
@@ -271,7 +271,7 @@ fn abs_cos_antiderivative(x: f64) -> f64 {
 
 /// `∫_a^b |P(θ)| dθ` for the box of side lengths `(ex, ey)`:
 /// `|P(θ)| = ex |cos θ| + ey |sin θ|` (the projection of an axis-aligned box,
-/// DESIGN.md §2.1), integrated in closed form. `a ≤ b`, any reals.
+/// docs/design.md §2.1), integrated in closed form. `a ≤ b`, any reals.
 #[must_use]
 pub fn box_projection_integral(ex: f64, ey: f64, a: f64, b: f64) -> f64 {
     use std::f64::consts::FRAC_PI_2;

@@ -1,4 +1,4 @@
-//! HFormFactor with a proven bound (Soler & Sillion §5–6; DESIGN.md §2.9).
+//! HFormFactor with a proven bound (Soler & Sillion §5–6; docs/design.md §2.9).
 //!
 //! When the children of `C` are too correlated to recombine, integrate in
 //! line space the product of approximate transmittances over a cut of the

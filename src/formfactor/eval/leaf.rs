@@ -1,5 +1,5 @@
 //! Exact evaluation: a leaf's occluders, or a whole subtree's, clipped to
-//! the hull and swept by the exact reference (DESIGN.md §2.2).
+//! the hull and swept by the exact reference (docs/design.md §2.2).
 
 use mrvis_storage::{Circle, DirectionalFunction};
 use serde::de::DeserializeOwned;
@@ -14,7 +14,7 @@ where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
     /// The exact `F_C` of a leaf: the exact sweep on its occluders clipped
-    /// to the hull (DESIGN.md §2.2 reference evaluator).
+    /// to the hull (docs/design.md §2.2 reference evaluator).
     pub(crate) fn exact_occluders(&mut self, occluders: &[Segment]) -> f64 {
         let clipped: Vec<Segment> = occluders
             .iter()

@@ -1,5 +1,5 @@
 //! RFormFactor: the error-driven evaluation of Soler & Sillion §6
-//! (DESIGN.md §2.9) over a [`StoredHierarchy`], generic over the storage
+//! (docs/design.md §2.9) over a [`StoredHierarchy`], generic over the storage
 //! backend.
 //!
 //! # Algorithm

@@ -136,7 +136,7 @@ where
         Ok(b)
     }
 
-    /// The paper form for one node (DESIGN.md §2.5; [`crate::formfactor::bounds::paper`]).
+    /// The paper form for one node (docs/design.md §2.5; [`crate::formfactor::bounds::paper`]).
     fn paper_bound(
         &self,
         node: &StoredNode<F>,

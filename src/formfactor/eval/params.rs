@@ -9,10 +9,10 @@ use crate::MrvisError;
 /// Which bound decides whether a cluster may be replaced by its `τ̄`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum BoundForm {
-    /// Ours (DESIGN.md §2.6): discrepancy `D`, `√m·R2`, per-cell `τ̄`, any coverage.
+    /// Ours (docs/design.md §2.6): discrepancy `D`, `√m·R2`, per-cell `τ̄`, any coverage.
     #[default]
     Tight,
-    /// The paper's (§8.1, DESIGN.md §2.5): `R1 + R2` at `θ*`, with our constants.
+    /// The paper's (§8.1, docs/design.md §2.5): `R1 + R2` at `θ*`, with our constants.
     Paper,
 }
 

@@ -117,7 +117,7 @@ where
 }
 
 /// The correlation interval `[ε̲12, ε̂12]` of the children of internal node
-/// `node` for one pair (DESIGN.md §2.8), as the evaluator computes it; `None`
+/// `node` for one pair (docs/design.md §2.8), as the evaluator computes it; `None`
 /// for a leaf. For validation and reports.
 ///
 /// # Errors

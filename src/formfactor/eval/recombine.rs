@@ -1,4 +1,4 @@
-//! The correlation interval `[ε̲12, ε̂12]` of two siblings (DESIGN.md §2.8),
+//! The correlation interval `[ε̲12, ε̂12]` of two siblings (docs/design.md §2.8),
 //! which decides and corrects a recombination.
 
 use mrvis_storage::{Circle, DirectionalFunction};
@@ -13,7 +13,7 @@ impl<F> QueryContext<'_, F>
 where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    /// `[ε̲12, ε̂12]` of two siblings (DESIGN.md §2.8; [`crate::formfactor::bounds::correlation`]),
+    /// `[ε̲12, ε̂12]` of two siblings (docs/design.md §2.8; [`crate::formfactor::bounds::correlation`]),
     /// divided by `2 L1`.
     pub(crate) fn correlation_interval(
         &mut self,

@@ -85,7 +85,7 @@ where
                 value: f2,
                 error: e2,
             } = self.refine(id2, (rest - e1).max(f64::MIN_POSITIVE), Some(second))?;
-            // DESIGN.md §2.8: F = F1 + F2 − F0 + ε12, ε12 ∈ [ε̲12, ε̂12].
+            // docs/design.md §2.8: F = F1 + F2 − F0 + ε12, ε12 ∈ [ε̲12, ε̂12].
             return Ok(Estimate {
                 value: f1 + f2 - self.unoccluded + 0.5 * (c_lo + c_hi),
                 error: e1 + e2 + c_err,

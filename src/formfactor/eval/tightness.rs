@@ -2,7 +2,7 @@
 //! hierarchy and query pairs, the ratio of the reported bound to the true
 //! error of replacing the cluster by its stored `τ̄`, per backend and bound
 //! form, and the bound inflation (bound from stored values ÷ bound from the
-//! exact enclosures, DESIGN.md §5 "What matters is inflation").
+//! exact enclosures, docs/design.md §5 "What matters is inflation").
 //!
 //! The true error of cluster `C` is `|F̂_C − F_C|` with `F_C` from the exact
 //! reference on `C`'s occluders ([`exact_form_factor`]).
@@ -89,7 +89,7 @@ pub struct TightnessRow {
     pub median_inflation: f64,
     /// Largest stored bound ÷ exact-values bound.
     pub worst_inflation: f64,
-    /// Smallest stored bound ÷ exact-values bound (≥ 1 by DESIGN.md §2.7).
+    /// Smallest stored bound ÷ exact-values bound (≥ 1 by docs/design.md §2.7).
     pub min_inflation: f64,
 }
 

@@ -1,4 +1,4 @@
-//! The beam between two segments S1 and S2 (DESIGN.md §2.2): validation of
+//! The beam between two segments S1 and S2 (docs/design.md §2.2): validation of
 //! the pair, the direction range Θ, the window W(θ) = proj_θ S1 ∩ proj_θ S2,
 //! the unoccluded form factor F0, the hull conv(S1 ∪ S2) and the clipping of
 //! occluders to it.
@@ -82,7 +82,7 @@ pub enum BoxPlacement {
     Straddling,
 }
 
-/// A validated pair (S1, S2) with its beam (DESIGN.md §2.2).
+/// A validated pair (S1, S2) with its beam (docs/design.md §2.2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Beam {
     s1: Segment,
@@ -263,7 +263,7 @@ impl Beam {
         self.theta.map_or(0.0, |w| w.end - w.start)
     }
 
-    /// `W(θ) = proj_θ S1 ∩ proj_θ S2` (DESIGN.md §2.2); empty (`lo > hi`)
+    /// `W(θ) = proj_θ S1 ∩ proj_θ S2` (docs/design.md §2.2); empty (`lo > hi`)
     /// or a point outside Θ. Any real θ.
     #[must_use]
     pub fn window(&self, theta: f64) -> Interval {
@@ -272,7 +272,7 @@ impl Beam {
             .intersect(&self.s2.projection(theta))
     }
 
-    /// F0 (DESIGN.md §2.2), two-sided: `(1/(2 L1)) ∫_Θ |W(θ)| dθ` by exact
+    /// F0 (docs/design.md §2.2), two-sided: `(1/(2 L1)) ∫_Θ |W(θ)| dθ` by exact
     /// integration ([`integrate::integrate_pieces`]) of the end points taken
     /// relative to `s1.a` (the window weights sum to 0, so the origin
     /// changes nothing but the rounding). Each piece rounds by a few ulps of
@@ -291,7 +291,7 @@ impl Beam {
         self.unoccluded
     }
 
-    /// F0 by Hottel's crossed strings (DESIGN.md §2.2), `(crossed −
+    /// F0 by Hottel's crossed strings (docs/design.md §2.2), `(crossed −
     /// uncrossed)/(2 L1)`: an independent check of [`Beam::unoccluded`] for
     /// pairs whose distance is comparable to their lengths (it loses
     /// precision for distant or nearly collinear pairs, see there).
@@ -455,7 +455,7 @@ impl Beam {
 }
 
 /// Weights of `|W(θ)| = min(hi1, hi2) − max(lo1, lo2)` (when positive) for the
-/// points `[a1, a2, b1, b2]` with projections `proj` (DESIGN.md §2.2).
+/// points `[a1, a2, b1, b2]` with projections `proj` (docs/design.md §2.2).
 pub(crate) fn window_weights(proj: &[f64], w: &mut [f64]) {
     let (lo1, hi1) = if proj[0] <= proj[1] { (0, 1) } else { (1, 0) };
     let (lo2, hi2) = if proj[2] <= proj[3] { (2, 3) } else { (3, 2) };
@@ -485,7 +485,7 @@ fn theta_arc(s1: &Segment, s2: &Segment) -> ArcWindow {
             hi = hi.max(psi);
         }
     }
-    // The normal is the direction rotated by π/2 (DESIGN.md §2.1).
+    // The normal is the direction rotated by π/2 (docs/design.md §2.1).
     let start = base + lo + 0.5 * PI;
     let shift = start - integrate::wrap_half_turn(start);
     ArcWindow {

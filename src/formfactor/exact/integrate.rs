@@ -1,11 +1,11 @@
 //! Exact integration of piecewise-sinusoidal interval lengths over an arc of
-//! line directions (DESIGN.md §2.2: "between the angles where two projected
+//! line directions (docs/design.md §2.2: "between the angles where two projected
 //! endpoints swap order, the integrand has the form a cos θ + b sin θ").
 //!
 //! # Representation of angles
 //!
 //! A direction θ is the normal angle of the lines `L(θ, ρ) = {x : x·n(θ) = ρ}`
-//! (DESIGN.md §2.1). Lines θ and θ + π are the same line with ρ → −ρ, so every
+//! (docs/design.md §2.1). Lines θ and θ + π are the same line with ρ → −ρ, so every
 //! *length* of a projected set is π-periodic in θ. This module therefore
 //! integrates over a plain real interval `[start, end]` (an
 //! [`ArcWindow`]) that may pass beyond π: `n(θ)` is used as it is, with no
@@ -38,7 +38,7 @@ pub const MAX_POINTS: usize = 1024;
 
 /// `∫_α^β n(θ) dθ = (sin β − sin α, cos α − cos β)`, evaluated without
 /// cancellation as `2 sin(h) (cos c, sin c)` with `h = (β − α)/2`,
-/// `c = (α + β)/2` (DESIGN.md §2.2, closed form of a sinusoid).
+/// `c = (α + β)/2` (docs/design.md §2.2, closed form of a sinusoid).
 #[must_use]
 #[inline]
 pub fn integral_of_normal(alpha: f64, beta: f64) -> DVec2 {
@@ -49,7 +49,7 @@ pub fn integral_of_normal(alpha: f64, beta: f64) -> DVec2 {
     DVec2::new(s * cc, s * sc)
 }
 
-/// `∫_α^β p·n(θ) dθ = p.x (sin β − sin α) − p.y (cos β − cos α)` (DESIGN.md §2.2).
+/// `∫_α^β p·n(θ) dθ = p.x (sin β − sin α) − p.y (cos β − cos α)` (docs/design.md §2.2).
 #[must_use]
 #[inline]
 pub fn integrate_projection(p: DVec2, alpha: f64, beta: f64) -> f64 {
@@ -276,7 +276,7 @@ mod tests {
 
     #[test]
     fn length_of_projected_segment_integrates_to_twice_its_length() {
-        // ∫_0^π |proj_θ S| dθ = 2|S| (DESIGN.md §2.1).
+        // ∫_0^π |proj_θ S| dθ = 2|S| (docs/design.md §2.1).
         let pts = [DVec2::new(0.2, 0.1), DVec2::new(1.1, -0.6)];
         let total = integrate_pieces(&pts, ArcWindow::new(0.0, PI), &[], |_, proj, w| {
             let (lo, hi) = if proj[0] <= proj[1] { (0, 1) } else { (1, 0) };

@@ -1,4 +1,4 @@
-//! The exact reference form factor through opaque occluders (DESIGN.md §2.2):
+//! The exact reference form factor through opaque occluders (docs/design.md §2.2):
 //! `F = (1/(2 L1)) ∫_Θ |W(θ) \ ∪_i proj_θ(c_i)| dθ`, with `c_i` the occluders
 //! clipped to the hull conv(S1 ∪ S2) ([`Beam::clip`]).
 //!
@@ -25,7 +25,7 @@
 //! their swaps change nothing. Θ is therefore cut recursively into slabs. On
 //! a slab, each occluder's projection lies inside its *outer* interval and
 //! contains its *inner* interval (exact extremes of the end-point sinusoids
-//! over the slab, DESIGN.md §2.3). Taking occluders by decreasing inner
+//! over the slab, docs/design.md §2.3). Taking occluders by decreasing inner
 //! length, an occluder whose outer interval lies in the union of the inner
 //! intervals of those already kept is culled: for every θ of the slab its
 //! projection is covered by kept projections, so the union is unchanged. A

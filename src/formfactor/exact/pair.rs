@@ -52,7 +52,7 @@ pub fn check_resolvable(s1: &Segment, s2: &Segment) -> Result<(), MrvisError> {
     check_segment(s2, "S2")?;
     let tol = tolerance_of(s1, s2);
     for (name, s) in [("S1", s1), ("S2", s2)] {
-        let len = crate::visibility::enclosure::norm(s.b - s.a);
+        let len = crate::rounding::norm(s.b - s.a);
         if len.is_nan() || len <= RESOLVABLE_FACTOR * tol {
             return Err(MrvisError::BadGeometry(format!(
                 "{name} has length {len:.3e}, not above {RESOLVABLE_FACTOR} × the pair's rounding tolerance \
@@ -144,7 +144,7 @@ pub fn split_pair(s1: Segment, s2: Segment) -> Result<Vec<(Segment, Segment)>, M
         (true, true) => Err(crossing_error(&s1, &s2)),
         (false, false) => Ok(vec![(s1, s2)]),
         (true, false) => {
-            // line(S2) cuts S1 at x (DESIGN.md §2.2 split; linear interpolation of distances).
+            // line(S2) cuts S1 at x (docs/design.md §2.2 split; linear interpolation of distances).
             let f = t.d1[0] / (t.d1[0] - t.d1[1]);
             let x = s1.a + (s1.b - s1.a) * f;
             Ok(vec![

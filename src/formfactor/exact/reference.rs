@@ -33,7 +33,7 @@ pub struct ExactFormFactor {
 }
 
 /// The exact two-sided form factor from `s1` to `s2` through opaque
-/// `occluders` (DESIGN.md §2.2), to about 1e-12 absolute.
+/// `occluders` (docs/design.md §2.2), to about 1e-12 absolute.
 ///
 /// Pairs that [`Beam::new`] rejects because one segment is cut by the
 /// supporting line of the other are split exactly with [`split_pair`].
@@ -81,7 +81,7 @@ pub fn exact_form_factor(
             .filter_map(|o| beam.clip_in(&frame, o))
             .collect();
         let (measure, events) = visible_measure(&beam, &clipped);
-        // Line measures add over the pieces of S1; F = measure / (2 L1) (DESIGN.md §2.2).
+        // Line measures add over the pieces of S1; F = measure / (2 L1) (docs/design.md §2.2).
         let w = beam.length1() / l1;
         out.form_factor += measure / (2.0 * l1);
         out.unoccluded += beam.unoccluded() * w;
@@ -144,7 +144,7 @@ pub fn visible_measure_direct(beam: &Beam, clipped: &[Segment]) -> Result<f64, M
     }
     let mut ivs: Vec<(f64, usize, f64, usize)> = Vec::with_capacity(clipped.len());
     integrate::integrate_pieces(&pts, range, &[], |_, proj, w| {
-        // W(θ) = [max lower end, min upper end] of the two windows (DESIGN.md §2.2).
+        // W(θ) = [max lower end, min upper end] of the two windows (docs/design.md §2.2).
         let (l1, h1) = if proj[0] <= proj[1] { (0, 1) } else { (1, 0) };
         let (l2, h2) = if proj[2] <= proj[3] { (2, 3) } else { (3, 2) };
         let wl = if proj[l1] >= proj[l2] { l1 } else { l2 };

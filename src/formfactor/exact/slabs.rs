@@ -55,7 +55,7 @@ pub(super) struct SlabFrame {
 }
 
 /// `[min, max]` of `p·n(θ)` over `[a, b]` (`b − a ≤ 2π`): the ends, plus
-/// `±|p|` where `θ ≡ atan2(p)` or `atan2(p) + π` falls inside (DESIGN.md §2.3:
+/// `±|p|` where `θ ≡ atan2(p)` or `atan2(p) + π` falls inside (docs/design.md §2.3:
 /// the endpoints are sinusoids, so their extremes over a cell are exact).
 fn sinusoid_range(p: DVec2, polar: (f64, f64), a: f64, b: f64, na: DVec2, nb: DVec2) -> (f64, f64) {
     let (va, vb) = (p.dot(na), p.dot(nb));

@@ -1,6 +1,6 @@
 //! The base enclosures of one node over one sub-range — `τ̄`, `R2`, `D`,
 //! `|P|`, the blocked-length extremes and the chain sums of the R1 ladder —
-//! from its outer and inner affine lists (DESIGN.md §2.3 "Angular
+//! from its outer and inner affine lists (docs/design.md §2.3 "Angular
 //! enclosures", module docs of [`crate::visibility::precompute`]), written
 //! into or combined with the node's row of the cell. Shared by the
 //! precompute and the refine drivers.

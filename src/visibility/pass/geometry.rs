@@ -10,7 +10,7 @@ use crate::visibility::affine::CellFrame;
 use crate::visibility::enclosure::{AngleRange, ROUNDING};
 
 /// Each cell (and each interior chain-part boundary) is widened by this many radians on
-/// both sides (INTERFACES.md).
+/// both sides (docs/design.md §6).
 pub const CELL_WIDENING: f64 = 1e-12;
 
 /// Affine passes per cell: each covers one of this many equal sub-ranges

@@ -1,5 +1,5 @@
 //! The pass engine shared by the precompute, refine and profile drivers
-//! (DESIGN.md §2.3 "Computing them"): per cell of a domain, per sub-range,
+//! (docs/design.md §2.3 "Computing them"): per cell of a domain, per sub-range,
 //! one bottom-up walk over the hierarchy building every node's ordered outer
 //! and inner affine lists, handed to a driver's hook.
 //!

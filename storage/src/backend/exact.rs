@@ -1,6 +1,6 @@
 //! The exact, uncompressed baseline: an [`Enclosure<Circle>`] answers the
 //! storage contract itself (zero slack), which is what "bound inflation" is
-//! measured against (DESIGN.md §5).
+//! measured against (docs/design.md §5).
 //!
 //! - **Stores:** the domain and two `f64` per cell.
 //! - **Bytes:** serialised `≈ 11 + 2 · (1..5) + 16 N`; resident

@@ -1,4 +1,4 @@
-//! Storage backends for directional functions on the circle (DESIGN.md §3,
+//! Storage backends for directional functions on the circle (docs/design.md §3,
 //! §4): one file per backend, each implementing
 //! [`DirectionalFunction<Domain = Circle>`](crate::DirectionalFunction).
 //!

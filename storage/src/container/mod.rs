@@ -1,5 +1,5 @@
 //! The container file format: a self-describing, checksummed, framed file of
-//! serde records (DESIGN.md §3; STYLE.md "Files that last").
+//! serde records (docs/design.md §3; STYLE.md "Files that last").
 //!
 //! The root crate decides what a record holds (any `T: Serialize +
 //! DeserializeOwned`); this module provides the framing. A container is a
