@@ -1,6 +1,13 @@
-//! `mrvis eval`: an error-bounded form factor through a stored hierarchy.
+//! `mrvis eval`: an error-bounded form factor through a stored hierarchy,
+//! for one pair (`--s1`, `--s2`) or for every pair of a file (`--pairs`).
+//!
+//! In the batch form the hierarchy is built or loaded once and the pairs are
+//! answered one after the other, in file order, one line of output each, so
+//! that each answer's `elapsed_us` times that query alone on the loaded file
+//! (the decoding it triggers included). A bad line stops the run with an
+//! error naming it, after the answers to the lines before it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use mrvis::formfactor::{BoundForm, EvalParams, EvalResult, evaluate};
@@ -9,6 +16,7 @@ use mrvis::{MrvisError, Segment};
 use mrvis_storage::AnyFunction;
 
 use super::common::{Eps, check_pair, load_stored, naming_storage, parse_bound, parse_segment};
+use super::pairs::for_each_pair_in_file;
 use super::precompute::CodecArgs;
 
 /// The ids of the options in [`CodecArgs`] (building a hierarchy from
@@ -41,26 +49,47 @@ pub struct EvalArgs {
     #[command(flatten)]
     pub codec: CodecArgs,
     /// The first segment, `x0,y0,x1,y1` (the form factor is normalised by its length).
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
-    pub s1: Segment,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment,
+          required_unless_present = "pairs", conflicts_with = "pairs")]
+    pub s1: Option<Segment>,
     /// The second segment, `x0,y0,x1,y1`.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment)]
-    pub s2: Segment,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_segment,
+          required_unless_present = "pairs", conflicts_with = "pairs")]
+    pub s2: Option<Segment>,
+    /// A file of pairs, one `x0,y0,x1,y1 x0,y0,x1,y1` (S1 then S2) per line,
+    /// blank lines and `#` comments allowed: answer each, in file order, one
+    /// line of output per pair (instead of --s1 and --s2).
+    #[arg(long)]
+    pub pairs: Option<PathBuf>,
     /// The requested absolute error bound ε > 0 (a `%` suffix: percent of F0).
     #[arg(long, allow_hyphen_values = true)]
     pub eps: Eps,
     /// The bound form of the refinement test: `tight` (ours, default) or `paper`.
     #[arg(long, default_value = "tight", value_parser = parse_bound)]
     pub bound: BoundForm,
-    /// Print one JSON object instead of text.
+    /// Print one JSON object (per pair) instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
-/// The JSON object printed by `mrvis eval --json`.
+/// A segment as the four numbers `[x0, y0, x1, y1]` of the JSON output.
 #[must_use]
-pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) -> serde_json::Value {
+pub fn segment_json(s: &Segment) -> [f64; 4] {
+    [s.a.x, s.a.y, s.b.x, s.b.y]
+}
+
+/// The JSON object printed by `mrvis eval --json` for the pair `(s1, s2)`.
+#[must_use]
+pub fn result_json(
+    r: &EvalResult,
+    (s1, s2): (Segment, Segment),
+    eps: f64,
+    bound: BoundForm,
+    backend: &str,
+) -> serde_json::Value {
     serde_json::json!({
+        "s1": segment_json(&s1),
+        "s2": segment_json(&s2),
         "form_factor": r.form_factor,
         "bound": r.bound,
         "unoccluded": r.unoccluded,
@@ -81,100 +110,151 @@ pub fn result_json(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) ->
     })
 }
 
-/// The answer for a scene without occluders: `F = F0` (integrated), bound 0.
-fn print_unoccluded(
+/// Builds the hierarchy of `--scene` in memory or loads `--vis` (a scene
+/// file always holds an occluder: the loader refuses an empty one).
+fn open_stored(args: &EvalArgs) -> Result<StoredHierarchy<AnyFunction>, MrvisError> {
+    match (&args.scene, &args.vis) {
+        (Some(scene), None) => {
+            let scene = mrvis::scene::load_scene(scene)?;
+            build_stored(&scene, &args.codec.store_params()?, None)
+        }
+        (None, Some(vis)) => load_stored(vis),
+        _ => Err(MrvisError::BadParameter {
+            name: "scene",
+            reason: "give exactly one of --scene and --vis".into(),
+        }),
+    }
+}
+
+/// The answer for one pair at the requested ε (a relative ε resolved
+/// against this pair's F0), and that ε.
+fn answer(
     args: &EvalArgs,
+    stored: &StoredHierarchy<AnyFunction>,
     s1: Segment,
     s2: Segment,
-    bound: BoundForm,
-) -> Result<(), MrvisError> {
-    let start = std::time::Instant::now();
+) -> Result<(EvalResult, f64), MrvisError> {
+    // F0 for a relative ε (integrated; split pairs sum to the same).
     let f0 = mrvis::formfactor::exact_form_factor(s1, s2, &[])?.unoccluded;
     let eps = args.eps.resolve(f0)?;
-    let r = EvalResult {
-        form_factor: f0,
-        bound: 0.0,
-        unoccluded: f0,
-        certified: true,
-        stats: mrvis::formfactor::EvalStats {
-            elapsed: start.elapsed(),
-            ..Default::default()
-        },
-    };
-    if args.json {
-        println!("{}", result_json(&r, eps, bound, "none"));
-    } else {
-        println!("form factor   {f0:.12}  (no occluders: F = F0 exactly, bound 0)");
+    let r =
+        evaluate(stored, s1, s2, &EvalParams::new(eps, args.bound)).map_err(|e| {
+            match &args.vis {
+                Some(vis) => naming_storage(vis, e),
+                None => e,
+            }
+        })?;
+    Ok((r, eps))
+}
+
+/// The full text report of one answer (the single-pair form).
+fn print_text(r: &EvalResult, eps: f64, bound: BoundForm, backend: &str) {
+    println!("form factor   {:.12}", r.form_factor);
+    println!(
+        "bound         {:.3e}  (ε = {eps:.3e}, {} form, {})",
+        r.bound,
+        bound,
+        if r.certified {
+            "certified"
+        } else {
+            "ESTIMATE, not certified"
+        }
+    );
+    if r.bound > eps {
+        println!(
+            "note          the bound exceeds the requested ε: ε is below the \
+             floating-point rounding allowance of this query"
+        );
     }
-    Ok(())
+    println!("unoccluded F0 {:.12}", r.unoccluded);
+    println!(
+        "clusters {}  accepted {}  profile forms {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
+        r.stats.clusters_visited,
+        r.stats.accepted,
+        r.stats.profile_bounds,
+        r.stats.recombinations,
+        r.stats.h_calls,
+        r.stats.h_exact,
+        r.stats.exact_leaves,
+        backend,
+        r.stats.elapsed.as_micros()
+    );
+}
+
+/// One line of text per answer (the batch form).
+fn print_line(line: usize, r: &EvalResult, eps: f64) {
+    println!(
+        "line {line}  F {:.12}  bound {:.3e}  ε {eps:.3e}  {}  clusters {}  {} µs",
+        r.form_factor,
+        r.bound,
+        if r.certified {
+            "certified"
+        } else {
+            "ESTIMATE, not certified"
+        },
+        r.stats.clusters_visited,
+        r.stats.elapsed.as_micros()
+    );
+}
+
+/// Answers every pair of `pairs` through `source`, in file order.
+fn run_batch(
+    args: &EvalArgs,
+    stored: &StoredHierarchy<AnyFunction>,
+    pairs: &Path,
+) -> Result<(), MrvisError> {
+    let backend = &stored.meta().backend;
+    for_each_pair_in_file(pairs, |p| {
+        let (r, eps) = answer(args, stored, p.s1, p.s2)?;
+        if args.json {
+            println!(
+                "{}",
+                result_json(&r, (p.s1, p.s2), eps, args.bound, backend)
+            );
+        } else {
+            print_line(p.line, &r, eps);
+        }
+        Ok(())
+    })
 }
 
 /// Runs `mrvis eval`.
 ///
 /// # Errors
-/// Parameter, scene, storage and geometry errors.
+/// Parameter, scene, storage and geometry errors; in the batch form, the
+/// first bad line of the pair file.
 pub fn run(args: &EvalArgs) -> Result<(), MrvisError> {
-    let (s1, s2, bound) = (args.s1, args.s2, args.bound);
-    check_pair(&s1, &s2)?;
-    let stored: StoredHierarchy<AnyFunction> = match (&args.scene, &args.vis) {
-        (Some(scene), None) => {
-            let scene = mrvis::scene::load_scene(scene)?;
-            if scene.occluders.is_empty() {
-                // No hierarchy to build: the form factor is F0, exactly.
-                return print_unoccluded(args, s1, s2, bound);
-            }
-            build_stored(&scene, &args.codec.store_params()?, None)?
+    let single = match (args.s1, args.s2) {
+        (Some(s1), Some(s2)) => {
+            // A bad pair is refused before the (possibly long) build.
+            check_pair(&s1, &s2)?;
+            Some((s1, s2))
         }
-        (None, Some(vis)) => load_stored(vis)?,
-        _ => {
-            return Err(MrvisError::BadParameter {
-                name: "scene",
-                reason: "give exactly one of --scene and --vis".into(),
-            });
-        }
+        _ => None,
     };
-    // F0 for a relative ε (integrated; split pairs sum to the same).
-    let f0 = mrvis::formfactor::exact_form_factor(s1, s2, &[])?.unoccluded;
-    let eps = args.eps.resolve(f0)?;
-    let r =
-        evaluate(&stored, s1, s2, &EvalParams::new(eps, bound)).map_err(|e| match &args.vis {
-            Some(vis) => naming_storage(vis, e),
-            None => e,
+    if let Some(pairs) = &args.pairs {
+        // A missing pair file is refused before the (possibly long) build.
+        std::fs::metadata(pairs).map_err(|source| MrvisError::Io {
+            path: pairs.clone(),
+            source,
         })?;
-    let backend = stored.meta().backend.clone();
-    if args.json {
-        println!("{}", result_json(&r, eps, bound, &backend));
-    } else {
-        println!("form factor   {:.12}", r.form_factor);
-        println!(
-            "bound         {:.3e}  (ε = {eps:.3e}, {} form, {})",
-            r.bound,
-            bound,
-            if r.certified {
-                "certified"
-            } else {
-                "ESTIMATE, not certified"
-            }
-        );
-        if r.bound > eps {
-            println!(
-                "note          the bound exceeds the requested ε: ε is below the \
-                 floating-point rounding allowance of this query"
-            );
-        }
-        println!("unoccluded F0 {:.12}", r.unoccluded);
-        println!(
-            "clusters {}  accepted {}  profile forms {}  recombinations {}  H calls {} ({} exact)  exact leaves {}  backend {}  {} µs",
-            r.stats.clusters_visited,
-            r.stats.accepted,
-            r.stats.profile_bounds,
-            r.stats.recombinations,
-            r.stats.h_calls,
-            r.stats.h_exact,
-            r.stats.exact_leaves,
-            backend,
-            r.stats.elapsed.as_micros()
-        );
     }
-    Ok(())
+    let stored = open_stored(args)?;
+    match (single, &args.pairs) {
+        (Some((s1, s2)), None) => {
+            let (r, eps) = answer(args, &stored, s1, s2)?;
+            let backend = &stored.meta().backend;
+            if args.json {
+                println!("{}", result_json(&r, (s1, s2), eps, args.bound, backend));
+            } else {
+                print_text(&r, eps, args.bound, backend);
+            }
+            Ok(())
+        }
+        (None, Some(pairs)) => run_batch(args, &stored, pairs),
+        _ => Err(MrvisError::BadParameter {
+            name: "pairs",
+            reason: "give either --s1 and --s2, or --pairs".into(),
+        }),
+    }
 }

@@ -6,6 +6,7 @@ mod compare;
 mod demo;
 mod eval;
 mod inspect;
+mod pairs;
 mod precompute;
 mod sweep;
 mod validate;
