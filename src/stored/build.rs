@@ -1,8 +1,11 @@
 //! Building a stored hierarchy: hierarchy, exact enclosures, encoding
 //! (docs/design.md §1 stages 1–3).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use mrvis_storage::{self, AnyFunction, CodecSpec, Envelope, Precision, Target};
 use mrvis_storage::{Circle, DirectionalFunction, Enclosure};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::records::{ClusterFunctions, DEFAULT_FRAME_NODES, StoredMeta, StoredNode};
@@ -182,19 +185,25 @@ pub fn encode_robust(
 /// Encodes every function of every cluster of `pre` with `encode(enclosure,
 /// kind)` and assembles the stored hierarchy (leaves keep their occluders).
 ///
+/// The clusters are encoded in parallel (rayon), each by the same pure call
+/// on its own enclosures, and collected in id order, so the stored hierarchy
+/// and the bytes it saves to do not depend on the thread count (regression
+/// test `parallel_encoding_is_independent_of_the_thread_count`). `progress`
+/// gets `(clusters done, total)` as clusters finish, in any order.
+///
 /// # Errors
-/// Whatever `encode` returns, or [`MrvisError::BadParameter`] if `pre` does
-/// not match `h`.
+/// Whatever `encode` returns (when several clusters fail, the error of one of
+/// them), or [`MrvisError::BadParameter`] if `pre` does not match `h`.
 pub fn encode_enclosures<F, E>(
     h: &Hierarchy,
     pre: &Precomputed,
     meta: StoredMeta,
-    mut encode: E,
-    mut progress: impl FnMut(usize, usize),
+    encode: E,
+    progress: impl Fn(usize, usize) + Sync,
 ) -> Result<StoredHierarchy<F>, MrvisError>
 where
     F: DirectionalFunction<Domain = Circle>,
-    E: FnMut(&Enclosure<Circle>, FunctionKind) -> Result<F, MrvisError>,
+    E: Fn(&Enclosure<Circle>, FunctionKind) -> Result<F, MrvisError> + Sync,
 {
     if pre.clusters.len() != h.len() {
         return Err(MrvisError::BadParameter {
@@ -207,39 +216,45 @@ where
         });
     }
     let total = h.len();
-    let mut nodes = Vec::with_capacity(total);
-    for (id, (node, enc)) in h.nodes().iter().zip(&pre.clusters).enumerate() {
-        let ClusterEnclosures {
-            transmittance,
-            r2,
-            discrepancy,
-            r1,
-            ..
-        } = enc;
-        let functions = ClusterFunctions {
-            transmittance: encode(transmittance, FunctionKind::Transmittance)?,
-            r2: encode(r2, FunctionKind::R2)?,
-            discrepancy: encode(discrepancy, FunctionKind::Discrepancy)?,
-            r1: r1
-                .iter()
-                .enumerate()
-                .map(|(j, e)| encode(e, FunctionKind::R1(j)))
-                .collect::<Result<Vec<F>, MrvisError>>()?,
-        };
-        let occluders = if node.is_leaf() {
-            h.occluders_of(id as u32).to_vec()
-        } else {
-            Vec::new()
-        };
-        nodes.push(StoredNode {
-            bbox: node.bbox,
-            children: node.children,
-            occluder_count: node.len() as u32,
-            occluders,
-            functions,
-        });
-        progress(id + 1, total);
-    }
+    let done = AtomicUsize::new(0);
+    let nodes = h
+        .nodes()
+        .par_iter()
+        .zip(&pre.clusters)
+        .enumerate()
+        .map(|(id, (node, enc))| {
+            let ClusterEnclosures {
+                transmittance,
+                r2,
+                discrepancy,
+                r1,
+                ..
+            } = enc;
+            let functions = ClusterFunctions {
+                transmittance: encode(transmittance, FunctionKind::Transmittance)?,
+                r2: encode(r2, FunctionKind::R2)?,
+                discrepancy: encode(discrepancy, FunctionKind::Discrepancy)?,
+                r1: r1
+                    .iter()
+                    .enumerate()
+                    .map(|(j, e)| encode(e, FunctionKind::R1(j)))
+                    .collect::<Result<Vec<F>, MrvisError>>()?,
+            };
+            let occluders = if node.is_leaf() {
+                h.occluders_of(id as u32).to_vec()
+            } else {
+                Vec::new()
+            };
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+            Ok(StoredNode {
+                bbox: node.bbox,
+                children: node.children,
+                occluder_count: node.len() as u32,
+                occluders,
+                functions,
+            })
+        })
+        .collect::<Result<Vec<_>, MrvisError>>()?;
     StoredHierarchy::from_nodes(meta, nodes)
 }
 
@@ -360,7 +375,7 @@ pub fn encode_prepared(
     let codec_json = serde_json::to_string(&(&params.codec, &upper))
         .map_err(|e| MrvisError::Unsupported(format!("cannot describe the codec: {e}")))?;
     let meta = meta_for(p, params, backend_name(&params.codec), codec_json);
-    let mut fallbacks = 0usize;
+    let fallbacks = AtomicUsize::new(0);
     let mut stored = encode_enclosures(
         &p.hierarchy,
         &p.precomputed,
@@ -372,7 +387,7 @@ pub fn encode_prepared(
             };
             let (f, fell_back) = encode_robust(spec, enc, kind.envelope())?;
             if fell_back {
-                fallbacks += 1;
+                fallbacks.fetch_add(1, Ordering::Relaxed);
             }
             Ok(f)
         },
@@ -382,7 +397,7 @@ pub fn encode_prepared(
             }
         },
     )?;
-    stored.set_codec_fallbacks(fallbacks);
+    stored.set_codec_fallbacks(fallbacks.into_inner());
     attach_profiles(stored, p)
 }
 
@@ -428,4 +443,68 @@ pub fn build_stored(
     progress: Option<Progress<'_>>,
 ) -> Result<StoredHierarchy<AnyFunction>, MrvisError> {
     encode_prepared(&prepare(scene, params, progress)?, params, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::generate::{CanopyParams, canopy};
+
+    /// The bytes a store of a 120-leaf canopy saves to, encoded with `codec`
+    /// on a pool of `threads` threads.
+    fn saved_bytes(codec: &str, threads: usize) -> Vec<u8> {
+        let scene = canopy(&CanopyParams {
+            count: 120,
+            leaf_length: 0.01,
+            ..CanopyParams::default()
+        })
+        .unwrap();
+        let mut params = StoreParams::new(codec.parse().unwrap());
+        params.cells = 64;
+        params.leaf_size = 4;
+        let p = prepare(&scene, &params, None).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| encode_prepared(&p, &params, None))
+            .unwrap()
+            .to_bytes()
+            .unwrap()
+    }
+
+    #[test]
+    fn parallel_encoding_is_independent_of_the_thread_count() {
+        for codec in ["dense", "haar:0.01", "d4:0.004", "dense-arith", "harmonic"] {
+            let one = saved_bytes(codec, 1);
+            assert_eq!(one, saved_bytes(codec, 3), "{codec}");
+            assert!(one.len() > 1000, "{codec}: {} bytes", one.len());
+        }
+    }
+
+    #[test]
+    fn progress_counts_every_cluster_once() {
+        let scene = canopy(&CanopyParams {
+            count: 100,
+            ..CanopyParams::default()
+        })
+        .unwrap();
+        let mut params = StoreParams::new("dense".parse().unwrap());
+        params.cells = 32;
+        let p = prepare(&scene, &params, None).unwrap();
+        let seen = std::sync::Mutex::new(Vec::new());
+        let stored = encode_enclosures(
+            &p.hierarchy,
+            &p.precomputed,
+            meta_for(&p, &params, "exact", "\"Exact\"".into()),
+            |enc, _| Ok(enc.clone()),
+            |done, total| seen.lock().unwrap().push((done, total)),
+        )
+        .unwrap();
+        let mut seen = seen.into_inner().unwrap();
+        seen.sort_unstable();
+        let n = p.hierarchy.len();
+        assert_eq!(stored.len(), n);
+        assert_eq!(seen, (1..=n).map(|d| (d, n)).collect::<Vec<_>>());
+    }
 }
