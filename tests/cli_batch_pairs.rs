@@ -9,6 +9,7 @@ use cli_common::{arg, assert_exit, mrvis, scratch, stderr, stdout, tiny_scene, t
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::Path;
+use std::process::Output;
 
 /// The pairs of the tests: under, across and beside the tiny canopy, one of
 /// them with negative coordinates.
@@ -35,6 +36,43 @@ fn pair_file(dir: &Path) -> std::path::PathBuf {
     p
 }
 
+/// `mrvis eval --vis VIS --pairs PAIRS --eps EPS EXTRA…`.
+fn eval_pairs(vis: &Path, pairs: &Path, eps: &str, extra: &[&str]) -> Output {
+    let mut a = vec![
+        "eval",
+        "--vis",
+        arg(vis),
+        "--pairs",
+        arg(pairs),
+        "--eps",
+        eps,
+    ];
+    a.extend_from_slice(extra);
+    mrvis(&a)
+}
+
+/// `mrvis exact --scene SCENE --pairs PAIRS --json`.
+fn exact_pairs(scene: &Path, pairs: &Path) -> Output {
+    mrvis(&[
+        "exact",
+        "--scene",
+        arg(scene),
+        "--pairs",
+        arg(pairs),
+        "--json",
+    ])
+}
+
+/// The single-pair form's one JSON object for `ARGS… --json`, after
+/// checking that it succeeded.
+fn single_json(args: &[&str]) -> Value {
+    let mut a = args.to_vec();
+    a.push("--json");
+    let o = mrvis(&a);
+    assert_exit(&o, 0, "single-pair form");
+    json_lines(&o).remove(0)
+}
+
 fn json_lines(o: &std::process::Output) -> Vec<Value> {
     stdout(o)
         .lines()
@@ -55,21 +93,12 @@ fn eval_batch_answers_every_pair_in_order_as_the_single_form_does() {
     let dir = scratch("batch-eval");
     let vis = tiny_vis(&dir, "dense", "t.mrvis");
     let pairs = pair_file(&dir);
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        arg(&vis),
-        "--pairs",
-        arg(&pairs),
-        "--eps",
-        "1%",
-        "--json",
-    ]);
+    let o = eval_pairs(&vis, &pairs, "1%", &["--json"]);
     assert_exit(&o, 0, "eval --pairs");
     let batch = json_lines(&o);
     assert_eq!(batch.len(), PAIRS.len(), "{}", stdout(&o));
     for ((s1, s2), b) in PAIRS.iter().zip(&batch) {
-        let one = mrvis(&[
+        let single = single_json(&[
             "eval",
             "--vis",
             arg(&vis),
@@ -79,11 +108,8 @@ fn eval_batch_answers_every_pair_in_order_as_the_single_form_does() {
             s2,
             "--eps",
             "1%",
-            "--json",
         ]);
-        assert_exit(&one, 0, "eval single");
-        let single = &json_lines(&one)[0];
-        assert_eq!(keys(b), keys(single));
+        assert_eq!(keys(b), keys(&single));
         // The same pair, in file order, and the same answer to the bit.
         let s1_out: Vec<f64> = serde_json::from_value(b["s1"].clone()).unwrap();
         assert_eq!(s1_out, segment_numbers(s1));
@@ -113,14 +139,7 @@ fn eval_batch_answers_are_honest_against_the_exact_batch() {
         "--json",
     ]);
     assert_exit(&eval, 0, "eval --scene --pairs");
-    let exact = mrvis(&[
-        "exact",
-        "--scene",
-        arg(&scene),
-        "--pairs",
-        arg(&pairs),
-        "--json",
-    ]);
+    let exact = exact_pairs(&scene, &pairs);
     assert_exit(&exact, 0, "exact --pairs");
     let (eval, exact) = (json_lines(&eval), json_lines(&exact));
     assert_eq!((eval.len(), exact.len()), (PAIRS.len(), PAIRS.len()));
@@ -145,31 +164,13 @@ fn exact_batch_matches_the_single_form_and_times_each_pair() {
     let dir = scratch("batch-exact");
     let scene = tiny_scene(&dir);
     let pairs = pair_file(&dir);
-    let o = mrvis(&[
-        "exact",
-        "--scene",
-        arg(&scene),
-        "--pairs",
-        arg(&pairs),
-        "--json",
-    ]);
+    let o = exact_pairs(&scene, &pairs);
     assert_exit(&o, 0, "exact --pairs");
     let batch = json_lines(&o);
     assert_eq!(batch.len(), PAIRS.len());
     for ((s1, s2), b) in PAIRS.iter().zip(&batch) {
-        let one = mrvis(&[
-            "exact",
-            "--scene",
-            arg(&scene),
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--json",
-        ]);
-        assert_exit(&one, 0, "exact single");
-        let single = &json_lines(&one)[0];
-        assert_eq!(keys(b), keys(single));
+        let single = single_json(&["exact", "--scene", arg(&scene), "--s1", s1, "--s2", s2]);
+        assert_eq!(keys(b), keys(&single));
         for key in ["form_factor", "unoccluded", "events", "s1", "s2"] {
             assert_eq!(b[key], single[key], "{key} of {s1} {s2}");
         }
@@ -184,48 +185,16 @@ fn a_bad_line_is_named_after_the_answers_before_it() {
     let vis = tiny_vis(&dir, "dense", "t.mrvis");
     let scene = tiny_scene(&dir);
     let pairs = dir.join("bad.txt");
+    let good = "0,0,1,0 0,1,1,1\n";
     std::fs::write(
         &pairs,
-        "0,0,1,0 0,1,1,1\n# fine so far\n0,0,1,0 0,1,1,1\n0,0,1,0 0,1,one,1\n0,0,1,0 0,1,1,1\n",
+        format!("{good}# fine so far\n{good}0,0,1,0 0,1,one,1\n{good}"),
     )
     .unwrap();
     for (what, o) in [
-        (
-            "eval",
-            mrvis(&[
-                "eval",
-                "--vis",
-                arg(&vis),
-                "--pairs",
-                arg(&pairs),
-                "--eps",
-                "1%",
-                "--json",
-            ]),
-        ),
-        (
-            "eval text",
-            mrvis(&[
-                "eval",
-                "--vis",
-                arg(&vis),
-                "--pairs",
-                arg(&pairs),
-                "--eps",
-                "1%",
-            ]),
-        ),
-        (
-            "exact",
-            mrvis(&[
-                "exact",
-                "--scene",
-                arg(&scene),
-                "--pairs",
-                arg(&pairs),
-                "--json",
-            ]),
-        ),
+        ("eval", eval_pairs(&vis, &pairs, "1%", &["--json"])),
+        ("eval text", eval_pairs(&vis, &pairs, "1%", &[])),
+        ("exact", exact_pairs(&scene, &pairs)),
     ] {
         assert_exit(&o, 1, what);
         assert_eq!(stdout(&o).lines().count(), 2, "{what}: {}", stdout(&o));
@@ -240,15 +209,7 @@ fn text_batch_prints_one_line_per_pair_named_by_its_line() {
     let dir = scratch("batch-text");
     let vis = tiny_vis(&dir, "haar", "t.mrvis");
     let pairs = pair_file(&dir);
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        arg(&vis),
-        "--pairs",
-        arg(&pairs),
-        "--eps",
-        "1%",
-    ]);
+    let o = eval_pairs(&vis, &pairs, "1%", &[]);
     assert_exit(&o, 0, "eval --pairs text");
     let lines: Vec<String> = stdout(&o).lines().map(str::to_owned).collect();
     let numbers: Vec<&str> = lines
@@ -270,34 +231,13 @@ fn pairs_and_single_segments_exclude_each_other() {
     let dir = scratch("batch-usage");
     let vis = tiny_vis(&dir, "dense", "t.mrvis");
     let pairs = pair_file(&dir);
-    let both = mrvis(&[
-        "eval",
-        "--vis",
-        arg(&vis),
-        "--pairs",
-        arg(&pairs),
-        "--s1",
-        "0,0,1,0",
-        "--s2",
-        "0,1,1,1",
-        "--eps",
-        "1%",
-    ]);
+    let both = eval_pairs(&vis, &pairs, "1%", &["--s1", "0,0,1,0", "--s2", "0,1,1,1"]);
     assert_exit(&both, 2, "--pairs with --s1");
     let neither = mrvis(&["eval", "--vis", arg(&vis), "--eps", "1%"]);
     assert_exit(&neither, 2, "neither --pairs nor --s1");
-    let exact_neither = mrvis(&["exact"]);
-    assert_exit(&exact_neither, 2, "exact without a pair");
+    assert_exit(&mrvis(&["exact"]), 2, "exact without a pair");
     let missing = dir.join("no-such-pairs.txt");
-    let o = mrvis(&[
-        "eval",
-        "--vis",
-        arg(&vis),
-        "--pairs",
-        arg(&missing),
-        "--eps",
-        "1%",
-    ]);
+    let o = eval_pairs(&vis, &missing, "1%", &[]);
     assert_exit(&o, 1, "missing pair file");
     assert!(stderr(&o).contains("no-such-pairs.txt"), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
