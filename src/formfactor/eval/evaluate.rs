@@ -15,7 +15,7 @@ use crate::stored::StoredHierarchy;
 use crate::{MrvisError, Segment};
 
 /// Share of ε kept back from the recursion for the rounding allowance
-/// ([`ROUNDING_PER_TERM`]), which is only known at the end. If the allowance
+/// ([`ROUNDING_PER_TERM`](crate::formfactor::ROUNDING_PER_TERM)), which is only known at the end. If the allowance
 /// ever exceeds it — in practice for ε below about 10⁻¹¹ on unit-sized
 /// scenes, where the allowance (a few 10⁻¹³ to 10⁻¹¹, growing with the number
 /// of pieces and weights integrated) is more than 1 % of ε — the reported

@@ -1,5 +1,5 @@
 //! RFormFactor: the error-driven evaluation of Soler & Sillion §6
-//! (docs/design.md §2.9) over a [`StoredHierarchy`], generic over the storage
+//! (docs/design.md §2.9) over a [`StoredHierarchy`](crate::stored::StoredHierarchy), generic over the storage
 //! backend.
 //!
 //! # Algorithm
@@ -9,7 +9,7 @@
 //!
 //! 1. `box(C)` outside the hull: `F_C = F0` exactly, error 0.
 //! 2. `box(C)` strictly between the supporting lines of S1 and S2 (every beam
-//!    line meets it on its chord; [`between_supporting_lines`], which accepts
+//!    line meets it on its chord; [`between_supporting_lines`](crate::formfactor::bounds::pieces::between_supporting_lines), which accepts
 //!    every box inside the hull and more) and `BVE(C) ≤ ε`: the estimate of the chosen
 //!    bound form ([`BoundForm::Tight`]: [`crate::formfactor::bounds::tight`], [`BoundForm::Paper`]:
 //!    [`crate::formfactor::bounds::paper`]). With the tight form, a cluster that has a
@@ -24,7 +24,7 @@
 //!    `ε − (ε̂12 − ε̲12)/2`, is shared greedily (paper §6): the child with the smaller
 //!    bound goes first with a share proportional to its bound, and the error
 //!    it actually used is taken back, the rest going to the second child.
-//! 5. Otherwise HFormFactor ([`hform`]), whose bound is proven and
+//! 5. Otherwise HFormFactor (`hform`), whose bound is proven and
 //!    always fits (it refines down to exact leaves if it must).
 //!
 //! The errors add up: `e_C = e_1 + e_2 + (ε̂12 − ε̲12)/2 ≤ ε`. Every bound is proven
@@ -33,9 +33,9 @@
 //! ([`ROUNDING_PER_TERM`]) added to the reported bound. That allowance is
 //! scaled by the pair (`U = R |Θ| / (2 L1)`), so the rounding it covers must
 //! be too: the pair, the node boxes and the occluders are taken in the
-//! pair's [`LocalFrame`] (relative to `s1.a`, as the exact reference does),
+//! pair's [`LocalFrame`](crate::formfactor::LocalFrame) (relative to `s1.a`, as the exact reference does),
 //! and F0 is integrated rather than taken from crossed strings
-//! ([`Beam::unoccluded`]). Without the frame, at offsets of 10⁷ a clipped
+//! ([`Beam::unoccluded`](crate::formfactor::Beam::unoccluded)). Without the frame, at offsets of 10⁷ a clipped
 //! end rounded at the offset's scale; with crossed strings, for a pair 10⁵
 //! apart F0 lost 1.6·10⁻³ (eval_tight_bound_regimes.rs,
 //! `offset_leaf_crossing_s1_is_clipped_at_the_offset` and
@@ -43,8 +43,8 @@
 //!
 //! # Pairs the beam does not support directly
 //!
-//! Pairs that [`Beam::new`] rejects because one segment is cut by the
-//! supporting line of the other are split exactly ([`split_pair`]); the
+//! Pairs that [`Beam::new`](crate::formfactor::Beam::new) rejects because one segment is cut by the
+//! supporting line of the other are split exactly ([`split_pair`](crate::formfactor::split_pair)); the
 //! sub-pairs are combined with the weights `w = L1'/L1` (`2 L1 F = Σ 2 L1' F'`),
 //! so the combined bound is `Σ w·e'`. Splitting S1 gives weights summing to
 //! 1, splitting S2 gives weight 1 to every piece: each sub-pair therefore
@@ -52,14 +52,14 @@
 //!
 //! # Modules
 //!
-//! One query context ([`context`]) carries what a query of one supported
+//! One query context (`context`) carries what a query of one supported
 //! (sub-)pair knows; each operation is an `impl` of it in its own file:
-//! [`node`] (a node's per-query data and bounds), [`refine`] (RFormFactor),
-//! [`recombine`] (the correlation interval of two siblings), [`hform`]
-//! (HFormFactor), [`product`] (the product integral of a cut) and [`leaf`]
-//! (exact evaluation). [`evaluate`](mod@evaluate) is the entry point,
-//! [`probes`] the single-cluster entry points of validation and reports,
-//! [`tightness`] the tightness report, [`params`] the public parameter and
+//! `node` (a node's per-query data and bounds), `refine` (RFormFactor),
+//! `recombine` (the correlation interval of two siblings), `hform`
+//! (HFormFactor), `product` (the product integral of a cut) and `leaf`
+//! (exact evaluation). `evaluate` is the entry point,
+//! `probes` the single-cluster entry points of validation and reports,
+//! `tightness` the tightness report, `params` the public parameter and
 //! result types.
 
 mod context;

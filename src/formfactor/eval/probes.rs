@@ -48,7 +48,7 @@ where
 /// [`Beam::new`] (no splitting here).
 ///
 /// # Errors
-/// As [`evaluate`], and [`MrvisError::BadParameter`] for a bad node id.
+/// As [`evaluate`](fn@crate::formfactor::evaluate), and [`MrvisError::BadParameter`] for a bad node id.
 pub fn cluster_bound<F>(
     stored: &StoredHierarchy<F>,
     s1: Segment,

@@ -21,7 +21,7 @@
 //! S1 and S2 crossing in their interiors (always), or one segment cut by the
 //! supporting line of the other (a T-junction, or an end of S2 inside the
 //! triangle spanned by S1 and the other end). The latter can be split exactly
-//! into supported pairs with [`split_pair`]: every line that meets S1 meets
+//! into supported pairs with [`split_pair`](crate::formfactor::split_pair): every line that meets S1 meets
 //! exactly one of its pieces (up to a null set), so line measures add up.
 //! [`crate::formfactor::exact::exact_form_factor`] does this.
 //!
@@ -39,7 +39,7 @@
 //!   meets the *open* chord, so a clipped piece that lies along the hull's
 //!   boundary (for instance an occluder lying on S1) blocks only a null set
 //!   of lines and is dropped by [`Beam::clip`]. Pieces within
-//!   [`REL_TOLERANCE`]·max(scale, largest coordinate) of a boundary edge's
+//!   [`REL_TOLERANCE`](crate::formfactor::REL_TOLERANCE)·max(scale, largest coordinate) of a boundary edge's
 //!   supporting line are treated as lying on it (scale = largest side of the
 //!   bounding box of S1 ∪ S2); that is a rounding allowance of 16 ulps.
 //!   The exact reference and the evaluator build their beams in the pair's
@@ -149,7 +149,7 @@ impl Beam {
     ///   or zero length.
     /// - [`MrvisError::Unsupported`] if S1 and S2 cross in their interiors,
     ///   overlap along a common line, or one is cut by the supporting line of
-    ///   the other (not on the hull boundary; see [`split_pair`]).
+    ///   the other (not on the hull boundary; see [`split_pair`](crate::formfactor::split_pair)).
     pub fn new(s1: Segment, s2: Segment) -> Result<Self, MrvisError> {
         check_segment(&s1, "S1")?;
         check_segment(&s2, "S2")?;
@@ -326,7 +326,7 @@ impl Beam {
     /// [`Beam::clip`] for a segment given in the original coordinates of a
     /// beam built in `frame` ([`LocalFrame`]): the result is in the frame.
     /// A long segment is translated inside the exact arithmetic of its clip
-    /// ([`super::clip_long`]), so its far ends never round at their own
+    /// (`super::clip_long`), so its far ends never round at their own
     /// scale; a short one is translated first (its ends are within 64 hull
     /// sizes, so they round at the pair's scale).
     #[must_use]

@@ -8,7 +8,7 @@ use crate::{Aabb, DVec2, MrvisError, Segment};
 /// first end point, [`LocalFrame::of`]).
 ///
 /// Why: clipping (`a + t·d`), the side tests and the boundary tolerance
-/// ([`Beam::tolerance`], relative to the largest coordinate) round at the
+/// ([`Beam::tolerance`](crate::formfactor::Beam::tolerance), relative to the largest coordinate) round at the
 /// scale of the coordinates. For a pair of size `L` at distance `X ≫ L`
 /// from the origin that is `ε X`, which can exceed everything else the pair
 /// rounds by (plates `2⁻²⁰` apart at `(−10⁷, 10⁷)` lost 10⁻⁴ of F to one

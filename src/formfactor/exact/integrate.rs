@@ -27,6 +27,7 @@
 use mrvis_storage::ArcWindow;
 use std::f64::consts::PI;
 
+use super::sum::CompensatedSum;
 use crate::{DVec2, MrvisError};
 
 /// Longest arc accepted by [`integrate_pieces`] (two full turns of lines).
@@ -191,8 +192,7 @@ where
     let cuts = breaks(points, range, extra_breaks);
     let mut proj = vec![0.0; points.len()];
     let mut w = vec![0.0; points.len()];
-    let mut total = 0.0;
-    let mut comp = 0.0; // Neumaier compensation
+    let mut total = CompensatedSum::default();
     for pair in cuts.windows(2) {
         let (a, b) = (pair[0], pair[1]);
         if b <= a {
@@ -213,16 +213,9 @@ where
             .iter()
             .zip(&w)
             .fold(DVec2::ZERO, |acc, (p, &wk)| acc + *p * wk);
-        let v = integrate_projection(combined, a, b);
-        let t = total + v;
-        comp += if total.abs() >= v.abs() {
-            (total - t) + v
-        } else {
-            (v - t) + total
-        };
-        total = t;
+        total.add(integrate_projection(combined, a, b));
     }
-    Ok(total + comp)
+    Ok(total.value())
 }
 
 #[cfg(test)]

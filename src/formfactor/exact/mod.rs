@@ -59,12 +59,12 @@
 //!
 //! - [`beam`]: the validated pair, its hull, Θ and the clipping of occluders;
 //!   [`pair`] says which pairs are supported and splits the others, [`frame`]
-//!   the local frame every pair is taken in, [`clip_long`] the clipping of
+//!   the local frame every pair is taken in, `clip_long` the clipping of
 //!   occluders far longer than the hull;
 //! - [`integrate`]: closed-form integration of projected lengths over Θ;
-//! - [`reference`]: the exact form factor and the visible measure;
-//!   [`slabs`] cuts Θ into slabs and culls, [`sweep`] is the kinetic sweep,
-//!   [`heap`] its indexed priority queue.
+//! - `reference`: the exact form factor and the visible measure;
+//!   `slabs` cuts Θ into slabs and culls, `sweep` is the kinetic sweep,
+//!   `heap` its indexed priority queue.
 
 pub mod beam;
 mod clip_long;
@@ -74,6 +74,7 @@ pub mod integrate;
 pub mod pair;
 pub mod reference;
 mod slabs;
+mod sum;
 mod sweep;
 
 pub use beam::{Beam, BoxPlacement};

@@ -42,7 +42,7 @@ pub const RESOLVABLE_FACTOR: f64 = 4.0;
 /// (an S1 of length 1 under an S2 of length 2·10¹⁵, and an S1 of length
 /// 10⁻²⁰ or 10⁻²⁰⁰, would all be "certified": cli_hostile_arguments.rs,
 /// `exact_and_eval_answer_a_tiny_s1_accurately_or_refuse_it`). Called by the exact reference and the evaluator on the
-/// pair as given, in its [`LocalFrame`].
+/// pair as given, in its [`LocalFrame`](crate::formfactor::LocalFrame).
 ///
 /// # Errors
 /// [`MrvisError::BadGeometry`] naming the segment, its length and the
@@ -123,7 +123,7 @@ pub(super) fn collinear_overlap(s1: &Segment, s2: &Segment) -> f64 {
     i1.intersect(&Interval::new(p.min(q), p.max(q))).len()
 }
 
-/// Splits a pair that [`Beam::new`] rejects because one segment is cut by the
+/// Splits a pair that [`Beam::new`](crate::formfactor::Beam::new) rejects because one segment is cut by the
 /// supporting line of the other into pairs that it accepts; returns the pair
 /// itself when it is already supported. Line measures add up over the pieces
 /// (each line meets exactly one piece, up to a null set), so

@@ -1,6 +1,6 @@
 //! The exact reference form factor and the visible measure of a beam
 //! through clipped occluders ([`super`] module docs): by slabs and culling
-//! ([`super::slabs`]), by one kinetic sweep ([`super::sweep`]), or by the
+//! (`super::slabs`), by one kinetic sweep (`super::sweep`), or by the
 //! direct method.
 
 use serde::{Deserialize, Serialize};
@@ -109,7 +109,7 @@ pub fn visible_measure(beam: &Beam, clipped: &[Segment]) -> (f64, u64) {
     let all: Vec<u32> = (0..clipped.len() as u32).collect();
     let mut acc = SlabTotals::default();
     frame.process(beam, clipped, range.start, range.end, all, 0, &mut acc);
-    (acc.total + acc.comp, acc.events)
+    (acc.sum.value(), acc.events)
 }
 
 /// [`visible_measure`] by one kinetic sweep over the whole of Θ, without
@@ -121,7 +121,7 @@ pub fn visible_measure_single_sweep(beam: &Beam, clipped: &[Segment]) -> (f64, u
     };
     let mut sweep = Sweep::new(beam, clipped, range);
     sweep.run(range.end);
-    (sweep.total + sweep.comp, sweep.events)
+    (sweep.sum.value(), sweep.events)
 }
 
 /// The same integral as [`visible_measure`] by the direct method: every

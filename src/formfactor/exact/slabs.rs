@@ -7,27 +7,15 @@ use std::f64::consts::PI;
 
 use super::beam::Beam;
 use super::integrate;
+use super::sum::CompensatedSum;
 use super::sweep::Sweep;
 use crate::{DVec2, Segment};
 
 /// A compensated sum of the slabs' integrals, and their swap count.
 #[derive(Default)]
 pub(super) struct SlabTotals {
-    pub(super) total: f64,
-    pub(super) comp: f64,
+    pub(super) sum: CompensatedSum,
     pub(super) events: u64,
-}
-
-impl SlabTotals {
-    fn add(&mut self, v: f64) {
-        let t = self.total + v;
-        self.comp += if self.total.abs() >= v.abs() {
-            (self.total - t) + v
-        } else {
-            (v - t) + self.total
-        };
-        self.total = t;
-    }
 }
 
 /// Deepest slab recursion (at most 2^MAX_DEPTH slabs).
@@ -268,7 +256,7 @@ impl SlabFrame {
         let mut sweep =
             Sweep::with_origin(beam, &subset, ArcWindow { start: a, end: b }, self.origin);
         sweep.run(b);
-        acc.add(sweep.total + sweep.comp);
+        acc.sum.add(sweep.sum.value());
         acc.events += sweep.events;
     }
 }

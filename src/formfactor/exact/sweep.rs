@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 use super::beam::Beam;
 use super::heap::IndexedHeap;
 use super::integrate;
+use super::sum::CompensatedSum;
 use crate::{DVec2, Segment};
 
 /// Owner of a point: S1 (0), S2 (1) or occluder `i` (`i + 2`).
@@ -40,8 +41,7 @@ pub(super) struct Sweep {
     c: DVec2,
     heap: IndexedHeap,
     now: f64,
-    pub(super) total: f64,
-    pub(super) comp: f64,
+    pub(super) sum: CompensatedSum,
     pub(super) events: u64,
     since_refresh: usize,
     /// End of the arc and `n(end)`, for the cheap no-swap test.
@@ -105,8 +105,7 @@ impl Sweep {
             c: DVec2::ZERO,
             heap: IndexedHeap::new(m.saturating_sub(1)),
             now: t0,
-            total: 0.0,
-            comp: 0.0,
+            sum: CompensatedSum::default(),
             events: 0,
             since_refresh: 0,
             end: range.end,
@@ -179,14 +178,8 @@ impl Sweep {
 
     fn accumulate(&mut self, to: f64) {
         if to > self.now {
-            let v = integrate::integrate_projection(self.c, self.now, to);
-            let t = self.total + v;
-            self.comp += if self.total.abs() >= v.abs() {
-                (self.total - t) + v
-            } else {
-                (v - t) + self.total
-            };
-            self.total = t;
+            self.sum
+                .add(integrate::integrate_projection(self.c, self.now, to));
             self.now = to;
         }
     }
