@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod auto;
 pub mod batch;
 pub mod error;
 pub mod formfactor;
@@ -18,6 +19,7 @@ pub use geometry::{Aabb, DVec2, Interval, Segment};
 pub use scene::Scene;
 
 // The workflow, flat (README "Entry points").
+pub use auto::{Auto, AutoBuild, build_auto};
 pub use batch::{Pair, evaluate_many, exact_many};
 pub use formfactor::{BoundForm, EvalParams, EvalResult, EvalStats, evaluate};
 pub use formfactor::{ExactFormFactor, exact_form_factor};
