@@ -18,8 +18,8 @@
 //!   costs milliseconds, less than the profile's megabytes are worth).
 //! - **Fine cells and bins.** Fine cells so that a leaf's shadow moves by
 //!   about its own length within one ([`fine_factor_for`]), 1024 bins; both
-//!   halved (bins first, down to 512, then fine cells) until the estimated
-//!   profile bytes fit what the functions left of the budget.
+//!   halved (bins first, down to 256, then fine cells) until the estimated
+//!   profile bytes fit what the plain file left of the budget.
 
 use crate::formfactor::{BoundForm, cluster_bound, exact_form_factor};
 use crate::stored::{Progress, StoreParams, StoredHierarchy, encode_prepared, prepare};
@@ -132,9 +132,12 @@ pub fn profile_bytes_estimate(p: &ProfileParams, cells: usize) -> f64 {
 }
 
 /// The root profile that fits `budget` bytes, starting from `factor` fine
-/// cells and 1024 bins and halving bins (down to 512), then fine cells
-/// (down to 4), then bins (down to 256); `None` if even the smallest does
-/// not fit.
+/// cells and 1024 bins and halving bins (down to 256), then fine cells
+/// (down to 4); `None` if even the smallest does not fit. Bins go first
+/// because the fine cells set most of the floor (docs/design.md §10: at
+/// about 6 MB, 256 bins on 32 fine cells bound the probe-like pair of
+/// docs/measurements.md at 0.96 % of F0, 512 on 16 at 0.95 %, with 256
+/// bins costing fewer bytes).
 #[must_use]
 pub fn profile_within(factor: usize, cells: usize, budget: f64) -> Option<ProfileParams> {
     let mut p = ProfileParams {
@@ -146,12 +149,10 @@ pub fn profile_within(factor: usize, cells: usize, budget: f64) -> Option<Profil
         if profile_bytes_estimate(&p, cells) <= budget {
             return Some(p);
         }
-        if p.bins > 512 {
+        if p.bins > 256 {
             p.bins /= 2;
         } else if p.factor > 4 {
             p.factor /= 2;
-        } else if p.bins > 256 {
-            p.bins /= 2;
         } else {
             return None;
         }
@@ -280,7 +281,7 @@ fn choose_profile(
     let leaf = mean_length(scene);
     let radius = 0.5 * (root.max - root.min).length();
     let factor = fine_factor_for(radius, leaf, params.cells);
-    let left = budget - stored.function_bytes() as f64;
+    let left = budget - stored.to_bytes()?.len() as f64;
     match profile_within(factor, params.cells, left) {
         None => {
             reasons.push(format!(
@@ -322,10 +323,14 @@ mod tests {
     fn the_profile_shrinks_until_it_fits_the_budget() {
         let p = profile_within(64, 256, 7.4e6).unwrap();
         assert!(profile_bytes_estimate(&p, 256) <= 7.4e6);
-        assert_eq!((p.bins, p.factor), (512, 16));
+        assert_eq!((p.bins, p.factor), (256, 32));
+        let q = profile_within(64, 256, 7.0e6).unwrap();
+        assert_eq!((q.bins, q.factor), (256, 16));
         let big = profile_within(64, 256, 1e9).unwrap();
         assert_eq!((big.bins, big.factor), (1024, 64));
         assert!(profile_within(64, 256, 1e5).is_none());
+        let smallest = profile_within(1, 256, 1e12).map(|p| (p.bins, p.factor));
+        assert_eq!(smallest, Some((1024, 1)));
     }
 
     #[test]

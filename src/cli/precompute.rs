@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mrvis::MrvisError;
 use mrvis::stored::{StoreParams, build_stored};
 use mrvis::visibility::profile::ProfileParams;
 use mrvis::visibility::refine::RefineParams;
+use mrvis::{Auto, MrvisError, build_auto};
 use mrvis_storage::{CodecSpec, Precision, Target};
 
 use super::common::{parse_codec, refuse_input};
@@ -24,6 +24,33 @@ pub struct PrecomputeArgs {
     /// Where to write the stored hierarchy (written atomically).
     #[arg(long)]
     pub out: PathBuf,
+    /// The file's byte budget when the codec or the profile is chosen from
+    /// the scene (no --codec, no --profile-top): a number of bytes, with an
+    /// optional k, M or G suffix (powers of 1000).
+    #[arg(long, default_value = "10M", value_parser = parse_bytes)]
+    pub budget: u64,
+    /// No profile, whatever the scene (instead of choosing one from it).
+    #[arg(long, conflicts_with = "profile_top")]
+    pub no_profile: bool,
+}
+
+/// `BYTES`, `BYTESk`, `BYTESM` or `BYTESG` (powers of 1000) as bytes.
+fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (num, scale) = match t.char_indices().last() {
+        Some((i, 'k' | 'K')) => (&t[..i], 1e3),
+        Some((i, 'M')) => (&t[..i], 1e6),
+        Some((i, 'G')) => (&t[..i], 1e9),
+        _ => (t, 1.0),
+    };
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("`{s}` is not a byte count such as 10M or 2500000"))?;
+    let bytes = v * scale;
+    if !(bytes.is_finite() && bytes >= 1.0 && bytes <= 1e15) {
+        return Err(format!("`{s}` is not a byte count between 1 and 1e15"));
+    }
+    Ok(bytes as u64)
 }
 
 /// Codec and precomputation parameters shared by `precompute` and `eval --scene`.
@@ -32,9 +59,11 @@ pub struct CodecArgs {
     /// Storage backend: exact, dense, dense-f32, dense-auto, dense-rice,
     /// dense-arith, haar, daubechies (d4, d6), harmonic, harmonic-continuous;
     /// `name:value` sets the bits (dense) or the absolute slack of τ̄ (the
-    /// others). Default: dense (8-bit codes, outward rounded).
-    #[arg(long, default_value = "dense", value_parser = parse_codec)]
-    pub codec: String,
+    /// others). Default for `precompute`: chosen from the scene under
+    /// --budget (dense, dense-rice or dense-arith, printed with the reason);
+    /// elsewhere dense (8-bit codes, outward rounded).
+    #[arg(long, value_parser = parse_codec)]
+    pub codec: Option<String>,
     /// Absolute slack target of τ̄ for compressed codecs (overrides `name:value`).
     #[arg(long)]
     pub slack: Option<f64>,
@@ -77,13 +106,19 @@ pub struct CodecArgs {
 }
 
 impl CodecArgs {
+    /// The codec given, or `dense`.
+    #[must_use]
+    pub fn codec_name(&self) -> &str {
+        self.codec.as_deref().unwrap_or("dense")
+    }
+
     /// The store parameters these arguments describe.
     ///
     /// # Errors
     /// [`MrvisError::Storage`] for an unknown codec name or bad value,
     /// [`MrvisError::BadParameter`] for a bad slack.
     pub fn store_params(&self) -> Result<StoreParams, MrvisError> {
-        let mut codec: CodecSpec = self.codec.parse()?;
+        let mut codec: CodecSpec = self.codec_name().parse()?;
         if let Some(s) = self.slack {
             if !(s.is_finite() && s > 0.0) {
                 return Err(MrvisError::BadParameter {
@@ -142,6 +177,11 @@ pub fn run(args: &PrecomputeArgs) -> Result<(), MrvisError> {
     refuse_input(&args.out, &[&args.scene])?;
     let scene = mrvis::scene::load_scene(&args.scene)?;
     let params = args.codec.store_params()?;
+    let auto = Auto {
+        codec: args.codec.codec.is_none(),
+        profile: args.codec.profile_top.is_none() && !args.no_profile,
+        budget_bytes: args.budget,
+    };
     let bar = progress_bar();
     let report = |stage: &str, done: usize, total: usize| {
         if bar.message() != stage {
@@ -151,12 +191,30 @@ pub fn run(args: &PrecomputeArgs) -> Result<(), MrvisError> {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let stored = build_stored(&scene, &params, Some(&report))?;
+    let stored = if auto.codec || auto.profile {
+        let built = build_auto(&scene, &params, auto, Some(&report))?;
+        bar.finish_and_clear();
+        for reason in &built.reasons {
+            eprintln!("chose: {reason}");
+        }
+        built.stored
+    } else {
+        build_stored(&scene, &params, Some(&report))?
+    };
     bar.finish_and_clear();
     stored.save(&args.out)?;
     let meta = stored.meta();
+    let on_file = std::fs::metadata(&args.out).map_or(0, |m| m.len());
+    let profile = meta.profile.as_ref().map_or("no profile".to_string(), |p| {
+        format!(
+            "profiles of {} cluster(s) ({} bins, {} fine cells per cell)",
+            p.nodes.len(),
+            p.params.bins,
+            p.params.factor
+        )
+    });
     eprintln!(
-        "wrote {}: {} occluders, {} clusters, {} cells, backend {}, {} bytes of functions",
+        "wrote {}: {} occluders, {} clusters, {} cells, backend {}, {} bytes of functions, {profile}, {on_file} bytes on file",
         args.out.display(),
         meta.occluder_count,
         meta.node_count,

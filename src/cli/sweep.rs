@@ -156,7 +156,9 @@ pub fn run(args: &SweepArgs) -> Result<(), MrvisError> {
     let eps = eps_ladder(args.eps_min, args.eps_max, args.points, truth.unoccluded)?;
     progress(&format!(
         "exact F = {:.12}, F0 = {:.12}; building the stored hierarchy ({})",
-        truth.form_factor, truth.unoccluded, args.codec.codec
+        truth.form_factor,
+        truth.unoccluded,
+        args.codec.codec_name()
     ));
     let stored: StoredHierarchy<AnyFunction> = build_stored(&scene, &params, None)?;
     let rows = sweep_rows(
@@ -177,7 +179,7 @@ pub fn run(args: &SweepArgs) -> Result<(), MrvisError> {
     let title = format!(
         "ε sweep ({}, {}): error, time and clusters against ε",
         display_name(&args.scene),
-        args.codec.codec
+        args.codec.codec_name()
     );
     sweep_chart(&rows, &title).write_svg(&svg)?;
     progress(&format!("wrote {} and {}", csv.display(), svg.display()));
