@@ -6,28 +6,16 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{BACKENDS, KINDS, case};
+use eval_support::{BACKENDS, KINDS, case, exact_and_coded, store_params};
 use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, cluster_bound};
-use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 
 fn check(kind: usize, seed: u64, n: usize) -> Result<usize, TestCaseError> {
     let (scene, s1, s2) = case(KINDS[kind], seed, n);
-    let mut params = StoreParams::new("exact".parse().unwrap());
-    params.cells = 64;
-    params.leaf_size = 4;
-    let prepared = prepare(&scene, &params, None).unwrap();
+    let params = store_params("exact", 64, 4);
+    let (prepared, exact, stored) = exact_and_coded(&scene, &params, &BACKENDS);
     let h = &prepared.hierarchy;
-    let exact = exact_prepared(&prepared, &params).unwrap();
-    let stored: Vec<_> = BACKENDS
-        .iter()
-        .map(|name| {
-            let mut p = params.clone();
-            p.codec = name.parse().unwrap();
-            (*name, encode_prepared(&prepared, &p, None).unwrap())
-        })
-        .collect();
     let mut checked = 0;
     for id in 0..h.len() as u32 {
         let occ = h.occluders_of(id);

@@ -4,8 +4,8 @@
 #[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{
-    UNIT_S1, UNIT_S2, arg, compare, files, mrvis, scratch, stderr, stdout, tiny_scene, tiny_vis,
-    validate,
+    UNIT_S1, UNIT_S2, arg, assert_refused, compare, files, mrvis, scratch, stderr, stdout,
+    tiny_scene, tiny_vis, validate,
 };
 use mrvis::stored::{StoredHierarchy, StoredMeta, encode_enclosures};
 use mrvis_storage::AnyFunction;
@@ -30,15 +30,9 @@ fn truncated_and_flipped_files_are_refused_by_inspect_and_validate() {
         let p = d.join(&name);
         std::fs::write(&p, &b).unwrap();
         let o = mrvis(&["inspect", p.to_str().unwrap()]);
-        assert_eq!(o.status.code(), Some(1), "inspect {name}: {}", stdout(&o));
-        assert!(
-            stderr(&o).contains(&name),
-            "inspect {name}: message names the file: {}",
-            stderr(&o)
-        );
+        assert_refused(&o, 1, &[name.as_str()], &format!("inspect {name}: {}", stdout(&o)));
         let o = validate(&p, &scene, &[]);
-        assert_eq!(o.status.code(), Some(1), "validate {name}");
-        assert!(stderr(&o).contains("mrvis: error:"), "{}", stderr(&o));
+        assert_refused(&o, 1, &["mrvis: error:"], &format!("validate {name}"));
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -77,13 +71,10 @@ fn bad_scene_files_name_the_file_and_line() {
         ],
     ] {
         let o = mrvis(&args);
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
-        let e = stderr(&o);
-        assert!(e.contains("bad.txt:2"), "{args:?}: {e}");
+        assert_refused(&o, 1, &["bad.txt:2"], &format!("{args:?}"));
     }
     let o = mrvis(&["compare", "--scene", missing.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("missing.txt"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["missing.txt"], "compare --scene missing.txt");
     let o = mrvis(&[
         "compare",
         "--scene",
@@ -92,8 +83,7 @@ fn bad_scene_files_name_the_file_and_line() {
         "exact,zip",
     ]);
     // A malformed codec is a usage error (2), like `precompute --codec bogus`.
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("zip"), "{}", stderr(&o));
+    assert_refused(&o, 2, &["zip"], "compare --codecs exact,zip");
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -104,8 +94,7 @@ fn validate_refuses_the_wrong_scene_and_impossible_limits_are_explained() {
     let other = d.join("other.txt");
     std::fs::write(&other, "0 0 1 1\n").unwrap();
     let o = validate(&vis, &other, &[]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("was not built from"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["was not built from"], "validate --scene other.txt");
     let scene = d.join("scene.txt");
     let o = mrvis(&[
         "choose",
@@ -118,11 +107,11 @@ fn validate_refuses_the_wrong_scene_and_impossible_limits_are_explained() {
         "--max-bytes",
         "1",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        stderr(&o).contains("no configuration satisfies"),
-        "{}",
-        stderr(&o)
+    assert_refused(
+        &o,
+        1,
+        &["no configuration satisfies"],
+        "choose --max-bytes 1",
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -183,8 +172,7 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     std::fs::copy(tiny_scene(&d), &scene).unwrap();
     let before = std::fs::read(&scene).unwrap();
     let o = compare(&scene, "exact", &d);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("is an input file"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["is an input file"], "compare into the scene's folder");
     assert_eq!(
         std::fs::read(&scene).unwrap(),
         before,
@@ -202,7 +190,6 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     // An output folder that cannot be created is an error naming it.
     let blocked = d.join("scene.txt").join("sub");
     let o = compare(&scene, "exact", &blocked);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("scene.txt"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["scene.txt"], "compare into scene.txt/sub");
     std::fs::remove_dir_all(&d).unwrap();
 }

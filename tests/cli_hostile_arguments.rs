@@ -11,8 +11,8 @@
 #[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{
-    UNIT_S1, UNIT_S2, arg as s, assert_exit, eval_scene, eval_vis, exact, json_f, mrvis, mrvis_in,
-    precompute, stderr, stdout, tiny_scene, tiny_vis, validate,
+    UNIT_S1, UNIT_S2, answered, arg as s, assert_exit, assert_refused, eval_scene, eval_vis, exact,
+    files, json_f, mrvis, mrvis_in, precompute, stderr, stdout, tiny_scene, tiny_vis, validate,
 };
 
 use std::path::{Path, PathBuf};
@@ -70,19 +70,27 @@ fn exited_cleanly(o: &Output) -> bool {
     matches!(o.status.code(), Some(0..=2)) && !stderr(o).contains("panicked")
 }
 
-/// Runs `mrvis args` with its address space limited to `kib` KiB
-/// (`ulimit -v`), so that an attempt to allocate gigabytes fails at once
-/// (and aborts, if the program does not check sizes first) instead of
-/// swapping the machine.
-fn mrvis_limited(dir: &Path, kib: u64, args: &[&str]) -> Output {
-    Command::new("sh")
+/// Runs `mrvis args` with its address space limited to 4 GiB (`ulimit
+/// -v`), so that an attempt to allocate gigabytes fails at once (and
+/// aborts, if the program does not check sizes first) instead of swapping
+/// the machine; asserts that it ended by itself ([`exited_cleanly`]).
+fn mrvis_in_4_gib(dir: &Path, args: &[&str], what: &str) -> Output {
+    let kib: u64 = 4 << 20;
+    let o = Command::new("sh")
         .arg("-c")
         .arg(format!("ulimit -v {kib} && exec \"$0\" \"$@\""))
         .arg(env!("CARGO_BIN_EXE_mrvis"))
         .args(args)
         .current_dir(dir)
         .output()
-        .expect("sh runs")
+        .expect("sh runs");
+    assert!(
+        exited_cleanly(&o),
+        "{what}: must end by itself, not abort: status {:?}, stderr {}",
+        o.status,
+        stderr(&o)
+    );
+    o
 }
 
 /// Reads a stored hierarchy's container as (params JSON, frames of nodes).
@@ -133,19 +141,8 @@ fn inspect_refuses_a_file_claiming_2_pow_40_nodes() {
     let bad = d.join("claims-2^40-nodes.mrvis");
     write_container(&bad, &header, &meta, &frames);
     for args in [vec!["inspect", s(&bad)], vec!["inspect", "--json", s(&bad)]] {
-        let o = mrvis_limited(d.path(), 4 << 20, &args);
-        assert!(
-            exited_cleanly(&o),
-            "{args:?}: must not abort: status {:?}, stderr {}",
-            o.status,
-            stderr(&o)
-        );
-        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains("claims-2^40-nodes.mrvis"),
-            "{args:?}: the message names the file: {}",
-            stderr(&o)
-        );
+        let o = mrvis_in_4_gib(d.path(), &args, &format!("{args:?}"));
+        assert_refused(&o, 1, &["claims-2^40-nodes.mrvis"], &format!("{args:?}"));
     }
 }
 
@@ -179,12 +176,7 @@ fn precompute_refuses_an_out_that_is_its_own_scene() {
             o.status.code(),
             stderr(&o)
         );
-        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-        assert!(
-            stderr(&o).contains("scene.txt"),
-            "names the file: {}",
-            stderr(&o)
-        );
+        assert_refused(&o, 1, &["scene.txt"], &format!("--out {}", out.display()));
     }
 }
 
@@ -207,25 +199,21 @@ fn exact_and_eval_keep_a_wall_10_pow_16_long_that_blocks_every_line() {
     ] {
         let scene = d.write(name, wall);
         let o = exact(&scene, s1, s2, &["--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("exact {name}")) {
             let f = json_f(&o, "form_factor").expect("finite");
             assert!(
                 f.abs() < 1e-9,
                 "exact {name}: the wall blocks every line, F = {f}"
             );
-        } else {
-            assert_eq!(o.status.code(), Some(1), "exact {name}: {}", stderr(&o));
         }
         let o = eval_scene(&scene, s1, s2, "1%", &["--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("eval {name}")) {
             let f = json_f(&o, "form_factor").expect("finite");
             let b = json_f(&o, "bound").expect("finite");
             assert!(
                 f.abs() <= b + 1e-12,
                 "eval {name}: F = 0 must lie within the bound: F̃ = {f}, bound {b}"
             );
-        } else {
-            assert_eq!(o.status.code(), Some(1), "eval {name}: {}", stderr(&o));
         }
     }
 }
@@ -245,18 +233,17 @@ fn exact_and_eval_answer_a_tiny_s1_accurately_or_refuse_it() {
     for l in ["1e-20", "1e-200", "5e-324"] {
         let s1 = format!("0,0,{l},0");
         let o = mrvis(&["exact", "--s1", &s1, "--s2", UNIT_S2, "--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("exact, |S1| = {l}")) {
             let f = json_f(&o, "form_factor");
             assert!(
                 f.is_some_and(|f| (f - limit).abs() < 1e-6),
                 "exact, |S1| = {l}: F = {f:?}, expected ≈ {limit}"
             );
         } else {
-            assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-            assert!(stderr(&o).contains("s1"), "names S1: {}", stderr(&o));
+            assert_refused(&o, 1, &["s1"], &format!("exact, |S1| = {l}"));
         }
         let o = eval_scene(&scene, &s1, UNIT_S2, "1e-3", &["--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("eval, |S1| = {l}")) {
             let f = json_f(&o, "form_factor");
             let b = json_f(&o, "bound");
             assert!(
@@ -264,8 +251,6 @@ fn exact_and_eval_answer_a_tiny_s1_accurately_or_refuse_it() {
                 "eval, |S1| = {l}: F̃ = {f:?}, bound {b:?}, expected ≈ {limit}: {}",
                 stdout(&o)
             );
-        } else {
-            assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
         }
     }
 }
@@ -378,26 +363,22 @@ fn exact_and_eval_see_a_long_s2_as_facing_not_collinear() {
         ("1e20,1,-1e20,1", 1.0),
     ] {
         let o = mrvis(&["exact", "--s1", UNIT_S1, "--s2", s2, "--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("exact --s2 {s2}")) {
             let f = json_f(&o, "form_factor").unwrap();
             assert!(
                 (f - want).abs() < 1e-6,
                 "exact --s2 {s2}: F = {f}, expected ≈ {want}"
             );
-        } else {
-            assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
         }
         // The tiny canopy lies in the beam (y in [0.4, 0.6], x in [0, 1]):
         // F̃ and its bound must at least be consistent with F ≤ F0 ≈ want.
         let o = eval_vis(&vis, UNIT_S1, s2, "1e-3", &["--json"]);
-        if o.status.code() == Some(0) {
+        if answered(&o, &format!("eval --s2 {s2}")) {
             let f0 = json_f(&o, "unoccluded").unwrap();
             assert!(
                 (f0 - want).abs() < 1e-6,
                 "eval --s2 {s2}: F0 = {f0}, expected ≈ {want}"
             );
-        } else {
-            assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
         }
     }
 }
@@ -418,7 +399,7 @@ fn generate_writes_every_leaf_asked_for_or_fails() {
         let mut args = vec!["generate", "canopy", "--count", "3", "--out", s(&out)];
         args.extend(extra);
         let o = mrvis(&args);
-        if o.status.code() == Some(0) {
+        if answered(&o, name) {
             let o2 = exact(&out, UNIT_S1, UNIT_S2, &["--json"]);
             assert_eq!(
                 o2.status.code(),
@@ -429,7 +410,6 @@ fn generate_writes_every_leaf_asked_for_or_fails() {
             );
             assert_eq!(json_f(&o2, "occluders"), Some(3.0), "{name}");
         } else {
-            assert_eq!(o.status.code(), Some(1), "{name}: {}", stderr(&o));
             assert!(!out.exists(), "{name}: no file written on failure");
         }
     }
@@ -478,9 +458,8 @@ fn sweep_with_a_tiny_eps_min_draws_its_axis_in_bounded_memory() {
     let d = Scratch::new("sweep-eps-min");
     let scene = tiny_scene(d.path());
     let out = d.join("sweep");
-    let o = mrvis_limited(
+    mrvis_in_4_gib(
         d.path(),
-        4 << 20,
         &[
             "sweep",
             "--scene",
@@ -496,12 +475,7 @@ fn sweep_with_a_tiny_eps_min_draws_its_axis_in_bounded_memory() {
             "--out",
             s(&out),
         ],
-    );
-    assert!(
-        exited_cleanly(&o),
-        "must not abort: status {:?}, stderr {}",
-        o.status,
-        stderr(&o).lines().last().unwrap_or("")
+        "sweep --eps-min 1e-300",
     );
 }
 
@@ -520,16 +494,10 @@ fn validate_refuses_huge_query_angle_and_window_counts() {
         ("--angles", "18446744073709551615"),
         ("--windows", "18446744073709551615"),
     ] {
-        let o = mrvis_limited(
+        let o = mrvis_in_4_gib(
             d.path(),
-            4 << 20,
             &["validate", "--vis", s(&vis), "--scene", s(&scene), opt, v],
-        );
-        assert!(
-            exited_cleanly(&o),
-            "{opt} {v}: status {:?}: {}",
-            o.status,
-            stderr(&o).lines().next().unwrap_or("")
+            &format!("{opt} {v}"),
         );
         assert!(
             matches!(o.status.code(), Some(1 | 2)),
@@ -573,19 +541,8 @@ fn precompute_and_eval_refuse_parameters_whose_product_needs_gigabytes() {
         } else {
             args.extend(["--s1", UNIT_S1, "--s2", UNIT_S2, "--eps", "1%"]);
         }
-        let o = mrvis_limited(d.path(), 4 << 20, &args);
-        assert!(
-            exited_cleanly(&o),
-            "{cmd}: must refuse, not abort: status {:?}, stderr {}",
-            o.status,
-            stderr(&o).lines().next().unwrap_or("")
-        );
-        assert_eq!(o.status.code(), Some(1), "{cmd}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains("cells"),
-            "{cmd}: names the parameter: {}",
-            stderr(&o)
-        );
+        let o = mrvis_in_4_gib(d.path(), &args, cmd);
+        assert_refused(&o, 1, &["cells"], cmd);
         assert!(!out.exists());
     }
 }
@@ -617,23 +574,12 @@ fn validate_refuses_a_file_claiming_2_pow_20_cells_before_allocating() {
     meta["leaf_size"] = serde_json::json!(1);
     let bad = d.join("claims-2^20-cells.mrvis");
     write_container(&bad, &header, &meta, &frames);
-    let o = mrvis_limited(
+    let o = mrvis_in_4_gib(
         d.path(),
-        4 << 20,
         &["validate", "--vis", s(&bad), "--scene", s(&scene)],
+        "validate",
     );
-    assert!(
-        exited_cleanly(&o),
-        "must refuse, not abort: status {:?}, stderr {}",
-        o.status,
-        stderr(&o).lines().next().unwrap_or("")
-    );
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("claims-2^20-cells.mrvis") && stderr(&o).contains("cells"),
-        "names the file and what is inconsistent: {}",
-        stderr(&o)
-    );
+    assert_refused(&o, 1, &["claims-2^20-cells.mrvis", "cells"], "validate");
 }
 
 /// A file whose root box lies far from everything it holds (children and
@@ -656,15 +602,14 @@ fn eval_of_a_root_box_not_holding_its_children_is_right_or_refused() {
     let bad = d.join("moved-root.mrvis");
     write_container(&bad, &header, &meta, &frames);
     let o = args(&bad);
-    if o.status.code() == Some(0) {
+    if answered(&o, "eval moved-root.mrvis") {
         let f = json_f(&o, "form_factor").unwrap();
         assert!(
             (f - f_good).abs() <= 2e-3,
             "an inconsistent file gave F̃ = {f} instead of an error (the file it came from: {f_good})"
         );
     } else {
-        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-        assert!(stderr(&o).contains("moved-root.mrvis"), "{}", stderr(&o));
+        assert_refused(&o, 1, &["moved-root.mrvis"], "eval moved-root.mrvis");
     }
 }
 
@@ -695,12 +640,7 @@ fn errors_about_a_vis_file_name_the_file() {
             ("eval", eval_unit_pair(f)),
             ("validate", validate(f, &scene, &[])),
         ] {
-            assert_exit(&o, 1, &format!("{cmd} {name}"));
-            assert!(
-                stderr(&o).contains(name),
-                "{cmd} {name}: the message must name the file: {}",
-                stderr(&o)
-            );
+            assert_refused(&o, 1, &[name], &format!("{cmd} {name}"));
         }
     }
 }
@@ -714,8 +654,7 @@ fn generate_paper_names_leaves_and_eval_vis_refuses_build_options() {
     let d = Scratch::new("ignored-options");
     let out = d.join("p.txt");
     let o = mrvis(&["generate", "paper", "--leaves", "0", "--out", s(&out)]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("leaves"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["leaves"], "generate paper --leaves 0");
     assert!(!out.exists());
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     for extra in [
@@ -725,12 +664,7 @@ fn generate_paper_names_leaves_and_eval_vis_refuses_build_options() {
         ["--leaf-size", "2"],
     ] {
         let o = eval_vis(&vis, UNIT_S1, UNIT_S2, "1%", &extra);
-        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains("--vis") && stderr(&o).contains(extra[0]),
-            "{extra:?}: {}",
-            stderr(&o)
-        );
+        assert_refused(&o, 2, &["--vis", extra[0]], &format!("{extra:?}"));
     }
 }
 
@@ -852,11 +786,7 @@ fn malformed_scene_text_is_refused_naming_file_and_line() {
         let p = d.write(name, bytes);
         let o = exact(&p, UNIT_S1, UNIT_S2, &[]);
         let e = stderr(&o);
-        assert_eq!(o.status.code(), Some(1), "{name}: {e}");
-        assert!(
-            e.contains(&format!("{name}{line}")) && e.contains(what),
-            "{name}: expected `{name}{line}` and `{what}` in: {e}"
-        );
+        assert_refused(&o, 1, &[format!("{name}{line}").as_str(), what], name);
         assert!(
             e.len() < 400,
             "{name}: the message stays short: {} bytes",
@@ -922,20 +852,18 @@ fn unwritable_outputs_leave_nothing_behind() {
                 out,
             ],
         );
-        assert_eq!(o.status.code(), Some(1), "--out {out}: {}", stderr(&o));
-        assert!(stderr(&o).contains(needle), "--out {out}: {}", stderr(&o));
+        assert_refused(&o, 1, &[needle], &format!("--out {out}"));
     }
     assert_eq!(
         std::fs::read_to_string(dir.join("keep.txt")).unwrap(),
         "mine"
     );
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
-    let mut left: Vec<String> = std::fs::read_dir(d.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    left.sort();
-    assert_eq!(left, ["a-folder", "scene.txt"], "no temporaries left");
+    assert_eq!(
+        files(d.path()),
+        ["a-folder", "scene.txt"],
+        "no temporaries left"
+    );
 }
 
 /// S1/S2 argument forms: `--s1=-1,…` and spaces work; a trailing comma,
@@ -959,8 +887,7 @@ fn segment_argument_forms() {
         "0;1;1;1",
     ] {
         let o = mrvis(&["exact", "--s1", UNIT_S1, "--s2", bad]);
-        assert_eq!(o.status.code(), Some(2), "exact --s2 {bad}: {}", stderr(&o));
-        assert!(stderr(&o).contains("--s2"), "{bad}: {}", stderr(&o));
+        assert_refused(&o, 2, &["--s2"], &format!("exact --s2 {bad}"));
     }
     let d = Scratch::new("segments");
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
@@ -993,8 +920,7 @@ fn segment_argument_forms() {
                 args.extend(["--vis", s(&vis), "--eps", "1%"]);
             }
             let o = mrvis(&args);
-            assert_eq!(o.status.code(), Some(1), "{cmd} --s2 {s2}: {}", stderr(&o));
-            assert!(stderr(&o).contains(why), "{cmd} --s2 {s2}: {}", stderr(&o));
+            assert_refused(&o, 1, &[why], &format!("{cmd} --s2 {s2}"));
         }
     }
 }
@@ -1022,12 +948,10 @@ fn eps_forms() {
         ("", 2),
     ] {
         let o = eval_vis(&vis, UNIT_S1, UNIT_S2, eps, &[]);
-        assert_eq!(o.status.code(), Some(code), "--eps {eps:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains("eps"), "--eps {eps:?}: {}", stderr(&o));
+        assert_refused(&o, code, &["eps"], &format!("--eps {eps:?}"));
     }
     let o = eval_vis(&vis, "2,0,3,0", "0,0,1,0", "1%", &[]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("eps"), "{}", stderr(&o));
+    assert_refused(&o, 1, &["eps"], "a relative ε of a pair with F0 = 0");
 }
 
 /// Numeric options at 0, negative, NaN, over their limits: usage (2) or a
@@ -1105,12 +1029,7 @@ fn truncated_vis_files_through_eval_and_inspect() {
         } else {
             mrvis(&["inspect", "--json", s(&p)])
         };
-        assert_eq!(o.status.code(), Some(1), "cut {cut}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains("cut.mrvis"),
-            "cut {cut}: {}",
-            stderr(&o)
-        );
+        assert_refused(&o, 1, &["cut.mrvis"], &format!("cut {cut}"));
         assert!(stdout(&o).is_empty(), "cut {cut}: no partial output");
     }
     let o = eval_unit_pair(&vis);
@@ -1125,19 +1044,14 @@ fn files_of_the_wrong_kind() {
     let vis = tiny_vis(d.path(), "dense", "t.mrvis");
     let scene = d.join("scene.txt");
     let o = eval_unit_pair(&scene);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("scene.txt") && stderr(&o).contains("not an mrvis container"),
-        "{}",
-        stderr(&o)
+    assert_refused(
+        &o,
+        1,
+        &["scene.txt", "not an mrvis container"],
+        "a scene as --vis",
     );
     let o = exact(&vis, UNIT_S1, UNIT_S2, &[]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("t.mrvis:1:") && stderr(&o).contains("UTF-8"),
-        "{}",
-        stderr(&o)
-    );
+    assert_refused(&o, 1, &["t.mrvis:1:", "UTF-8"], "a .mrvis as a scene");
 }
 
 /// Two `precompute`s writing the same `--out` at the same time: the file
@@ -1173,12 +1087,7 @@ fn concurrent_writers_of_one_output() {
     }
     let o = mrvis(&["inspect", "--json", s(&out)]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let mut left: Vec<String> = std::fs::read_dir(d.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    left.sort();
-    assert_eq!(left, ["scene.txt", "shared.mrvis"]);
+    assert_eq!(files(d.path()), ["scene.txt", "shared.mrvis"]);
 }
 
 /// An ε below the rounding allowance is answered with a larger, proven

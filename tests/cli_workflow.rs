@@ -3,9 +3,36 @@
 #[path = "support/cli.rs"]
 mod cli_common;
 use cli_common::{
-    UNIT_S1, UNIT_S2, arg, compare, files, inspect_json, mrvis, mrvis_in, precompute, scratch,
-    stderr, stdout, sweep, tiny_scene, tiny_vis, validate,
+    UNIT_S1, UNIT_S2, arg, assert_refused, compare, files, inspect_json, mrvis, mrvis_in,
+    precompute, scratch, stderr, stdout, sweep, tiny_scene, tiny_vis, validate,
 };
+use std::path::Path;
+use std::process::Output;
+
+/// `precompute` the scene into `vis` at 32 cells and leaf size 2 with the
+/// options `extra`; asserts that it succeeds and returns `inspect --json`
+/// of the file it wrote.
+fn precompute_small(scene: &Path, vis: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["--cells", "32", "--leaf-size", "2"];
+    args.extend_from_slice(extra);
+    let o = precompute(scene, vis, &args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    inspect_json(vis)
+}
+
+/// `validate --queries QUERIES` of `vis` against `scene`: asserts that it
+/// passes (exit 0, showing its report otherwise) and returns its output.
+fn validates(vis: &Path, scene: &Path, queries: &str) -> Output {
+    let o = validate(vis, scene, &["--queries", queries]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "--queries {queries}: {}{}",
+        stdout(&o),
+        stderr(&o)
+    );
+    o
+}
 
 #[test]
 fn inspect_shows_header_counts_bytes_and_depth() {
@@ -47,14 +74,7 @@ fn validate_accepts_a_file_built_from_its_scene() {
     for codec in ["dense:4", "harmonic"] {
         let vis = tiny_vis(&d, codec, "v.mrvis");
         let scene = d.join("scene.txt");
-        let o = validate(&vis, &scene, &["--queries", "6"]);
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{codec}: {}{}",
-            stdout(&o),
-            stderr(&o)
-        );
+        let o = validates(&vis, &scene, "6");
         assert!(stdout(&o).contains("OK:"), "{}", stdout(&o));
         assert!(stdout(&o).contains("0 violations"));
     }
@@ -190,30 +210,13 @@ fn a_refined_file_says_so_and_validates_against_the_same_refinement() {
     let d = scratch("refine");
     let scene = tiny_scene(&d);
     let vis = d.join("r.mrvis");
-    let o = precompute(
-        &scene,
-        &vis,
-        &[
-            "--cells",
-            "32",
-            "--leaf-size",
-            "2",
-            "--refine-top",
-            "2",
-            "--refine-factor",
-            "4",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let v = inspect_json(&vis);
+    let v = precompute_small(&scene, &vis, &["--refine-top", "2", "--refine-factor", "4"]);
     assert_eq!(v["hierarchy"]["refine"]["depth"], 2);
     assert_eq!(v["hierarchy"]["refine"]["factor"], 4);
-    let o = validate(&vis, &scene, &["--queries", "4"]);
-    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    validates(&vis, &scene, "4");
     // The factor alone is a usage error (it needs --refine-top).
     let o = precompute(&scene, &d.join("x.mrvis"), &["--refine-factor", "4"]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--refine-top"), "{}", stderr(&o));
+    assert_refused(&o, 2, &["--refine-top"], "--refine-factor alone");
     assert!(!d.join("x.mrvis").exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -223,14 +226,10 @@ fn a_profiled_file_says_so_answers_and_validates() {
     let d = scratch("profile");
     let scene = tiny_scene(&d);
     let vis = d.join("p.mrvis");
-    let o = precompute(
+    let v = precompute_small(
         &scene,
         &vis,
         &[
-            "--cells",
-            "32",
-            "--leaf-size",
-            "2",
             "--profile-top",
             "1",
             "--profile-bins",
@@ -239,8 +238,6 @@ fn a_profiled_file_says_so_answers_and_validates() {
             "2",
         ],
     );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let v = inspect_json(&vis);
     let p = &v["hierarchy"]["profile"];
     assert_eq!(p["params"]["bins"], 16);
     assert_eq!(p["params"]["depth"], 1);
@@ -252,8 +249,7 @@ fn a_profiled_file_says_so_answers_and_validates() {
         "{}",
         stdout(&o)
     );
-    let o = validate(&vis, &scene, &["--queries", "4"]);
-    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    validates(&vis, &scene, "4");
     // The bins alone are a usage error (they need --profile-top); bad bins
     // are an error naming them; nothing is written either way.
     for (args, code, needle) in [
@@ -271,8 +267,7 @@ fn a_profiled_file_says_so_answers_and_validates() {
     ] {
         let out = d.join("x.mrvis");
         let o = precompute(&scene, &out, &args);
-        assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
-        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+        assert_refused(&o, code, &[needle], &format!("{args:?}"));
         assert!(!out.exists());
     }
     std::fs::remove_dir_all(&d).unwrap();

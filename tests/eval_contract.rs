@@ -6,10 +6,10 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{BACKENDS, KINDS, case};
+use eval_support::{BACKENDS, KINDS, case, store_params};
 use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
-use mrvis::stored::{StoreParams, encode_prepared, exact_prepared, prepare};
+use mrvis::stored::{encode_prepared, exact_prepared, prepare};
 use proptest::prelude::*;
 
 /// The exact reference's documented accuracy (1e-12 absolute): the test may
@@ -28,9 +28,7 @@ fn check(
     let reference = exact_form_factor(s1, s2, &scene.occluders).unwrap();
     let f0 = reference.unoccluded;
     prop_assume!(f0 > 1e-3);
-    let mut params = StoreParams::new("exact".parse().unwrap());
-    params.cells = 64;
-    params.leaf_size = 4;
+    let params = store_params("exact", 64, 4);
     let prepared = prepare(&scene, &params, None).unwrap();
     let exact = exact_prepared(&prepared, &params).unwrap();
     let run = |name: &str, r: mrvis::formfactor::EvalResult, eps: f64, form: BoundForm| {
@@ -116,9 +114,7 @@ fn split_shared_and_collinear_pairs() {
     let scene = Scene {
         occluders: canopy(3, 80, DVec2::new(-0.5, 0.2), DVec2::new(1.5, 1.2), 0.1),
     };
-    let mut params = StoreParams::new("dense".parse().unwrap());
-    params.cells = 64;
-    params.leaf_size = 4;
+    let params = store_params("dense", 64, 4);
     let stored = encode_prepared(&prepare(&scene, &params, None).unwrap(), &params, None).unwrap();
     let pairs = [
         // T-junction: line(S2) (x = 0.5) cuts S1.

@@ -8,7 +8,7 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{KINDS, canopy, case, seg};
+use eval_support::{KINDS, canopy, case, seg, store_params};
 use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate, profile_bound};
 use mrvis::scene::rng::Rng;
@@ -21,9 +21,7 @@ use proptest::prelude::*;
 const REFERENCE_ACCURACY: f64 = 1e-12;
 
 fn profiled(depth: usize, bins: usize, factor: usize) -> StoreParams {
-    let mut p = StoreParams::new("dense".parse().unwrap());
-    p.cells = 64;
-    p.leaf_size = 4;
+    let mut p = store_params("dense", 64, 4);
     p.profile = Some(ProfileParams {
         depth,
         bins,

@@ -9,7 +9,7 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{canopy, seg};
+use eval_support::{bounding_box, canopy, diagonal_pair, seg, store_params};
 use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, EvalParams, evaluate, profile_bound};
 use mrvis::scene::rng::Rng;
@@ -21,9 +21,7 @@ use mrvis_storage::Circle;
 const REFERENCE_ACCURACY: f64 = 1e-12;
 
 fn params(cells: usize, leaf: usize, depth: usize, bins: usize, factor: usize) -> StoreParams {
-    let mut p = StoreParams::new("dense".parse().unwrap());
-    p.cells = cells;
-    p.leaf_size = leaf;
+    let mut p = store_params("dense", cells, leaf);
     p.r1_levels = 2;
     p.profile = Some(ProfileParams {
         depth,
@@ -142,16 +140,8 @@ fn pairs_about(rng: &mut Rng, lo: DVec2, hi: DVec2, n: usize) -> Vec<(Segment, S
                     seg(x2 + rng.uniform(-0.1, 0.1) * s, y2 - b, x2, y2 + b),
                 ));
             }
-            _ => {
-                // Diagonal pairs: S1 below-left, S2 above-right.
-                let c1 = DVec2::new(lo.x - t * s, lo.y - t * s);
-                let c2 = DVec2::new(hi.x + t * s, hi.y + t * s);
-                let d = DVec2::new(1.0, -1.0) * (rng.uniform(0.05, 0.7) * s);
-                v.push((
-                    Segment::new(c1 + d, c1 - d),
-                    Segment::new(c2 - d * rng.uniform(0.3, 1.5), c2 + d),
-                ));
-            }
+            // Diagonal pairs: S1 below-left, S2 above-right.
+            _ => v.push(diagonal_pair(rng, lo, hi, s, t)),
         }
     }
     v
@@ -171,14 +161,9 @@ fn single_walls_flat_boxes_and_coarse_profiles() {
             .collect(),
     ];
     for (wi, occ) in walls.into_iter().enumerate() {
+        let (blo, bhi) = bounding_box(&occ);
         let scene = Scene { occluders: occ };
-        let b = scene
-            .occluders
-            .iter()
-            .fold(scene.occluders[0].bounding_box(), |a, s| {
-                a.union(&s.bounding_box())
-            });
-        let pairs = pairs_about(&mut rng, b.min, b.max, 12);
+        let pairs = pairs_about(&mut rng, blo, bhi, 12);
         for (cells, factor, bins) in [(1, 2, 2), (2, 1, 2), (4, 2, 3), (8, 4, 16)] {
             let p = params(cells, 2, 2, bins, factor);
             check(
@@ -207,14 +192,9 @@ fn canopies_offset_tiny_and_on_the_edge() {
         // Occluders along the box edges.
         occ.push(Segment::new(lo, DVec2::new(hi.x, lo.y)));
         occ.push(Segment::new(DVec2::new(hi.x, lo.y + 0.1 * size), hi));
+        let (blo, bhi) = bounding_box(&occ);
         let scene = Scene { occluders: occ };
-        let b = scene
-            .occluders
-            .iter()
-            .fold(scene.occluders[0].bounding_box(), |a, s| {
-                a.union(&s.bounding_box())
-            });
-        let pairs = pairs_about(&mut rng, b.min, b.max, 12);
+        let pairs = pairs_about(&mut rng, blo, bhi, 12);
         for (cells, factor, bins) in [(2, 1, 2), (16, 2, 8), (8, 8, 64)] {
             let p = params(cells, 4, 2, bins, factor);
             check(

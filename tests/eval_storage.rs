@@ -5,15 +5,13 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{Kind, case};
+use eval_support::{Kind, case, store_params};
 use mrvis::formfactor::{BoundForm, EvalParams, evaluate};
 use mrvis::stored::{StoreParams, StoredHierarchy, build_stored};
 use mrvis_storage::AnyFunction;
 
 fn params(codec: &str) -> StoreParams {
-    let mut p = StoreParams::new(codec.parse().unwrap());
-    p.cells = 64;
-    p.leaf_size = 4;
+    let mut p = store_params(codec, 64, 4);
     p.frame_nodes = 8;
     p
 }

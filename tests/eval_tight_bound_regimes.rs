@@ -15,7 +15,7 @@
 #[path = "support/eval.rs"]
 mod eval_support;
 
-use eval_support::{canopy, seg};
+use eval_support::{bounding_box, canopy, diagonal_pair, exact_and_coded, seg, store_params};
 use mrvis::formfactor::Beam;
 use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
@@ -169,6 +169,26 @@ where
     w
 }
 
+/// [`judge_node`] with the tight form and with the paper form, each merged
+/// into its own worst observations.
+#[allow(clippy::too_many_arguments)]
+fn judge_node_both_forms<F>(
+    (tight, paper): (&mut Worst, &mut Worst),
+    stored: &StoredHierarchy<F>,
+    name: &str,
+    s1: Segment,
+    s2: Segment,
+    node: u32,
+    truth: f64,
+    what: &str,
+) where
+    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
+{
+    let judge = |form| judge_node(stored, name, s1, s2, node, truth, what, &[form]);
+    tight.merge(judge(BoundForm::Tight));
+    paper.merge(judge(BoundForm::Paper));
+}
+
 /// Judges every node of the hierarchy on every pair, on the exact store and
 /// on `backends`, with the tight (and paper) forms; and the whole evaluator
 /// at three ε. Returns the worst (tight, paper) observations.
@@ -181,21 +201,10 @@ fn judge(
     what: &str,
 ) -> (Worst, Worst) {
     let scene = case.scene();
-    let mut p = StoreParams::new("exact".parse().unwrap());
-    p.cells = cells;
-    p.leaf_size = leaf;
+    let mut p = store_params("exact", cells, leaf);
     p.r1_levels = 4;
-    let prepared = prepare(&scene, &p, None).unwrap();
+    let (prepared, exact, coded) = exact_and_coded(&scene, &p, backends);
     let h = &prepared.hierarchy;
-    let exact = exact_prepared(&prepared, &p).unwrap();
-    let coded: Vec<_> = backends
-        .iter()
-        .map(|b| {
-            let mut q = p.clone();
-            q.codec = b.parse().unwrap();
-            (*b, encode_prepared(&prepared, &q, None).unwrap())
-        })
-        .collect();
     let (mut tight, mut paper) = (Worst::default(), Worst::default());
     for &(a0, b0) in &case.pairs0 {
         let (s1, s2) = (shift(a0, case.offset), shift(b0, case.offset));
@@ -210,47 +219,11 @@ fn judge(
                 .map(|s| shift(*s, -case.offset))
                 .collect();
             let truth = exact_form_factor(a0, b0, &occ0).unwrap().form_factor;
-            tight.merge(judge_node(
-                &exact,
-                "exact",
-                s1,
-                s2,
-                id,
-                truth,
-                what,
-                &[BoundForm::Tight],
-            ));
-            paper.merge(judge_node(
-                &exact,
-                "exact",
-                s1,
-                s2,
-                id,
-                truth,
-                what,
-                &[BoundForm::Paper],
-            ));
+            let worst = (&mut tight, &mut paper);
+            judge_node_both_forms(worst, &exact, "exact", s1, s2, id, truth, what);
             for (name, st) in &coded {
-                tight.merge(judge_node(
-                    st,
-                    name,
-                    s1,
-                    s2,
-                    id,
-                    truth,
-                    what,
-                    &[BoundForm::Tight],
-                ));
-                paper.merge(judge_node(
-                    st,
-                    name,
-                    s1,
-                    s2,
-                    id,
-                    truth,
-                    what,
-                    &[BoundForm::Paper],
-                ));
+                let worst = (&mut tight, &mut paper);
+                judge_node_both_forms(worst, st, name, s1, s2, id, truth, what);
             }
         }
         if !whole {
@@ -321,15 +294,7 @@ fn pairs_about(rng: &mut Rng, lo: DVec2, hi: DVec2, n: usize) -> Vec<(Segment, S
                 let (x1, x2) = (lo.x - t * s, hi.x + rng.uniform(0.02, 1.0) * s);
                 v.push((seg(x1, y1 + a, x1, y1 - a), seg(x2, y2 - b, x2, y2 + b)));
             }
-            2 => {
-                let c1 = DVec2::new(lo.x - t * s, lo.y - t * s);
-                let c2 = DVec2::new(hi.x + t * s, hi.y + t * s);
-                let d = DVec2::new(1.0, -1.0) * (rng.uniform(0.05, 0.7) * s);
-                v.push((
-                    Segment::new(c1 + d, c1 - d),
-                    Segment::new(c2 - d * rng.uniform(0.3, 1.5), c2 + d),
-                ));
-            }
+            2 => v.push(diagonal_pair(rng, lo, hi, s, t)),
             3 => {
                 // Symmetric about the vertical through the centre: Θ = [π − δ, π + δ].
                 let (a, b) = (rng.uniform(0.01, 0.8) * s, rng.uniform(0.01, 0.8) * s);
@@ -357,13 +322,6 @@ fn pairs_about(rng: &mut Rng, lo: DVec2, hi: DVec2, n: usize) -> Vec<(Segment, S
     v
 }
 
-fn bbox_of(occ: &[Segment]) -> (DVec2, DVec2) {
-    let b = occ
-        .iter()
-        .fold(occ[0].bounding_box(), |a, s| a.union(&s.bounding_box()));
-    (b.min, b.max)
-}
-
 // ---------------------------------------------------------------------------
 // Reproducers: far-apart pairs and Hottel's crossed strings.
 // ---------------------------------------------------------------------------
@@ -388,9 +346,7 @@ fn stable_unoccluded(s1: Segment, s2: Segment) -> f64 {
 /// preparation.
 fn one_leaf_prepared(occ: Vec<Segment>, codec: &str, cells: usize) -> (StoreParams, Prepared) {
     let scene = Scene { occluders: occ };
-    let mut p = StoreParams::new(codec.parse().unwrap());
-    p.cells = cells;
-    p.leaf_size = 1;
+    let p = store_params(codec, cells, 1);
     let prepared = prepare(&scene, &p, None).unwrap();
     (p, prepared)
 }
@@ -600,7 +556,7 @@ fn walls_flat_boxes_at_offsets() {
         vec![seg(-0.5, 0.0, 0.5, 1.0)],
     ];
     for (wi, occ) in walls.into_iter().enumerate() {
-        let (lo, hi) = bbox_of(&occ);
+        let (lo, hi) = bounding_box(&occ);
         let pairs = pairs_about(&mut rng, lo, hi, 12);
         for (off, q) in [
             (DVec2::ZERO, 2f64.powi(-40)),
@@ -739,7 +695,7 @@ fn node_bounds_sweep_all_backends() {
                 .map(|s| seg(s.a.x, 0.0, s.b.x, 0.0))
                 .collect();
         }
-        let (blo, bhi) = bbox_of(&occ);
+        let (blo, bhi) = bounding_box(&occ);
         let pairs = pairs_about(&mut rng, blo, bhi, 6);
         let offset = [
             DVec2::ZERO,
@@ -797,7 +753,7 @@ proptest! {
             // All occluders on one line: a wall with gaps.
             occ = occ.into_iter().map(|s| seg(s.a.x, 0.0, s.b.x, 0.0)).collect();
         }
-        let (blo, bhi) = bbox_of(&occ);
+        let (blo, bhi) = bounding_box(&occ);
         let pairs = pairs_about(&mut rng, blo, bhi, 4);
         let offset = match off_kind {
             0 => DVec2::ZERO,

@@ -92,41 +92,30 @@ pub fn precompute(scene: &Path, out: &Path, extra: &[&str]) -> Output {
     mrvis(&a)
 }
 
+/// `mrvis eval SOURCE… --s1 S1 --s2 S2 --eps EPS EXTRA…`, where `source`
+/// names the hierarchy to evaluate (`--vis FILE`, or `--scene FILE` with
+/// the options that build a store in memory).
+fn eval_from(source: &[&str], s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
+    let mut a = vec!["eval"];
+    a.extend_from_slice(source);
+    a.extend(["--s1", s1, "--s2", s2, "--eps", eps]);
+    a.extend_from_slice(extra);
+    mrvis(&a)
+}
+
 /// `mrvis eval --vis VIS --s1 S1 --s2 S2 --eps EPS EXTRA…`.
 pub fn eval_vis(vis: &Path, s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
-    mrvis_with(
-        &[
-            "eval",
-            "--vis",
-            arg(vis),
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--eps",
-            eps,
-        ],
-        extra,
-    )
+    eval_from(&["--vis", arg(vis)], s1, s2, eps, extra)
 }
 
 /// `mrvis eval --scene SCENE --cells 64 --s1 S1 --s2 S2 --eps EPS EXTRA…`:
 /// the evaluator on a store built in memory at 64 cells.
 pub fn eval_scene(scene: &Path, s1: &str, s2: &str, eps: &str, extra: &[&str]) -> Output {
-    mrvis_with(
-        &[
-            "eval",
-            "--scene",
-            arg(scene),
-            "--cells",
-            "64",
-            "--s1",
-            s1,
-            "--s2",
-            s2,
-            "--eps",
-            eps,
-        ],
+    eval_from(
+        &["--scene", arg(scene), "--cells", "64"],
+        s1,
+        s2,
+        eps,
         extra,
     )
 }
@@ -189,6 +178,27 @@ pub fn assert_exit(o: &Output, code: i32, what: &str) {
     assert_eq!(o.status.code(), Some(code), "{what}: {}", stderr(o));
 }
 
+/// Asserts that the command exited with `code` and that its stderr names
+/// every one of `needles` (a file, an option, the reason), showing stderr.
+pub fn assert_refused(o: &Output, code: i32, needles: &[&str], what: &str) {
+    assert_exit(o, code, what);
+    let e = stderr(o);
+    for needle in needles {
+        assert!(e.contains(needle), "{what}: the message names {needle:?}: {e}");
+    }
+}
+
+/// Whether the command answered (exit 0); otherwise asserts that it
+/// refused with exit 1 (an error, never a crash or a usage code), showing
+/// its stderr.
+pub fn answered(o: &Output, what: &str) -> bool {
+    if o.status.code() == Some(0) {
+        return true;
+    }
+    assert_exit(o, 1, what);
+    false
+}
+
 /// `precompute` the tiny scene with `codec` into `dir/<name>`.
 pub fn tiny_vis(dir: &Path, codec: &str, name: &str) -> PathBuf {
     let scene = tiny_scene(dir);
@@ -198,12 +208,7 @@ pub fn tiny_vis(dir: &Path, codec: &str, name: &str) -> PathBuf {
         &out,
         &["--codec", codec, "--cells", "64", "--leaf-size", "2"],
     );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "precompute failed: {}",
-        stderr(&o)
-    );
+    assert_exit(&o, 0, "precompute failed");
     out
 }
 

@@ -3,7 +3,11 @@
 #![allow(dead_code)]
 
 use mrvis::scene::rng::Rng;
+use mrvis::stored::{
+    Prepared, StoreParams, StoredHierarchy, encode_prepared, exact_prepared, prepare,
+};
 use mrvis::{DVec2, Scene, Segment};
+use mrvis_storage::{AnyFunction, Circle, Enclosure};
 
 /// The eight stored backends under test (codec names of `CodecSpec::from_str`).
 pub const BACKENDS: [&str; 8] = [
@@ -158,3 +162,56 @@ pub const KINDS: [Kind; 5] = [
     Kind::NearS1,
     Kind::Straddling,
 ];
+
+/// The corners `(min, max)` of the bounding box of `occ` (not empty).
+pub fn bounding_box(occ: &[Segment]) -> (DVec2, DVec2) {
+    let b = occ
+        .iter()
+        .fold(occ[0].bounding_box(), |a, s| a.union(&s.bounding_box()));
+    (b.min, b.max)
+}
+
+/// A diagonal pair about the box `[lo, hi]` of size `s`: S1 below-left at
+/// distance `t·s`, S2 above-right, of random lengths (two draws of `rng`).
+pub fn diagonal_pair(rng: &mut Rng, lo: DVec2, hi: DVec2, s: f64, t: f64) -> (Segment, Segment) {
+    let c1 = DVec2::new(lo.x - t * s, lo.y - t * s);
+    let c2 = DVec2::new(hi.x + t * s, hi.y + t * s);
+    let d = DVec2::new(1.0, -1.0) * (rng.uniform(0.05, 0.7) * s);
+    (
+        Segment::new(c1 + d, c1 - d),
+        Segment::new(c2 - d * rng.uniform(0.3, 1.5), c2 + d),
+    )
+}
+
+/// Store parameters with `codec` on `cells` cells and leaves of `leaf`
+/// occluders (every other parameter at its default).
+pub fn store_params(codec: &str, cells: usize, leaf: usize) -> StoreParams {
+    let mut p = StoreParams::new(codec.parse().expect("codec name"));
+    p.cells = cells;
+    p.leaf_size = leaf;
+    p
+}
+
+/// The hierarchy of `scene` prepared under `params`, its store of exact
+/// enclosures, and its store under each codec of `codecs` (named by it).
+pub fn exact_and_coded<'a>(
+    scene: &Scene,
+    params: &StoreParams,
+    codecs: &[&'a str],
+) -> (
+    Prepared,
+    StoredHierarchy<Enclosure<Circle>>,
+    Vec<(&'a str, StoredHierarchy<AnyFunction>)>,
+) {
+    let prepared = prepare(scene, params, None).unwrap();
+    let exact = exact_prepared(&prepared, params).unwrap();
+    let coded = codecs
+        .iter()
+        .map(|name| {
+            let mut p = params.clone();
+            p.codec = name.parse().unwrap();
+            (*name, encode_prepared(&prepared, &p, None).unwrap())
+        })
+        .collect();
+    (prepared, exact, coded)
+}
