@@ -30,7 +30,12 @@ fn truncated_and_flipped_files_are_refused_by_inspect_and_validate() {
         let p = d.join(&name);
         std::fs::write(&p, &b).unwrap();
         let o = mrvis(&["inspect", p.to_str().unwrap()]);
-        assert_refused(&o, 1, &[name.as_str()], &format!("inspect {name}: {}", stdout(&o)));
+        assert_refused(
+            &o,
+            1,
+            &[name.as_str()],
+            &format!("inspect {name}: {}", stdout(&o)),
+        );
         let o = validate(&p, &scene, &[]);
         assert_refused(&o, 1, &["mrvis: error:"], &format!("validate {name}"));
     }
@@ -172,7 +177,12 @@ fn outputs_never_replace_inputs_and_leave_no_temporaries() {
     std::fs::copy(tiny_scene(&d), &scene).unwrap();
     let before = std::fs::read(&scene).unwrap();
     let o = compare(&scene, "exact", &d);
-    assert_refused(&o, 1, &["is an input file"], "compare into the scene's folder");
+    assert_refused(
+        &o,
+        1,
+        &["is an input file"],
+        "compare into the scene's folder",
+    );
     assert_eq!(
         std::fs::read(&scene).unwrap(),
         before,

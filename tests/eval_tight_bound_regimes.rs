@@ -137,42 +137,10 @@ impl Case {
     }
 }
 
-/// Checks one node's bounds (tight and paper) on one store; returns the worst.
+/// Checks one node's bounds on one store, the tight form into `tight` and
+/// the paper form into `paper` (each merged into the worst seen so far).
 #[allow(clippy::too_many_arguments)]
 fn judge_node<F>(
-    stored: &StoredHierarchy<F>,
-    name: &str,
-    s1: Segment,
-    s2: Segment,
-    node: u32,
-    truth: f64,
-    what: &str,
-    forms: &[BoundForm],
-) -> Worst
-where
-    F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
-{
-    let mut w = Worst::default();
-    for &form in forms {
-        let Ok(Some(b)) = cluster_bound(stored, s1, s2, node, form) else {
-            continue;
-        };
-        let err = (b.estimate - truth).abs();
-        assert!(
-            err <= b.error + REFERENCE_ACCURACY,
-            "{what} {name} {form} node {node} pair {s1:?} {s2:?}: |F̂ − F| = |{} − {truth}| = {err:e} > bound {:e}",
-            b.estimate,
-            b.error
-        );
-        w.add(err, b.error);
-    }
-    w
-}
-
-/// [`judge_node`] with the tight form and with the paper form, each merged
-/// into its own worst observations.
-#[allow(clippy::too_many_arguments)]
-fn judge_node_both_forms<F>(
     (tight, paper): (&mut Worst, &mut Worst),
     stored: &StoredHierarchy<F>,
     name: &str,
@@ -184,9 +152,19 @@ fn judge_node_both_forms<F>(
 ) where
     F: DirectionalFunction<Domain = Circle> + DeserializeOwned,
 {
-    let judge = |form| judge_node(stored, name, s1, s2, node, truth, what, &[form]);
-    tight.merge(judge(BoundForm::Tight));
-    paper.merge(judge(BoundForm::Paper));
+    for (form, worst) in [(BoundForm::Tight, tight), (BoundForm::Paper, paper)] {
+        let Ok(Some(b)) = cluster_bound(stored, s1, s2, node, form) else {
+            continue;
+        };
+        let err = (b.estimate - truth).abs();
+        assert!(
+            err <= b.error + REFERENCE_ACCURACY,
+            "{what} {name} {form} node {node} pair {s1:?} {s2:?}: |F̂ − F| = |{} − {truth}| = {err:e} > bound {:e}",
+            b.estimate,
+            b.error
+        );
+        worst.add(err, b.error);
+    }
 }
 
 /// Judges every node of the hierarchy on every pair, on the exact store and
@@ -219,11 +197,18 @@ fn judge(
                 .map(|s| shift(*s, -case.offset))
                 .collect();
             let truth = exact_form_factor(a0, b0, &occ0).unwrap().form_factor;
-            let worst = (&mut tight, &mut paper);
-            judge_node_both_forms(worst, &exact, "exact", s1, s2, id, truth, what);
+            judge_node(
+                (&mut tight, &mut paper),
+                &exact,
+                "exact",
+                s1,
+                s2,
+                id,
+                truth,
+                what,
+            );
             for (name, st) in &coded {
-                let worst = (&mut tight, &mut paper);
-                judge_node_both_forms(worst, st, name, s1, s2, id, truth, what);
+                judge_node((&mut tight, &mut paper), st, name, s1, s2, id, truth, what);
             }
         }
         if !whole {

@@ -184,7 +184,10 @@ pub fn assert_refused(o: &Output, code: i32, needles: &[&str], what: &str) {
     assert_exit(o, code, what);
     let e = stderr(o);
     for needle in needles {
-        assert!(e.contains(needle), "{what}: the message names {needle:?}: {e}");
+        assert!(
+            e.contains(needle),
+            "{what}: the message names {needle:?}: {e}"
+        );
     }
 }
 
