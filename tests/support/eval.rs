@@ -192,6 +192,9 @@ pub fn store_params(codec: &str, cells: usize, leaf: usize) -> StoreParams {
     p
 }
 
+/// Stores of one hierarchy, each under the codec that names it.
+pub type CodedStores<'a> = Vec<(&'a str, StoredHierarchy<AnyFunction>)>;
+
 /// The hierarchy of `scene` prepared under `params`, its store of exact
 /// enclosures, and its store under each codec of `codecs` (named by it).
 pub fn exact_and_coded<'a>(
@@ -201,7 +204,7 @@ pub fn exact_and_coded<'a>(
 ) -> (
     Prepared,
     StoredHierarchy<Enclosure<Circle>>,
-    Vec<(&'a str, StoredHierarchy<AnyFunction>)>,
+    CodedStores<'a>,
 ) {
     let prepared = prepare(scene, params, None).unwrap();
     let exact = exact_prepared(&prepared, params).unwrap();
