@@ -141,13 +141,11 @@ impl PieceValues {
         d: &F,
         theta: f64,
     ) -> Self {
-        let (tau_lo, tau_hi) = clamp_unit(tau.lower(theta), tau.upper(theta));
-        Self {
-            tau_lo,
-            tau_hi,
-            r2_max: upper_nonneg(r2.upper(theta)),
-            d_max: upper_nonneg(d.upper(theta)),
-        }
+        Self::from_stored(
+            (tau.lower(theta), tau.upper(theta)),
+            r2.upper(theta),
+            d.upper(theta),
+        )
     }
 
     /// Values over a window that may span several cells (laws 3/4).
@@ -158,12 +156,22 @@ impl PieceValues {
         d: &F,
         window: ArcWindow,
     ) -> Self {
-        let (tau_lo, tau_hi) = clamp_unit(tau.min_over(window), tau.max_over(window));
+        Self::from_stored(
+            (tau.min_over(window), tau.max_over(window)),
+            r2.max_over(window),
+            d.max_over(window),
+        )
+    }
+
+    /// The values from stored envelopes: τ̄'s enclosure clamped to `[0, 1]`,
+    /// the upper envelopes of R2 and D floored at 0.
+    fn from_stored((lo, hi): (f64, f64), r2_upper: f64, d_upper: f64) -> Self {
+        let (tau_lo, tau_hi) = clamp_unit(lo, hi);
         Self {
             tau_lo,
             tau_hi,
-            r2_max: upper_nonneg(r2.max_over(window)),
-            d_max: upper_nonneg(d.max_over(window)),
+            r2_max: upper_nonneg(r2_upper),
+            d_max: upper_nonneg(d_upper),
         }
     }
 
