@@ -106,6 +106,7 @@ pub fn result_json(
         "accepted": r.stats.accepted,
         "paper_partial_coverage": r.stats.paper_partial_coverage,
         "profile_bounds": r.stats.profile_bounds,
+        "profile_exact_arcs": r.stats.profile_exact_arcs,
         "elapsed_us": r.stats.elapsed.as_micros() as u64,
     })
 }

@@ -140,10 +140,26 @@ fn window_ranges(p: [(f64, f64); 4]) -> ((f64, f64), (f64, f64)) {
     (w0, w1)
 }
 
-/// The profile form of a cluster with box `bbox` (module docs), over the
-/// pieces of `Θ` cut at the profile's fine cells; `row(j)` gives fine cell
-/// `j`'s row, `coverage` is passed through. Returns the bound and the
-/// number of pieces (for the rounding allowance).
+/// One piece of `Θ` of the profile form: the angle range `[start, end]`
+/// (unwrapped, inside one fine cell) and outward bounds `lower ≤
+/// ∫_piece |B ∩ W| dθ ≤ upper`, in line-space measure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ProfilePiece {
+    /// Where the piece starts.
+    pub start: f64,
+    /// Where it ends.
+    pub end: f64,
+    /// A lower bound of the blocked measure over the piece.
+    pub lower: f64,
+    /// An upper bound of the blocked measure over the piece.
+    pub upper: f64,
+}
+
+/// The blocked-measure bounds of a cluster with box `bbox` (module docs) on
+/// each piece of `Θ` cut at the profile's fine cells, in order; pieces of
+/// zero width or where the window is empty are left out (they block
+/// nothing). `row(j)` gives fine cell `j`'s row. Also returns the number of
+/// pieces cut (for the rounding allowance).
 ///
 /// Per piece the ranges are exact extremes of sinusoids: the piece lies in
 /// one fine cell, hence (cells being a power of two ≥ 2) in one quadrant,
@@ -161,17 +177,14 @@ fn window_ranges(p: [(f64, f64); 4]) -> ((f64, f64), (f64, f64)) {
 ///
 /// # Errors
 /// `row`'s (a damaged profile chunk).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn profile_form<'a>(
+pub(crate) fn profile_pieces<'a>(
     beam: &Beam,
     frame: &LocalFrame,
     theta: ArcWindow,
     bbox: &Aabb,
     fine: &Circle,
-    f0: f64,
-    coverage: f64,
     mut row: impl FnMut(usize) -> Result<ProfileRow<'a>, MrvisError>,
-) -> Result<(ClusterBound, usize), MrvisError> {
+) -> Result<(Vec<ProfilePiece>, usize), MrvisError> {
     let c = bbox.center();
     let local_c = frame.point(c);
     let pieces = Pieces::new(theta, fine, local_c);
@@ -189,7 +202,7 @@ pub(crate) fn profile_form<'a>(
     let eta = 4.0 * f64::EPSILON * (c.x.abs() + c.y.abs() + half.x + half.y);
     let w = fine.cell_width();
     let cells = fine.cells();
-    let (mut lo_sum, mut hi_sum) = (0.0, 0.0);
+    let mut out = Vec::with_capacity(pieces.len());
     let mut prev = pieces.edges[0].sin_cos();
     for i in 0..pieces.len() {
         let (t0, t1) = (pieces.edges[i], pieces.edges[i + 1]);
@@ -238,8 +251,40 @@ pub(crate) fn profile_form<'a>(
         let cap = (w1.1.min(p_hi) - w0.0.max(-p_hi)).max(0.0);
         let lower = down(lower.max(0.0) * width);
         let upper = up(upper.min(cap) * width).max(lower);
-        lo_sum += lower;
-        hi_sum += upper;
+        out.push(ProfilePiece {
+            start: t0,
+            end: t1,
+            lower,
+            upper,
+        });
+    }
+    Ok((out, pieces.len()))
+}
+
+/// The profile form of a cluster with box `bbox` (module docs): the
+/// [`profile_pieces`] summed, the estimate at the middle of the summed
+/// interval and the error its half-width. `f0` is the pair's unoccluded
+/// form factor and `coverage` is passed through. Returns the bound and the
+/// number of pieces (for the rounding allowance).
+///
+/// # Errors
+/// `row`'s (a damaged profile chunk).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn profile_form<'a>(
+    beam: &Beam,
+    frame: &LocalFrame,
+    theta: ArcWindow,
+    bbox: &Aabb,
+    fine: &Circle,
+    f0: f64,
+    coverage: f64,
+    row: impl FnMut(usize) -> Result<ProfileRow<'a>, MrvisError>,
+) -> Result<(ClusterBound, usize), MrvisError> {
+    let (pieces, cut) = profile_pieces(beam, frame, theta, bbox, fine, row)?;
+    let (mut lo_sum, mut hi_sum) = (0.0, 0.0);
+    for p in &pieces {
+        lo_sum += p.lower;
+        hi_sum += p.upper;
     }
     let scale = 1.0 / (2.0 * beam.length1());
     Ok((
@@ -248,7 +293,7 @@ pub(crate) fn profile_form<'a>(
             error: 0.5 * (hi_sum - lo_sum) * scale,
             coverage,
         },
-        pieces.len(),
+        cut,
     ))
 }
 

@@ -91,6 +91,7 @@ where
         s.h_calls += ctx.stats.h_calls;
         s.h_exact += ctx.stats.h_exact;
         s.exact_leaves += ctx.stats.exact_leaves;
+        s.profile_exact_arcs += ctx.stats.profile_exact_arcs;
         s.accepted += ctx.stats.accepted;
         s.profile_bounds += ctx.stats.profile_bounds;
         s.paper_partial_coverage += ctx.stats.paper_partial_coverage;

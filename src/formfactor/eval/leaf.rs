@@ -20,7 +20,12 @@ where
             .iter()
             .filter_map(|o| self.beam.clip_in(&self.frame, o))
             .collect();
-        let (measure, events) = visible_measure(&self.beam, &clipped);
+        self.exact_clipped(&clipped)
+    }
+
+    /// The exact `F_C` through occluders already clipped to the hull.
+    fn exact_clipped(&mut self, clipped: &[Segment]) -> f64 {
+        let (measure, events) = visible_measure(&self.beam, clipped);
         // One weight pair per event and gap; the reference sweep takes its
         // points from s1.a, at most 2R from any point of the hull: ×2.
         self.charge(
@@ -32,6 +37,13 @@ where
 
     /// The exact `F_C` over all of `C`'s occluders (clipped).
     pub(super) fn exact_subtree(&mut self, id: u32) -> Result<f64, MrvisError> {
+        let clipped = self.clipped_subtree(id)?;
+        Ok(self.exact_clipped(&clipped))
+    }
+
+    /// All of node `id`'s occluders clipped to the hull, in a fixed order
+    /// (subtrees whose box misses the hull left out).
+    pub(super) fn clipped_subtree(&mut self, id: u32) -> Result<Vec<Segment>, MrvisError> {
         let stored = self.stored;
         let mut occ = Vec::new();
         let mut stack = vec![id];
@@ -44,9 +56,13 @@ where
                         stack.push(b);
                     }
                 }
-                None => occ.extend_from_slice(&node.occluders),
+                None => occ.extend(
+                    node.occluders
+                        .iter()
+                        .filter_map(|o| self.beam.clip_in(&self.frame, o)),
+                ),
             }
         }
-        Ok(self.exact_occluders(&occ))
+        Ok(occ)
     }
 }

@@ -15,6 +15,9 @@
 //!    [`crate::formfactor::bounds::paper`]). With the tight form, a cluster that has a
 //!    cumulative blocked profile and whose §2.6 bound exceeds ε also gets
 //!    the profile form ([`crate::formfactor::bounds::profile`]), and the smaller is used.
+//!    If neither fits ε, the profile's widest pieces of Θ are swept exactly
+//!    until the rest fits, when that takes at most [`MAX_SWEPT_SHARE`] of Θ
+//!    (`exact_pieces`, docs/design.md §8.4).
 //! 3. A leaf (BVE too large, or straddling a supporting line): exact, with the
 //!    exact reference's sweep on the leaf's occluders clipped to the hull.
 //! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
@@ -56,14 +59,16 @@
 //! (sub-)pair knows; each operation is an `impl` of it in its own file:
 //! `node` (a node's per-query data and bounds), `refine` (RFormFactor),
 //! `recombine` (the correlation interval of two siblings), `hform`
-//! (HFormFactor), `product` (the product integral of a cut) and `leaf`
-//! (exact evaluation). `evaluate` is the entry point,
+//! (HFormFactor), `product` (the product integral of a cut), `leaf`
+//! (exact evaluation) and `exact_pieces` (a profile whose worst angular
+//! pieces are swept exactly). `evaluate` is the entry point,
 //! `probes` the single-cluster entry points of validation and reports,
 //! `tightness` the tightness report, `params` the public parameter and
 //! result types.
 
 mod context;
 mod evaluate;
+mod exact_pieces;
 mod hform;
 mod leaf;
 mod node;
@@ -76,6 +81,7 @@ pub mod tightness;
 
 pub use context::ROUNDING_PER_TERM;
 pub use evaluate::{BUDGET_RESERVE, evaluate};
+pub use exact_pieces::MAX_SWEPT_SHARE;
 pub use hform::{H_HOPELESS, H_MAX_POINTS};
 pub use params::{BoundForm, EvalParams, EvalResult, EvalStats};
 pub use probes::{cluster_bound, profile_bound, recombination_bound};

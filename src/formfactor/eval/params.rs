@@ -84,6 +84,10 @@ pub struct EvalStats {
     /// Profile forms computed ([`crate::formfactor::bounds::profile`]; tight form only).
     #[serde(default)]
     pub profile_bounds: u64,
+    /// Arcs of Θ swept exactly on profiled clusters whose profile bound
+    /// alone did not fit ([`crate::formfactor::eval`], "exact pieces").
+    #[serde(default)]
+    pub profile_exact_arcs: u64,
     /// With the paper form: accepted clusters that do not cover the beam
     /// (`W ⊄ P` somewhere on Θ), where the generalised paper form of
     /// [`crate::formfactor::bounds::paper`] was used (it stays valid; see its docs).

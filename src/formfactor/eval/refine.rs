@@ -43,6 +43,12 @@ where
             }
             _ => {}
         }
+        if data.placement == BoxPlacement::Inside {
+            // A profile too loose by itself: sweep its worst pieces exactly.
+            if let Some(e) = self.profile_with_exact_pieces(&data, eps)? {
+                return Ok(e);
+            }
+        }
         let stored = self.stored;
         let node = stored.node(id)?;
         let Some([a, b]) = node.children else {

@@ -81,6 +81,6 @@ pub use beam::{Beam, BoxPlacement};
 pub use frame::LocalFrame;
 pub use pair::{REL_TOLERANCE, RESOLVABLE_FACTOR, check_resolvable, split_pair};
 pub use reference::{
-    ExactFormFactor, exact_form_factor, visible_measure, visible_measure_direct,
+    ExactFormFactor, VisibleOverArcs, exact_form_factor, visible_measure, visible_measure_direct,
     visible_measure_single_sweep,
 };

@@ -112,6 +112,69 @@ pub fn visible_measure(beam: &Beam, clipped: &[Segment]) -> (f64, u64) {
     (acc.sum.value(), acc.events)
 }
 
+/// [`visible_measure`] restricted to sub-arcs of Θ, for one set of clipped
+/// occluders: the slab frame is built once and each arc `[a, b]` (clamped
+/// to Θ) is processed as one top-level slab, so `over(a, b) + over(b, c) =
+/// over(a, c)` up to rounding, and over all of Θ it is [`visible_measure`]
+/// (regression test `arcs_add_up_to_the_whole_measure`).
+pub struct VisibleOverArcs<'a> {
+    beam: &'a Beam,
+    clipped: &'a [Segment],
+    frame: SlabFrame,
+}
+
+impl<'a> VisibleOverArcs<'a> {
+    /// Prepares the occluders `clipped` (already clipped to the hull).
+    #[must_use]
+    pub fn new(beam: &'a Beam, clipped: &'a [Segment]) -> Self {
+        Self {
+            beam,
+            clipped,
+            frame: SlabFrame::new(beam, clipped),
+        }
+    }
+
+    /// `∫_{[a, b] ∩ Θ} |W(θ) \ ∪ proj_θ(c_i)| dθ` and the number of swaps
+    /// processed.
+    #[must_use]
+    pub fn over(&self, a: f64, b: f64) -> (f64, u64) {
+        let Some(range) = self.beam.theta_range() else {
+            return (0.0, 0);
+        };
+        let (a, b) = (a.max(range.start), b.min(range.end));
+        if b <= a {
+            return (0.0, 0);
+        }
+        let all: Vec<u32> = (0..self.clipped.len() as u32).collect();
+        let mut acc = SlabTotals::default();
+        self.frame
+            .process(self.beam, self.clipped, a, b, all, 0, &mut acc);
+        (acc.sum.value(), acc.events)
+    }
+
+    /// [`VisibleOverArcs::over`] summed over `arcs` (sorted, disjoint), in
+    /// one pass whose culls are shared by the arcs of a slab.
+    #[must_use]
+    pub fn over_arcs(&self, arcs: &[(f64, f64)]) -> (f64, u64) {
+        let Some(range) = self.beam.theta_range() else {
+            return (0.0, 0);
+        };
+        let all: Vec<u32> = (0..self.clipped.len() as u32).collect();
+        let mut acc = SlabTotals::default();
+        self.frame.process_arcs(
+            self.beam,
+            self.clipped,
+            range.start,
+            range.end,
+            arcs,
+            all,
+            0,
+            &mut acc,
+        );
+        (acc.sum.value(), acc.events)
+    }
+}
+
 /// [`visible_measure`] by one kinetic sweep over the whole of Θ, without
 /// slabs or culling: `O((m + k) log m)` with `k` all neighbour swaps in Θ.
 #[must_use]
@@ -219,5 +282,46 @@ mod tests {
         let s2 = seg(0.0, 1.0, 1.0, 1.0);
         let r = exact_form_factor(s1, s2, &[seg(0.5, 0.5, 2.0, 0.5)]).unwrap();
         assert!(r.form_factor > 0.0 && r.form_factor < r.unoccluded);
+    }
+
+    #[test]
+    fn arcs_add_up_to_the_whole_measure() {
+        let beam = Beam::new(seg(0.0, 0.0, 1.0, 0.0), seg(-0.3, 2.0, 1.2, 2.2)).unwrap();
+        let occluders: Vec<Segment> = (0..40)
+            .map(|i| {
+                let x = -0.2 + 0.035 * f64::from(i);
+                let y = 0.8 + 0.3 * (f64::from(i) * 0.7).sin();
+                seg(x, y, x + 0.02, y + 0.015)
+            })
+            .collect();
+        let whole = visible_measure(&beam, &occluders).0;
+        let arcs = VisibleOverArcs::new(&beam, &occluders);
+        let range = beam.theta_range().unwrap();
+        let cuts: Vec<f64> = (0..=7)
+            .map(|k| range.start + (range.end - range.start) * f64::from(k) / 7.0)
+            .collect();
+        let sum: f64 = cuts.windows(2).map(|w| arcs.over(w[0], w[1]).0).sum();
+        assert!((sum - whole).abs() <= 1e-13, "{sum} vs {whole}");
+        assert!((arcs.over(range.start - 1.0, range.end + 1.0).0 - whole).abs() <= 1e-13);
+        assert_eq!(arcs.over(range.end, range.end + 1.0).0, 0.0);
+        // Several arcs in one pass: as each arc alone.
+        let picked: Vec<(f64, f64)> = cuts.windows(2).step_by(2).map(|w| (w[0], w[1])).collect();
+        let one_by_one: f64 = picked.iter().map(|&(a, b)| arcs.over(a, b).0).sum();
+        let together = arcs.over_arcs(&picked).0;
+        assert!(
+            (together - one_by_one).abs() <= 1e-13,
+            "{together} vs {one_by_one}"
+        );
+        assert!(together > 0.0 && together < whole);
+        // Without occluders an arc's measure is its unoccluded part.
+        let open = VisibleOverArcs::new(&beam, &[]);
+        let u: f64 = cuts.windows(2).map(|w| open.over(w[0], w[1]).0).sum();
+        let f0 = u / (2.0 * beam.length1());
+        assert!(
+            (f0 - beam.unoccluded()).abs() <= 1e-13,
+            "{f0} vs {}",
+            beam.unoccluded()
+        );
+        assert!(u > whole);
     }
 }

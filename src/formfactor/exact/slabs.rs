@@ -259,4 +259,48 @@ impl SlabFrame {
         acc.sum.add(sweep.sum.value());
         acc.events += sweep.events;
     }
+
+    /// [`SlabFrame::process`] restricted to `arcs` (sorted, disjoint, each
+    /// `[start, end]`) inside `[a, b]`: the slab is culled once for all the
+    /// arcs it holds and split at its middle while it holds more than one,
+    /// so the culls of the upper levels are shared; a slab within one arc is
+    /// processed as usual. Culling over a slab keeps the union exact for
+    /// every θ of it, hence of any arc inside it.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn process_arcs(
+        &self,
+        beam: &Beam,
+        clipped: &[Segment],
+        a: f64,
+        b: f64,
+        arcs: &[(f64, f64)],
+        cands: Vec<u32>,
+        depth: u32,
+        acc: &mut SlabTotals,
+    ) {
+        let inside: Vec<(f64, f64)> = arcs
+            .iter()
+            .map(|&(s, e)| (s.max(a), e.min(b)))
+            .filter(|(s, e)| s < e)
+            .collect();
+        match inside.as_slice() {
+            [] => {}
+            [(s, e)] => self.process(beam, clipped, *s, *e, cands, depth, acc),
+            _ => {
+                let Some(kept) = self.cull(&cands, a, b) else {
+                    return;
+                };
+                drop(cands);
+                if depth >= MAX_DEPTH {
+                    for &(s, e) in &inside {
+                        self.process(beam, clipped, s, e, kept.clone(), depth, acc);
+                    }
+                    return;
+                }
+                let mid = 0.5 * (a + b);
+                self.process_arcs(beam, clipped, a, mid, &inside, kept.clone(), depth + 1, acc);
+                self.process_arcs(beam, clipped, mid, b, &inside, kept, depth + 1, acc);
+            }
+        }
+    }
 }
