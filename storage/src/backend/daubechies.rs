@@ -21,11 +21,8 @@
 //!   over `L − 1` coefficients per level (worse than Haar on pure steps);
 //!   resident memory is that of dense f32.
 
-use super::haar::{
-    WaveletParams, add_wavelet_unit, delta, log2_cells, sorted_kept, undelta, wavelet_coef_bytes,
-    wavelet_orders, wavelet_start,
-};
-use super::scan::{ScanFamily, ScanState};
+use super::haar::WaveletParams;
+use super::wavelet::{WaveletBasis, check_kept_coeffs, delta, log2_cells, sorted_kept, undelta};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
 use crate::domain::Circle;
 use crate::enclosure::Enclosure;
@@ -198,14 +195,7 @@ impl TryFrom<DaubechiesWire> for DaubechiesFunction {
         let n = domain.cells();
         log2_cells(n).map_err(|e| corrupt(e.to_string()))?;
         filter(wire.taps).map_err(|e| corrupt(e.to_string()))?;
-        wire.coeffs.validate()?;
-        if wire.coeffs.len() != wire.kept.len() {
-            return Err(corrupt(format!(
-                "{} coefficient values for {} indices",
-                wire.coeffs.len(),
-                wire.kept.len()
-            )));
-        }
+        check_kept_coeffs(&wire.coeffs, wire.kept.len())?;
         super::check_offsets_and_floor("daubechies", &wire.offsets, wire.floor, n)?;
         let g = reconstruct(&wire, n)?;
         if g.iter().any(|v| !v.is_finite()) {
@@ -259,28 +249,17 @@ impl DaubechiesFunction {
             .collect();
         let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = DaubechiesWire {
             domain: *enc.domain(),
             taps,
             kept: delta(&kept),
             coeffs,
-            offsets: BlockOffsets::fit(p.block_shift, &[], None, 0)?,
-            floor,
+            offsets: BlockOffsets::zero(p.block_shift, n, two)?,
+            floor: super::upper_only_floor(enc, two),
         };
         let g = reconstruct(&wire, n)?;
-        wire.offsets = super::fit_offsets(
-            enc,
-            &g,
-            &vec![0.0; n],
-            p.block_shift,
-            p.offset_bits,
-            p.rice,
-            two,
-        )?;
-        let f = Self::try_from(wire)?;
-        super::verify_cells(&f, enc, two)?;
-        Ok(f)
+        wire.offsets = super::fit_offsets(enc, &g, &vec![0.0; n], p.offset_params(), two)?;
+        super::load_verified(wire, enc, two)
     }
 
     /// Number of kept coefficients.
@@ -342,47 +321,22 @@ pub(crate) fn scaled_coefficients(s: &[f64], taps: u8) -> Result<Vec<f64>, Stora
 /// scaled coefficient of the `taps`-tap transform.
 pub(crate) struct DaubechiesScan(pub u8);
 
-impl ScanFamily for DaubechiesScan {
-    type Extra = ();
-
-    fn label(&self) -> String {
+impl WaveletBasis for DaubechiesScan {
+    fn name(&self) -> String {
         format!("Daubechies({})", self.0)
     }
 
-    fn check_cells(&self, n: usize) -> Result<(), StorageError> {
-        log2_cells(n).map(|_| ())
-    }
-
-    fn coefficients(&self, _d: &Circle, s: &[f64]) -> Result<Vec<f64>, StorageError> {
+    fn amplitudes(&self, s: &[f64]) -> Result<Vec<f64>, StorageError> {
         scaled_coefficients(s, self.0)
     }
 
-    fn units(&self, n: usize, _coefs: &[f64]) -> usize {
-        n
+    /// 1: the scaled coefficients are ordered by amplitude alone.
+    fn support(&self, _n: usize, _t: usize) -> f64 {
+        1.0
     }
 
-    fn orders(&self, _n: usize, coefs: &[f64]) -> Vec<Vec<usize>> {
-        wavelet_orders(coefs, |_| 1.0)
-    }
-
-    fn start(&self, n: usize) -> ScanState<()> {
-        wavelet_start(n)
-    }
-
-    fn add_unit(
-        &self,
-        st: &mut ScanState<()>,
-        coefs: &[f64],
-        u: usize,
-        q: f64,
-        kept: &mut Vec<u32>,
-        ks: &mut Vec<i64>,
-    ) -> Result<(), StorageError> {
-        add_wavelet_unit(st, coefs, u, q, kept, ks, |g, v| add_basis(g, self.0, u, v))
-    }
-
-    fn coef_bytes(&self, kept: &[u32], ks: &[i64]) -> usize {
-        wavelet_coef_bytes(kept, ks)
+    fn add_basis(&self, g: &mut [f64], t: usize, v: f64) -> Result<(), StorageError> {
+        add_basis(g, self.0, t, v)
     }
 }
 

@@ -306,12 +306,11 @@ impl DenseFunction {
                 },
             }
         };
-        let floor = (!two).then(|| super::floor_of(enc.lo()));
         Self::try_from(DenseWire {
             domain: *enc.domain(),
             merge_shift: shift,
             values,
-            floor,
+            floor: super::upper_only_floor(enc, two),
         })
     }
 

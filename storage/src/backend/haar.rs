@@ -30,14 +30,13 @@
 //!   harmonic or Daubechies fit wins. Each isolated step costs about `J`
 //!   coefficients.
 
-use super::scan::{ScanFamily, ScanState};
+use super::wavelet::{WaveletBasis, check_kept_coeffs, delta, log2_cells, sorted_kept, undelta};
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
 use crate::domain::Circle;
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
 use crate::quantize::QuantCoeffs;
 use crate::slack::Envelope;
-use crate::wire::{varint_len, zigzag_len};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a sparse wavelet encoding (Haar or Daubechies), as chosen
@@ -56,6 +55,17 @@ pub struct WaveletParams {
     /// (`None`: fixed-width per-block offsets).
     #[serde(default)]
     pub rice: Option<crate::slack::Precision>,
+}
+
+impl WaveletParams {
+    /// The offset settings among these parameters.
+    pub(crate) fn offset_params(&self) -> super::OffsetParams {
+        super::OffsetParams {
+            shift: self.block_shift,
+            bits: self.offset_bits,
+            rice: self.rice,
+        }
+    }
 }
 
 /// The serialised form of a [`HaarFunction`].
@@ -99,71 +109,6 @@ pub struct HaarFunction {
 impl From<HaarFunction> for HaarWire {
     fn from(f: HaarFunction) -> Self {
         f.wire
-    }
-}
-
-/// Delta-decodes ascending indices, checking them against `n`.
-pub(crate) fn undelta(deltas: &[u32], n: usize) -> Result<Vec<usize>, StorageError> {
-    let mut out = Vec::with_capacity(deltas.len());
-    let mut prev: Option<usize> = None;
-    for &d in deltas {
-        let t = match prev {
-            None => d as usize,
-            Some(p) => {
-                if d == 0 {
-                    return Err(corrupt("repeated coefficient index".into()));
-                }
-                p.checked_add(d as usize)
-                    .ok_or_else(|| corrupt("coefficient index overflow".into()))?
-            }
-        };
-        if t >= n {
-            return Err(corrupt(format!("coefficient index {t} ≥ {n}")));
-        }
-        out.push(t);
-        prev = Some(t);
-    }
-    Ok(out)
-}
-
-/// Delta-codes sorted, distinct indices.
-pub(crate) fn delta(sorted: &[u32]) -> Vec<u32> {
-    let mut prev = None;
-    sorted
-        .iter()
-        .map(|&t| {
-            let d = prev.map_or(t, |p| t - p);
-            prev = Some(t);
-            d
-        })
-        .collect()
-}
-
-/// Sorted, deduplicated copy of `kept`, checked against `n`.
-pub(crate) fn sorted_kept(kept: &[u32], n: usize) -> Result<Vec<u32>, StorageError> {
-    let mut k = kept.to_vec();
-    k.sort_unstable();
-    k.dedup();
-    if let Some(&t) = k.last() {
-        if t as usize >= n {
-            return Err(StorageError::BadParameter {
-                name: "kept",
-                reason: format!("coefficient index {t} ≥ {n} cells"),
-            });
-        }
-    }
-    Ok(k)
-}
-
-/// log₂ N, or an error if `N` is not a power of two.
-pub(crate) fn log2_cells(n: usize) -> Result<u32, StorageError> {
-    if n.is_power_of_two() {
-        Ok(n.trailing_zeros())
-    } else {
-        Err(StorageError::BadParameter {
-            name: "cells",
-            reason: format!("wavelet backends need a power-of-two cell count, found {n}"),
-        })
     }
 }
 
@@ -227,119 +172,26 @@ pub(crate) fn support(n: usize, t: usize) -> usize {
     }
 }
 
-/// The two orders in which the planner's scan keeps wavelet coefficients:
-/// by orthonormal magnitude (L2: `|A_t|·√support(t)`, with `support` the
-/// squared L2 norm of basis function `t` in amplitude form) and by
-/// amplitude on the cells (L∞: `|A_t|`).
-pub(crate) fn wavelet_orders(coefs: &[f64], support: impl Fn(usize) -> f64) -> Vec<Vec<usize>> {
-    let n = coefs.len();
-    let mut l2: Vec<usize> = (0..n).collect();
-    // L2 order: orthonormal magnitude (|A|·√support for Haar amplitudes).
-    l2.sort_by(|&a, &b| {
-        (coefs[b].abs() * support(b).sqrt()).total_cmp(&(coefs[a].abs() * support(a).sqrt()))
-    });
-    let mut linf: Vec<usize> = (0..n).collect();
-    // L∞ order: amplitude on the cells.
-    linf.sort_by(|&a, &b| coefs[b].abs().total_cmp(&coefs[a].abs()));
-    vec![l2, linf]
-}
-
-/// One scan step of a wavelet family: coefficient `u` quantised to a
-/// multiple `k` of `q`; a zero code is skipped, any other is added to the
-/// base by `add_basis(g, k q)` and recorded.
-///
-/// # Errors
-/// Those of `add_basis`.
-pub(crate) fn add_wavelet_unit(
-    st: &mut ScanState<()>,
-    coefs: &[f64],
-    u: usize,
-    q: f64,
-    kept: &mut Vec<u32>,
-    ks: &mut Vec<i64>,
-    add_basis: impl FnOnce(&mut [f64], f64) -> Result<(), StorageError>,
-) -> Result<(), StorageError> {
-    let k = (coefs[u] / q).round();
-    if k == 0.0 {
-        return Ok(());
-    }
-    let v = k * q;
-    add_basis(&mut st.g, v)?;
-    kept.push(u as u32);
-    ks.push(k as i64);
-    Ok(())
-}
-
-/// Serialised bytes of the kept coefficients of a wavelet function: the
-/// delta-coded ascending indices and the zig-zag codes, each with a varint
-/// length, plus a fixed allowance of 8 bytes for the step (an estimate:
-/// the planner builds its best candidates and counts their bytes).
-pub(crate) fn wavelet_coef_bytes(kept: &[u32], ks: &[i64]) -> usize {
-    let vals: usize = ks.iter().map(|&k| zigzag_len(k)).sum();
-    let len = varint_len(ks.len() as u64);
-    let mut s = kept.to_vec();
-    s.sort_unstable();
-    let d: usize = delta(&s).iter().map(|&x| varint_len(u64::from(x))).sum();
-    2 * len + d + vals + 8
-}
-
-/// The empty state of a cell-constant scan on `n` cells.
-pub(crate) fn wavelet_start(n: usize) -> ScanState<()> {
-    ScanState {
-        g: vec![0.0; n],
-        dev: vec![0.0; n],
-        extra: (),
-    }
-}
-
 /// The Haar backend as the planner's scan sees it: one unit is one
 /// amplitude-form coefficient.
 pub(crate) struct HaarScan;
 
-impl ScanFamily for HaarScan {
-    type Extra = ();
-
-    fn label(&self) -> String {
+impl WaveletBasis for HaarScan {
+    fn name(&self) -> String {
         "Haar".into()
     }
 
-    fn check_cells(&self, n: usize) -> Result<(), StorageError> {
-        log2_cells(n).map(|_| ())
-    }
-
-    fn coefficients(&self, _d: &Circle, s: &[f64]) -> Result<Vec<f64>, StorageError> {
+    fn amplitudes(&self, s: &[f64]) -> Result<Vec<f64>, StorageError> {
         Ok(forward(s))
     }
 
-    fn units(&self, n: usize, _coefs: &[f64]) -> usize {
-        n
+    fn support(&self, n: usize, t: usize) -> f64 {
+        support(n, t) as f64
     }
 
-    fn orders(&self, n: usize, coefs: &[f64]) -> Vec<Vec<usize>> {
-        wavelet_orders(coefs, |t| support(n, t) as f64)
-    }
-
-    fn start(&self, n: usize) -> ScanState<()> {
-        wavelet_start(n)
-    }
-
-    fn add_unit(
-        &self,
-        st: &mut ScanState<()>,
-        coefs: &[f64],
-        u: usize,
-        q: f64,
-        kept: &mut Vec<u32>,
-        ks: &mut Vec<i64>,
-    ) -> Result<(), StorageError> {
-        add_wavelet_unit(st, coefs, u, q, kept, ks, |g, v| {
-            add_basis(g, u, v);
-            Ok(())
-        })
-    }
-
-    fn coef_bytes(&self, kept: &[u32], ks: &[i64]) -> usize {
-        wavelet_coef_bytes(kept, ks)
+    fn add_basis(&self, g: &mut [f64], t: usize, v: f64) -> Result<(), StorageError> {
+        add_basis(g, t, v);
+        Ok(())
     }
 }
 
@@ -351,14 +203,7 @@ impl TryFrom<HaarWire> for HaarFunction {
         let n = domain.cells();
         let levels = log2_cells(n).map_err(|e| corrupt(e.to_string()))?;
         let idx = undelta(&wire.kept, n)?;
-        wire.coeffs.validate()?;
-        if wire.coeffs.len() != idx.len() {
-            return Err(corrupt(format!(
-                "{} coefficient values for {} indices",
-                wire.coeffs.len(),
-                idx.len()
-            )));
-        }
+        check_kept_coeffs(&wire.coeffs, idx.len())?;
         super::check_offsets_and_floor("haar", &wire.offsets, wire.floor, n)?;
         wire.kept.shrink_to_fit();
         wire.offsets.shrink();
@@ -427,35 +272,18 @@ impl HaarFunction {
         let vals: Vec<f64> = kept.iter().map(|&t| a[t as usize]).collect();
         let coeffs = QuantCoeffs::quantize(&vals, p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| super::floor_of(enc.lo()));
         // Offsets come last: first the base g, through the query path.
-        let placeholder = BlockOffsets::fit(
-            p.block_shift,
-            &vec![0.0; n],
-            two.then_some(&vec![0.0; n][..]),
-            0,
-        )?;
-        let mut f = Self::try_from(HaarWire {
+        let f = Self::try_from(HaarWire {
             domain: *enc.domain(),
             kept: delta(&kept),
             coeffs,
-            offsets: placeholder,
-            floor,
+            offsets: BlockOffsets::zero(p.block_shift, n, two)?,
+            floor: super::upper_only_floor(enc, two),
         })?;
         let g: Vec<f64> = (0..n).map(|c| f.base(c)).collect();
         let mut wire = f.wire.clone();
-        wire.offsets = super::fit_offsets(
-            enc,
-            &g,
-            &vec![0.0; n],
-            p.block_shift,
-            p.offset_bits,
-            p.rice,
-            two,
-        )?;
-        f = Self::try_from(wire)?;
-        super::verify_cells(&f, enc, two)?;
-        Ok(f)
+        wire.offsets = super::fit_offsets(enc, &g, &vec![0.0; n], p.offset_params(), two)?;
+        super::load_verified(wire, enc, two)
     }
 
     /// Number of kept coefficients.

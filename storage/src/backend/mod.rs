@@ -11,8 +11,9 @@
 //! | [`harmonic`] | truncated Fourier series + per-block offsets | one row of a shared per-`N` table (the first 16 terms) + a shared trig table read per further term + 2K independent mul-adds (optional per-cell cache: 1 load) | block table + ends |
 //!
 //! Shared machinery lives here: per-block conservative offsets
-//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]); the
-//! planning scan the compressed backends answer is in [`scan`].
+//! ([`BlockOffsets`]), the load-time window index ([`WindowIndex`]); what
+//! the builds and loads share is in `fit`, the planning scan the
+//! compressed backends answer in [`scan`].
 
 /// Implements [`DirectionalFunction`](crate::DirectionalFunction) for a
 /// backend that answers per cell (`upper_cell`, `lower_cell`), keeps a
@@ -81,14 +82,20 @@ pub mod daubechies;
 pub mod dense;
 pub mod dense_arith;
 pub mod exact;
+mod fit;
 pub mod haar;
 pub mod harmonic;
 pub(crate) mod scan;
+mod wavelet;
+
+pub(crate) use fit::{
+    OffsetParams, check_offsets_and_floor, fit_offsets, fit_signal, load_verified, requirements,
+    upper_only_floor, verify_cells,
+};
 
 use crate::domain::{CellSpan, Circle};
 use crate::error::StorageError;
 use crate::quantize::{Quantized, RiceCoded, f32_down, f32_up, min_max};
-use crate::slack::allowed_slack;
 use serde::{Deserialize, Serialize};
 
 /// log₂ of the number of cells per entry of the [`WindowIndex`].
@@ -153,12 +160,6 @@ pub(crate) fn finite_cell_index(d: &Circle, width: f64, theta: f64) -> Option<us
     } else {
         None
     }
-}
-
-/// The floor an upper-only function answers for `lower`: the minimum of
-/// `lo`, rounded down to `f32` (the wire form).
-pub(crate) fn floor_of(lo: &[f64]) -> f64 {
-    f64::from(crate::quantize::f32_down(min_max(lo).0))
 }
 
 /// Re-checks a deserialised [`Circle`] (its fields are private, so a file
@@ -385,6 +386,17 @@ impl BlockOffsets {
         })
     }
 
+    /// Zero offsets (0 bits) in blocks of `2^shift` cells for `n` cells,
+    /// with a downward side if `two_sided`: what a series build stores
+    /// while it computes the base its real offsets are fitted to.
+    ///
+    /// # Errors
+    /// As [`Self::fit`].
+    pub(crate) fn zero(shift: u8, n: usize, two_sided: bool) -> Result<Self, StorageError> {
+        let zeros = vec![0.0; n];
+        Self::fit(shift, &zeros, two_sided.then_some(&zeros[..]), 0)
+    }
+
     /// Per-cell offsets, Rice-coded: offset `c` is chosen on a `bits`-wide
     /// grid inside `[req_c, req_c + room_c]` (`room_c` = the slack the cell
     /// may still take), as close as possible to its prediction. Returns
@@ -526,144 +538,12 @@ impl BlockOffsets {
     }
 }
 
-/// The checks a series backend (Haar, Daubechies, harmonic) makes on its
-/// deserialised offsets and floor: offsets valid for `n` cells, a floor
-/// present exactly when the offsets are upper-only, and not NaN; `backend`
-/// names the backend in the error.
-pub(crate) fn check_offsets_and_floor(
-    backend: &str,
-    offsets: &BlockOffsets,
-    floor: Option<f64>,
-    n: usize,
-) -> Result<(), StorageError> {
-    offsets.validate(n)?;
-    if offsets.two_sided() == floor.is_some() {
-        return Err(corrupt(format!("{backend}: floor present iff upper-only")));
-    }
-    if floor.is_some_and(f64::is_nan) {
-        return Err(corrupt(format!("{backend} floor is NaN")));
-    }
-    Ok(())
-}
-
-/// The offsets that lift a compressed backend's base curve over `enc`:
-/// the per-cell requirements of [`requirements`] for the base `g` with
-/// deviation bound `dev` (`dev` is 0 where the base is exact at the cell),
-/// then per-block fixed width, or (with `rice = Some(precision)`)
-/// Rice-coded per cell inside the slack bands of `precision`. Every
-/// series backend (Haar, Daubechies, harmonic) finishes its build here.
-pub(crate) fn fit_offsets(
-    enc: &crate::enclosure::Enclosure<Circle>,
-    g: &[f64],
-    dev: &[f64],
-    shift: u8,
-    bits: u8,
-    rice: Option<crate::slack::Precision>,
-    two_sided: bool,
-) -> Result<BlockOffsets, StorageError> {
-    let (up, down) = requirements(g, dev, enc.lo(), enc.hi(), two_sided);
-    let (up, down) = (&up[..], down.as_deref());
-    match rice {
-        None => BlockOffsets::fit(shift, up, down, bits),
-        Some(p) => {
-            // Slack of cell c is at most offset − req_c + 2 dev_c.
-            let room: Vec<f64> = allowed_slack(p, enc)
-                .iter()
-                .zip(dev)
-                .map(|(a, d)| a - 2.0 * d)
-                .collect();
-            BlockOffsets::fit_rice(up, down, &room, bits)?.ok_or_else(|| {
-                StorageError::BadParameter {
-                    name: "offset_bits",
-                    reason: format!("a {bits}-bit residual grid cannot meet {p:?}"),
-                }
-            })
-        }
-    }
-}
-
 /// Per-block maxima of per-cell values, blocks of `2^shift` cells.
 #[must_use]
 pub fn block_max(v: &[f64], shift: u8) -> Vec<f64> {
     v.chunks(1 << shift)
         .map(|ch| ch.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)))
         .collect()
-}
-
-/// Per-cell requirements for [`BlockOffsets::fit`] from a base `g` and
-/// deviation `dev`, each rounded up (so the offsets cover the exact reals).
-pub(crate) fn requirements(
-    g: &[f64],
-    dev: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    two_sided: bool,
-) -> (Vec<f64>, Option<Vec<f64>>) {
-    use crate::quantize::{next_up, sub_up};
-    let up: Vec<f64> = (0..g.len())
-        .map(|c| next_up(sub_up(hi[c], g[c]) + dev[c]))
-        .collect();
-    let down = two_sided.then(|| {
-        (0..g.len())
-            .map(|c| next_up(sub_up(g[c], lo[c]) + dev[c]))
-            .collect()
-    });
-    (up, down)
-}
-
-/// The signal a compressed backend fits: `hi` for an upper-only function,
-/// the midpoint `(lo + hi)/2` for a two-sided one.
-pub(crate) fn fit_signal(
-    enc: &crate::enclosure::Enclosure<Circle>,
-    envelope: crate::slack::Envelope,
-) -> Vec<f64> {
-    match envelope {
-        crate::slack::Envelope::UpperOnly => enc.hi().to_vec(),
-        crate::slack::Envelope::TwoSided => enc
-            .lo()
-            .iter()
-            .zip(enc.hi())
-            .map(|(l, h)| 0.5 * l + 0.5 * h)
-            .collect(),
-    }
-}
-
-/// Defence in depth after every build: the laws at every cell centre, via
-/// the public query path. A failure is a bug in this crate, reported as an
-/// error rather than a silently wrong function.
-pub(crate) fn verify_cells<F: crate::function::DirectionalFunction<Domain = Circle>>(
-    f: &F,
-    enc: &crate::enclosure::Enclosure<Circle>,
-    two_sided: bool,
-) -> Result<(), StorageError> {
-    let d = enc.domain();
-    let w = d.cell_width();
-    for c in 0..enc.len() {
-        // The centre and both ends of the cell (the last float below the
-        // next edge): continuous evaluators vary inside a cell, and a
-        // harmonic bound can hold at the centres only (regression test
-        // `harmonic_continuous_on_a_huge_period`). Each probe is judged against the cell it maps to.
-        let end = (c + 1) as f64 * w;
-        let below_end = if end > 0.0 {
-            f64::from_bits(end.to_bits() - 1)
-        } else {
-            end
-        };
-        for t in [(c as f64 + 0.5) * w, c as f64 * w, below_end] {
-            let cc = d.cell_of_angle(t);
-            let (u, l) = (f.upper(t), f.lower(t));
-            let ok = u >= enc.hi()[cc] && l <= enc.lo()[cc] && !(two_sided && l.is_nan());
-            if !ok {
-                return Err(StorageError::BadInput(format!(
-                    "internal: encoded function breaks the envelope at cell {cc} (θ = {t:e}): \
-                     lower {l:e} / upper {u:e} vs [{:e}, {:e}]",
-                    enc.lo()[cc],
-                    enc.hi()[cc]
-                )));
-            }
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

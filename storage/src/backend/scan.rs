@@ -5,8 +5,9 @@
 //! state it needs the base approximation `g` and deviation bound `dev` per
 //! cell ([`ScanState`]) and the coefficient bytes; the backend supplies them
 //! through [`ScanFamily`], so that its mathematics stays in its own file
-//! (`haar.rs`, `daubechies.rs`, `harmonic/scan.rs`). [`scan_eval`] then
-//! judges a state against the enclosure for one block length.
+//! (`haar.rs` and `daubechies.rs`, over the wavelet scan they share in
+//! `wavelet.rs`; `harmonic/scan.rs`). [`scan_eval`] then judges a state
+//! against the enclosure for one block length.
 
 use crate::domain::Circle;
 use crate::error::StorageError;

@@ -123,6 +123,17 @@ pub struct HarmonicParams {
     pub continuous: bool,
 }
 
+impl HarmonicParams {
+    /// The offset settings among these parameters.
+    pub(crate) fn offset_params(&self) -> super::OffsetParams {
+        super::OffsetParams {
+            shift: self.block_shift,
+            bits: self.offset_bits,
+            rice: self.rice,
+        }
+    }
+}
+
 /// Where and how the series is evaluated (module docs). On the wire this is
 /// one byte, the variant index: 0 and 1 are the bytes of the `continuous:
 /// bool` that files written before [`EvalMode::CentreTable`] existed hold,
@@ -256,7 +267,6 @@ impl HarmonicFunction {
         let s = super::fit_signal(enc, envelope);
         let coeffs = QuantCoeffs::quantize(&fit(&d, &s, k), p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = HarmonicWire {
             domain: d,
             mode: if p.continuous {
@@ -266,21 +276,13 @@ impl HarmonicFunction {
             },
             terms: p.terms,
             coeffs,
-            offsets: BlockOffsets::fit(
-                p.block_shift,
-                &vec![0.0; n],
-                two.then_some(&vec![0.0; n][..]),
-                0,
-            )?,
-            floor,
+            offsets: BlockOffsets::zero(p.block_shift, n, two)?,
+            floor: super::upper_only_floor(enc, two),
         };
         let f = Self::try_from(wire.clone())?;
         let (g, dev) = f.base_and_dev();
-        wire.offsets =
-            super::fit_offsets(enc, &g, &dev, p.block_shift, p.offset_bits, p.rice, two)?;
-        let f = Self::try_from(wire)?;
-        super::verify_cells(&f, enc, two)?;
-        Ok(f)
+        wire.offsets = super::fit_offsets(enc, &g, &dev, p.offset_params(), two)?;
+        super::load_verified(wire, enc, two)
     }
 
     /// Per cell: the computed `f̂(t_c)` and the deviation bound `dev_c`.
