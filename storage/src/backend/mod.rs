@@ -20,16 +20,12 @@
 /// [`WindowIndex`] in `index`, an optional upper-only `wire.floor`, its
 /// domain in `wire.domain`, the cell width in `width`, and reports its heap
 /// use with an inherent `heap_bytes()`: the one query path shared by the
-/// dense, Haar and Daubechies backends (laws in `function.rs`).
+/// dense, Haar and Daubechies backends (laws in `function.rs`). A backend
+/// whose point queries are not per cell (harmonic, continuous mode) passes
+/// its own `upper` and `lower` in braces after the type and shares the rest.
 macro_rules! cell_backend_function {
     ($t:ty) => {
-        impl $crate::function::DirectionalFunction for $t {
-            type Domain = $crate::domain::Circle;
-
-            fn domain(&self) -> &$crate::domain::Circle {
-                &self.wire.domain
-            }
-
+        $crate::backend::cell_backend_function!($t, {
             // `always`: the compiler otherwise keeps this one-load query
             // out of line behind `AnyFunction`'s dispatch (a call and a
             // stack frame per query).
@@ -50,6 +46,17 @@ macro_rules! cell_backend_function {
                     theta,
                 ))
             }
+        });
+    };
+    ($t:ty, { $($point_queries:tt)* }) => {
+        impl $crate::function::DirectionalFunction for $t {
+            type Domain = $crate::domain::Circle;
+
+            fn domain(&self) -> &$crate::domain::Circle {
+                &self.wire.domain
+            }
+
+            $($point_queries)*
 
             fn max_over(&self, w: $crate::domain::ArcWindow) -> f64 {
                 let d = &self.wire.domain;

@@ -1,7 +1,7 @@
 //! [`plan`]: each codec spec sent to its planner.
 
 use super::choice::{Plan, PlanChoice};
-use super::dense::{plan_dense_arith, plan_dense_for, plan_dense_rice};
+use super::dense::{DenseCoding, plan_dense};
 use super::dispatch::build;
 use super::outcome::finish;
 use super::search::{Candidate, search};
@@ -42,15 +42,33 @@ pub fn plan(
         CodecSpec::DenseFor {
             precision,
             max_downsample,
-        } => plan_dense_for(enc, envelope, *precision, *max_downsample),
+        } => plan_dense(
+            DenseCoding::BitPacked,
+            enc,
+            envelope,
+            *precision,
+            *max_downsample,
+        ),
         CodecSpec::DenseRice {
             precision,
             max_downsample,
-        } => plan_dense_rice(enc, envelope, *precision, *max_downsample),
+        } => plan_dense(
+            DenseCoding::Rice,
+            enc,
+            envelope,
+            *precision,
+            *max_downsample,
+        ),
         CodecSpec::DenseArith {
             precision,
             max_downsample,
-        } => plan_dense_arith(enc, envelope, *precision, *max_downsample),
+        } => plan_dense(
+            DenseCoding::Arith,
+            enc,
+            envelope,
+            *precision,
+            *max_downsample,
+        ),
         CodecSpec::Haar {
             target,
             block_shift,

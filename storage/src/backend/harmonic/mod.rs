@@ -84,10 +84,9 @@
 //!   Per-block offsets confine the damage to the blocks around each jump.
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
-use crate::domain::{ArcWindow, Circle};
+use crate::domain::Circle;
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
-use crate::function::DirectionalFunction;
 use crate::quantize::QuantCoeffs;
 use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
@@ -607,13 +606,7 @@ impl HarmonicFunction {
     }
 }
 
-impl DirectionalFunction for HarmonicFunction {
-    type Domain = Circle;
-
-    fn domain(&self) -> &Circle {
-        &self.wire.domain
-    }
-
+super::cell_backend_function!(HarmonicFunction, {
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
         let d = &self.wire.domain;
@@ -640,29 +633,12 @@ impl DirectionalFunction for HarmonicFunction {
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.lower_cell(c),
         }
     }
+});
 
-    fn max_over(&self, w: ArcWindow) -> f64 {
-        let d = &self.wire.domain;
-        self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
-    }
-
-    fn min_over(&self, w: ArcWindow) -> f64 {
-        if let Some(f) = self.wire.floor {
-            return f;
-        }
-        let d = &self.wire.domain;
-        self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
-    }
-
-    fn serialized_bytes(&self) -> usize {
-        crate::wire::to_bytes(self).map_or(0, |b| b.len())
-    }
-
-    fn resident_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.wire.coeffs.heap_bytes()
+impl HarmonicFunction {
+    /// Heap bytes held (the resident size less `size_of::<Self>()`).
+    fn heap_bytes(&self) -> usize {
+        self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
             + self.ab.len() * 16
             + self.cache.len() * 8
@@ -673,6 +649,7 @@ impl DirectionalFunction for HarmonicFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::function::DirectionalFunction;
 
     #[test]
     fn poly_sin_cos_is_accurate() {
