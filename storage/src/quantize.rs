@@ -11,21 +11,30 @@ use crate::coding::rice::{self, unzigzag, zigzag};
 use crate::error::StorageError;
 use serde::{Deserialize, Serialize};
 
+/// The smallest float of type `$t` strictly above `$x` (`+∞` and NaN are
+/// returned as is), for both widths by one bit rule: `±0` steps to the
+/// smallest positive subnormal; otherwise, IEEE-754 floats of one sign are
+/// ordered like their bit patterns, so the successor of a positive float
+/// is the next pattern and that of a negative one the previous.
+macro_rules! float_next_up {
+    ($t:ty, $x:expr) => {{
+        let x: $t = $x;
+        if x.is_nan() || x == <$t>::INFINITY {
+            x
+        } else if x == 0.0 {
+            <$t>::from_bits(1)
+        } else if x > 0.0 {
+            <$t>::from_bits(x.to_bits() + 1)
+        } else {
+            <$t>::from_bits(x.to_bits() - 1)
+        }
+    }};
+}
+
 /// The smallest `f64` strictly above `x` (`+∞` and NaN are returned as is).
 #[must_use]
 pub fn next_up(x: f64) -> f64 {
-    if x.is_nan() || x == f64::INFINITY {
-        return x;
-    }
-    if x == 0.0 {
-        return f64::from_bits(1);
-    }
-    let b = x.to_bits();
-    if x > 0.0 {
-        f64::from_bits(b + 1)
-    } else {
-        f64::from_bits(b - 1)
-    }
+    float_next_up!(f64, x)
 }
 
 /// The largest `f64` strictly below `x` (`-∞` and NaN are returned as is).
@@ -35,19 +44,9 @@ pub fn next_down(x: f64) -> f64 {
     -next_up(-x)
 }
 
+/// The smallest `f32` strictly above `x` (`+∞` and NaN are returned as is).
 fn next_up_f32(x: f32) -> f32 {
-    if x.is_nan() || x == f32::INFINITY {
-        return x;
-    }
-    if x == 0.0 {
-        return f32::from_bits(1);
-    }
-    let b = x.to_bits();
-    if x > 0.0 {
-        f32::from_bits(b + 1)
-    } else {
-        f32::from_bits(b - 1)
-    }
+    float_next_up!(f32, x)
 }
 
 /// `x` as an `f32` that is `≥ x` (overflow goes to `+∞`).

@@ -216,12 +216,11 @@ pub fn arith_stream_table(
     targets: &[Precision],
     envelope: Envelope,
 ) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::from(
+    per_input_and_target(
         "| input | slack | range coder | Rice, same residuals | order-0 entropy |\n|---|---|---|---|---|\n",
-    );
-    for (name, enc) in inputs {
-        for &t in targets {
+        inputs,
+        targets,
+        |enc, t| {
             let spec = CodecSpec::DenseArith {
                 precision: t,
                 max_downsample: 8,
@@ -233,22 +232,37 @@ pub fn arith_stream_table(
                     AnyFunction::Arith(a) => Some(a.stream_stats()),
                     _ => None,
                 });
-            let (Precision::Absolute(v) | Precision::Relative(v)) = t;
             match stats {
                 Some(s) => {
                     let per = |b: f64| b / s.values as f64;
-                    let _ = writeln!(
-                        out,
-                        "| {name} | {v} | {:.2} | {:.2} | {:.2} |",
+                    format!(
+                        "{:.2} | {:.2} | {:.2}",
                         per(s.payload_bits as f64),
                         per(s.rice_bits as f64),
                         per(s.entropy_bits)
-                    );
+                    )
                 }
-                None => {
-                    let _ = writeln!(out, "| {name} | {v} | — | — | — |");
-                }
+                None => "— | — | —".to_string(),
             }
+        },
+    )
+}
+
+/// A Markdown table: `header` (the column names and the rule line), then
+/// one line `| input | slack | … |` per input and target, its remaining
+/// columns `cells(enc, target)` (joined with ` | `).
+fn per_input_and_target(
+    header: &str,
+    inputs: &[(String, Enclosure<Circle>)],
+    targets: &[Precision],
+    cells: impl Fn(&Enclosure<Circle>, Precision) -> String,
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(header);
+    for (name, enc) in inputs {
+        for &t in targets {
+            let (Precision::Absolute(v) | Precision::Relative(v)) = t;
+            let _ = writeln!(out, "| {name} | {v} | {} |", cells(enc, t));
         }
     }
     out
@@ -280,21 +294,17 @@ pub fn goal_table(
     targets: &[Precision],
     envelope: Envelope,
 ) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::from(
+    per_input_and_target(
         "| input | slack | dense-packed | lean packed | dense-arith (header) | bits for 2× packed | bits for 2× lean | dense-arith bits | oracle bits |\n|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for (name, enc) in inputs {
-        for &t in targets {
-            let (Precision::Absolute(s) | Precision::Relative(s)) = t;
-            let line = goal_line(enc, t, envelope).map_or_else(
+        inputs,
+        targets,
+        |enc, t| {
+            goal_line(enc, t, envelope).map_or_else(
                 || "— | — | — | — | — | — | —".to_string(),
                 |g| g.to_string(),
-            );
-            let _ = writeln!(out, "| {name} | {s} | {line} |");
-        }
-    }
-    out
+            )
+        },
+    )
 }
 
 /// The measured quantities of one [`goal_table`] line.

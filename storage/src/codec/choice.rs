@@ -169,21 +169,15 @@ impl fmt::Display for Plan {
                 }
             )?,
         }
-        if !self.offsets_up.is_empty() {
-            let (a, b) = min_max(&self.offsets_up);
-            write!(
-                f,
-                "\n  up offsets: {} in [{a:.3e}, {b:.3e}]",
-                self.offsets_up.len()
-            )?;
-        }
-        if !self.offsets_down.is_empty() {
-            let (a, b) = min_max(&self.offsets_down);
-            write!(
-                f,
-                "\n  down offsets: {} in [{a:.3e}, {b:.3e}]",
-                self.offsets_down.len()
-            )?;
+        for (side, offsets) in [("up", &self.offsets_up), ("down", &self.offsets_down)] {
+            if !offsets.is_empty() {
+                let (a, b) = min_max(offsets);
+                write!(
+                    f,
+                    "\n  {side} offsets: {} in [{a:.3e}, {b:.3e}]",
+                    offsets.len()
+                )?;
+            }
         }
         write!(
             f,

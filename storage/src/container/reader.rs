@@ -97,6 +97,31 @@ fn u32_at(bytes: &[u8], at: u64, what: &str) -> Result<u32, StorageError> {
     Ok(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
 }
 
+/// `Ok` if `covered`, the bytes from `start` of the file, have the CRC-32
+/// `stored` that `source` gives for them; else `Corrupt` at byte `at`,
+/// naming `part` and both checksums.
+fn check_checksum(
+    covered: &[u8],
+    start: u64,
+    stored: u32,
+    part: impl std::fmt::Display,
+    source: &str,
+    at: u64,
+) -> Result<(), StorageError> {
+    let actual = checksum(covered);
+    if actual == stored {
+        return Ok(());
+    }
+    let end = start + covered.len() as u64;
+    Err(corrupt(
+        at,
+        format!(
+            "{part} checksum mismatch: bytes {start}..{end} have CRC-32 {actual:#010x}, \
+             {source} says {stored:#010x}"
+        ),
+    ))
+}
+
 /// Rewrites a [`wire::from_bytes`] error (which knows no position) to say
 /// where the value was.
 fn decode_error(error: StorageError, offset: u64, place: &str) -> StorageError {
@@ -237,16 +262,7 @@ impl ContainerReader {
         let header_end = PREAMBLE_LEN as u64 + u64::from(header_len);
         let covered = slice_at(bytes, 0, header_end, "the header body")?;
         let stored_crc = u32_at(bytes, header_end, "the header checksum")?;
-        let actual_crc = checksum(covered);
-        if stored_crc != actual_crc {
-            return Err(corrupt(
-                header_end,
-                format!(
-                    "header checksum mismatch: bytes 0..{header_end} have CRC-32 \
-                     {actual_crc:#010x}, the file says {stored_crc:#010x}"
-                ),
-            ));
-        }
+        check_checksum(covered, 0, stored_crc, "header", "the file", header_end)?;
         Limits::check(
             "header body bytes",
             u64::from(header_len),
@@ -281,16 +297,14 @@ impl ContainerReader {
         let index = slice_at(bytes, index_start, index_len, "the frame index")?;
         let index_end = index_start + index_len;
         let stored_crc = u32_at(bytes, index_end, "the index checksum")?;
-        let actual_crc = checksum(index);
-        if stored_crc != actual_crc {
-            return Err(corrupt(
-                index_end,
-                format!(
-                    "index checksum mismatch: bytes {index_start}..{index_end} have CRC-32 \
-                     {actual_crc:#010x}, the file says {stored_crc:#010x}"
-                ),
-            ));
-        }
+        check_checksum(
+            index,
+            index_start,
+            stored_crc,
+            "index",
+            "the file",
+            index_end,
+        )?;
 
         Limits::check(
             "frame count",
@@ -419,22 +433,15 @@ impl ContainerReader {
         // parse_parts proved offset + compressed_len <= file length.
         let start = info.offset as usize;
         let data = &self.bytes[start..start + info.compressed_len as usize];
-        let actual = checksum(data);
-        if actual != info.checksum {
-            return Err(with_origin(
-                corrupt(
-                    info.offset,
-                    format!(
-                        "frame {i} checksum mismatch: bytes {}..{} have CRC-32 {actual:#010x}, \
-                         the index says {:#010x}",
-                        info.offset,
-                        info.offset + info.compressed_len,
-                        info.checksum
-                    ),
-                ),
-                self.origin.as_deref(),
-            ));
-        }
+        check_checksum(
+            data,
+            info.offset,
+            info.checksum,
+            format_args!("frame {i}"),
+            "the index",
+            info.offset,
+        )
+        .map_err(|e| with_origin(e, self.origin.as_deref()))?;
         Ok((info, data))
     }
 
