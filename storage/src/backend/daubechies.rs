@@ -212,15 +212,14 @@ impl TryFrom<DaubechiesWire> for DaubechiesFunction {
                 .map(|c| f32_down(g[c] - wire.offsets.down(c)))
                 .collect()
         };
-        let mut f = Self {
+        let f = Self {
             width: domain.cell_width(),
             wire,
             up,
             lo,
             index: WindowIndex::default(),
         };
-        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 

@@ -232,7 +232,7 @@ impl TryFrom<DenseWire> for DenseFunction {
             }
             _ => FastPath::General,
         };
-        let mut f = Self {
+        let f = Self {
             width: domain.cell_width(),
             wire,
             decoded,
@@ -240,10 +240,7 @@ impl TryFrom<DenseWire> for DenseFunction {
             fast,
             index: WindowIndex::default(),
         };
-        let n = domain.cells();
-        let index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        f.index = index;
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 

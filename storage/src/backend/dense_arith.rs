@@ -353,7 +353,7 @@ impl TryFrom<ArithWire> for ArithFunction {
             None => None,
         };
         wire.payload.shrink_to_fit();
-        let mut f = Self {
+        let f = Self {
             width: domain.cell_width(),
             wire: ArithView { domain, floor },
             stored: wire,
@@ -361,8 +361,7 @@ impl TryFrom<ArithWire> for ArithFunction {
             lo,
             index: WindowIndex::default(),
         };
-        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 

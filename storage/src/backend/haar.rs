@@ -247,8 +247,7 @@ impl TryFrom<HaarWire> for HaarFunction {
             .map(|&t| 1u32 << t.ilog2())
             .fold(0, |m, b| m | b)
             & !((1u32 << l) - 1);
-        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 

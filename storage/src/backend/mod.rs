@@ -20,7 +20,8 @@
 /// [`WindowIndex`] in `index`, an optional upper-only `wire.floor`, its
 /// domain in `wire.domain`, the cell width in `width`, and reports its heap
 /// use with an inherent `heap_bytes()`: the one query path shared by the
-/// dense, Haar and Daubechies backends (laws in `function.rs`). A backend
+/// dense, Haar and Daubechies backends (laws in `function.rs`), and the
+/// inherent `with_window_index()` that builds `index` when one is loaded. A backend
 /// whose point queries are not per cell (harmonic, continuous mode) passes
 /// its own `upper` and `lower` in braces after the type and shares the rest.
 macro_rules! cell_backend_function {
@@ -79,6 +80,21 @@ macro_rules! cell_backend_function {
 
             fn resident_bytes(&self) -> usize {
                 std::mem::size_of::<Self>() + self.heap_bytes()
+            }
+        }
+
+        impl $t {
+            /// `self` with its window index built over its per-cell
+            /// envelopes: the last step of every load, once the cells
+            /// answer.
+            fn with_window_index(mut self) -> Self {
+                let n = self.wire.domain.cells();
+                self.index = $crate::backend::WindowIndex::build(
+                    n,
+                    |c| self.upper_cell(c),
+                    |c| self.lower_cell(c),
+                );
+                self
             }
         }
     };

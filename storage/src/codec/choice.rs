@@ -81,6 +81,23 @@ pub struct Plan {
     pub predicted_slack: f64,
 }
 
+/// The settings a series plan (Haar, Daubechies, harmonic) prints after
+/// its coefficients: the step, the offset block length, the offset width
+/// and whether the offsets are Rice-coded.
+struct SeriesSettings(f64, u8, u8, Option<Precision>);
+
+impl fmt::Display for SeriesSettings {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let Self(step, block_shift, offset_bits, rice) = *self;
+        write!(
+            f,
+            "step {step:.3e}, blocks of {}, {offset_bits}-bit offsets{}",
+            1usize << block_shift,
+            if rice.is_some() { " (rice-coded)" } else { "" }
+        )
+    }
+}
+
 impl fmt::Display for Plan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let env = match self.envelope {
@@ -137,18 +154,10 @@ impl fmt::Display for Plan {
                 };
                 write!(
                     f,
-                    "{name} ({} cells, {env}): {} coefficients, step {:.3e}, blocks of {}, \
-                     {}-bit offsets{}",
+                    "{name} ({} cells, {env}): {} coefficients, {}",
                     self.cells,
                     p.kept.len(),
-                    p.coeff_step,
-                    1usize << p.block_shift,
-                    p.offset_bits,
-                    if p.rice.is_some() {
-                        " (rice-coded)"
-                    } else {
-                        ""
-                    }
+                    SeriesSettings(p.coeff_step, p.block_shift, p.offset_bits, p.rice)
                 )?;
                 let mut k = p.kept.clone();
                 k.sort_unstable();
@@ -156,17 +165,10 @@ impl fmt::Display for Plan {
             }
             PlanChoice::Harmonic(p) => write!(
                 f,
-                "harmonic ({} cells, {env}): K = {}, step {:.3e}, blocks of {}, {}-bit offsets{}",
+                "harmonic ({} cells, {env}): K = {}, {}",
                 self.cells,
                 p.terms,
-                p.coeff_step,
-                1usize << p.block_shift,
-                p.offset_bits,
-                if p.rice.is_some() {
-                    " (rice-coded)"
-                } else {
-                    ""
-                }
+                SeriesSettings(p.coeff_step, p.block_shift, p.offset_bits, p.rice)
             )?,
         }
         for (side, offsets) in [("up", &self.offsets_up), ("down", &self.offsets_down)] {

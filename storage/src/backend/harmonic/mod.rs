@@ -227,7 +227,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         } else {
             None
         });
-        let mut f = Self {
+        let f = Self {
             width: domain.cell_width(),
             wire,
             omega,
@@ -238,8 +238,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             cache: Box::default(),
             index: WindowIndex::default(),
         };
-        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 
