@@ -81,6 +81,23 @@ pub struct Plan {
     pub predicted_slack: f64,
 }
 
+/// The settings a series plan (Haar, Daubechies, harmonic) prints after
+/// its coefficients: the step, the offset block length, the offset width
+/// and whether the offsets are Rice-coded.
+struct SeriesSettings(f64, u8, u8, Option<Precision>);
+
+impl fmt::Display for SeriesSettings {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let Self(step, block_shift, offset_bits, rice) = *self;
+        write!(
+            f,
+            "step {step:.3e}, blocks of {}, {offset_bits}-bit offsets{}",
+            1usize << block_shift,
+            if rice.is_some() { " (rice-coded)" } else { "" }
+        )
+    }
+}
+
 impl fmt::Display for Plan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let env = match self.envelope {
@@ -137,18 +154,10 @@ impl fmt::Display for Plan {
                 };
                 write!(
                     f,
-                    "{name} ({} cells, {env}): {} coefficients, step {:.3e}, blocks of {}, \
-                     {}-bit offsets{}",
+                    "{name} ({} cells, {env}): {} coefficients, {}",
                     self.cells,
                     p.kept.len(),
-                    p.coeff_step,
-                    1usize << p.block_shift,
-                    p.offset_bits,
-                    if p.rice.is_some() {
-                        " (rice-coded)"
-                    } else {
-                        ""
-                    }
+                    SeriesSettings(p.coeff_step, p.block_shift, p.offset_bits, p.rice)
                 )?;
                 let mut k = p.kept.clone();
                 k.sort_unstable();
@@ -156,34 +165,21 @@ impl fmt::Display for Plan {
             }
             PlanChoice::Harmonic(p) => write!(
                 f,
-                "harmonic ({} cells, {env}): K = {}, step {:.3e}, blocks of {}, {}-bit offsets{}",
+                "harmonic ({} cells, {env}): K = {}, {}",
                 self.cells,
                 p.terms,
-                p.coeff_step,
-                1usize << p.block_shift,
-                p.offset_bits,
-                if p.rice.is_some() {
-                    " (rice-coded)"
-                } else {
-                    ""
-                }
+                SeriesSettings(p.coeff_step, p.block_shift, p.offset_bits, p.rice)
             )?,
         }
-        if !self.offsets_up.is_empty() {
-            let (a, b) = min_max(&self.offsets_up);
-            write!(
-                f,
-                "\n  up offsets: {} in [{a:.3e}, {b:.3e}]",
-                self.offsets_up.len()
-            )?;
-        }
-        if !self.offsets_down.is_empty() {
-            let (a, b) = min_max(&self.offsets_down);
-            write!(
-                f,
-                "\n  down offsets: {} in [{a:.3e}, {b:.3e}]",
-                self.offsets_down.len()
-            )?;
+        for (side, offsets) in [("up", &self.offsets_up), ("down", &self.offsets_down)] {
+            if !offsets.is_empty() {
+                let (a, b) = min_max(offsets);
+                write!(
+                    f,
+                    "\n  {side} offsets: {} in [{a:.3e}, {b:.3e}]",
+                    offsets.len()
+                )?;
+            }
         }
         write!(
             f,

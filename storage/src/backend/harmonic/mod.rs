@@ -84,10 +84,9 @@
 //!   Per-block offsets confine the damage to the blocks around each jump.
 
 use super::{BlockOffsets, WindowIndex, check_circle, corrupt};
-use crate::domain::{ArcWindow, Circle};
+use crate::domain::Circle;
 use crate::enclosure::Enclosure;
 use crate::error::StorageError;
-use crate::function::DirectionalFunction;
 use crate::quantize::QuantCoeffs;
 use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
@@ -121,6 +120,17 @@ pub struct HarmonicParams {
     /// the query's cell (`false`: the answer is constant per cell, the
     /// offsets are exact and checked at every cell, no derivative term).
     pub continuous: bool,
+}
+
+impl HarmonicParams {
+    /// The offset settings among these parameters.
+    pub(crate) fn offset_params(&self) -> super::OffsetParams {
+        super::OffsetParams {
+            shift: self.block_shift,
+            bits: self.offset_bits,
+            rice: self.rice,
+        }
+    }
 }
 
 /// Where and how the series is evaluated (module docs). On the wire this is
@@ -217,7 +227,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
         } else {
             None
         });
-        let mut f = Self {
+        let f = Self {
             width: domain.cell_width(),
             wire,
             omega,
@@ -228,8 +238,7 @@ impl TryFrom<HarmonicWire> for HarmonicFunction {
             cache: Box::default(),
             index: WindowIndex::default(),
         };
-        f.index = WindowIndex::build(n, |c| f.upper_cell(c), |c| f.lower_cell(c));
-        Ok(f)
+        Ok(f.with_window_index())
     }
 }
 
@@ -256,7 +265,6 @@ impl HarmonicFunction {
         let s = super::fit_signal(enc, envelope);
         let coeffs = QuantCoeffs::quantize(&fit(&d, &s, k), p.coeff_step)?;
         let two = envelope == Envelope::TwoSided;
-        let floor = (!two).then(|| super::floor_of(enc.lo()));
         let mut wire = HarmonicWire {
             domain: d,
             mode: if p.continuous {
@@ -266,21 +274,13 @@ impl HarmonicFunction {
             },
             terms: p.terms,
             coeffs,
-            offsets: BlockOffsets::fit(
-                p.block_shift,
-                &vec![0.0; n],
-                two.then_some(&vec![0.0; n][..]),
-                0,
-            )?,
-            floor,
+            offsets: BlockOffsets::zero(p.block_shift, n, two)?,
+            floor: super::upper_only_floor(enc, two),
         };
         let f = Self::try_from(wire.clone())?;
         let (g, dev) = f.base_and_dev();
-        wire.offsets =
-            super::fit_offsets(enc, &g, &dev, p.block_shift, p.offset_bits, p.rice, two)?;
-        let f = Self::try_from(wire)?;
-        super::verify_cells(&f, enc, two)?;
-        Ok(f)
+        wire.offsets = super::fit_offsets(enc, &g, &dev, p.offset_params(), two)?;
+        super::load_verified(wire, enc, two)
     }
 
     /// Per cell: the computed `f̂(t_c)` and the deviation bound `dev_c`.
@@ -605,13 +605,7 @@ impl HarmonicFunction {
     }
 }
 
-impl DirectionalFunction for HarmonicFunction {
-    type Domain = Circle;
-
-    fn domain(&self) -> &Circle {
-        &self.wire.domain
-    }
-
+super::cell_backend_function!(HarmonicFunction, {
     #[inline]
     fn upper(&self, theta: f64) -> f64 {
         let d = &self.wire.domain;
@@ -638,29 +632,12 @@ impl DirectionalFunction for HarmonicFunction {
             EvalMode::CentreTable | EvalMode::CentreClenshaw => self.lower_cell(c),
         }
     }
+});
 
-    fn max_over(&self, w: ArcWindow) -> f64 {
-        let d = &self.wire.domain;
-        self.index
-            .max_over(d.cells(), d.span(w), |c| self.upper_cell(c))
-    }
-
-    fn min_over(&self, w: ArcWindow) -> f64 {
-        if let Some(f) = self.wire.floor {
-            return f;
-        }
-        let d = &self.wire.domain;
-        self.index
-            .min_over(d.cells(), d.span(w), |c| self.lower_cell(c))
-    }
-
-    fn serialized_bytes(&self) -> usize {
-        crate::wire::to_bytes(self).map_or(0, |b| b.len())
-    }
-
-    fn resident_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.wire.coeffs.heap_bytes()
+impl HarmonicFunction {
+    /// Heap bytes held (the resident size less `size_of::<Self>()`).
+    fn heap_bytes(&self) -> usize {
+        self.wire.coeffs.heap_bytes()
             + self.wire.offsets.heap_bytes()
             + self.ab.len() * 16
             + self.cache.len() * 8
@@ -671,6 +648,7 @@ impl DirectionalFunction for HarmonicFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::function::DirectionalFunction;
 
     #[test]
     fn poly_sin_cos_is_accurate() {
