@@ -9,7 +9,8 @@
 //! - **Codec.** The functions are encoded with `dense` first (the fastest
 //!   codec, seconds on 10⁴ leaves); if they take more than
 //!   [`FUNCTION_SHARE`] of the budget, with `dense-rice`, then
-//!   `dense-arith`, and the smallest encoding is kept.
+//!   `dense-arith` (skipping `dense-rice` when its bytes, predicted from
+//!   dense's, are over too), and the smallest encoding is kept.
 //! - **Profile or not.** A probe pair across the root box (ground and sky,
 //!   [`probe_pair`]) is bounded at the root from the plain store. If that
 //!   bound is within [`PROFILE_TRIGGER`] of F0 the root already answers
@@ -47,14 +48,19 @@ pub const PROFILE_BYTES_PER_CODE: f64 = 0.85;
 /// The largest fine-cell factor chosen.
 pub const MAX_FINE_FACTOR: usize = 64;
 
-/// The codecs tried, fastest first.
-const CODEC_LADDER: [&str; 3] = ["dense", "dense-rice", "dense-arith"];
+/// The codecs tried, fastest first, with the bytes of their functions
+/// relative to `dense`'s as measured on canopies of 10⁴ and 10⁵ leaves
+/// (dense-rice 0.249–0.257, dense-arith 0.158–0.163; docs/design.md §10),
+/// rounded up. A codec predicted over the share is not tried, unless it is
+/// the last.
+const CODEC_LADDER: [(&str, f64); 3] =
+    [("dense", 1.0), ("dense-rice", 0.27), ("dense-arith", 0.17)];
 
 /// Which parts of the store the scene decides; the others come from the
 /// [`StoreParams`] given to [`build_auto`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Auto {
-    /// Choose the codec ([`CODEC_LADDER`]).
+    /// Choose the codec (dense, then dense-rice, then dense-arith).
     pub codec: bool,
     /// Choose whether to profile the root, and its bins and fine cells.
     pub profile: bool,
@@ -188,11 +194,24 @@ pub fn build_auto(
     let mut stored = if auto.codec {
         let share = FUNCTION_SHARE * budget;
         let mut best: Option<(StoredHierarchy<AnyFunction>, CodecSpec, &str)> = None;
-        for name in CODEC_LADDER {
+        let mut dense_bytes = None;
+        for (rung, (name, ratio)) in CODEC_LADDER.iter().copied().enumerate() {
+            if let Some(d) = dense_bytes {
+                let predicted = ratio * d;
+                if predicted > share && rung + 1 < CODEC_LADDER.len() {
+                    reasons.push(format!(
+                        "codec {name}: skipped, predicted {} ({ratio} × dense) over the {} allowed",
+                        megabytes(predicted),
+                        megabytes(share)
+                    ));
+                    continue;
+                }
+            }
             let codec: CodecSpec = name.parse()?;
             params.codec = codec.clone();
             let s = encode_prepared(&prepared, &params, progress)?;
             let bytes = s.function_bytes() as f64;
+            dense_bytes.get_or_insert(bytes);
             let fits = bytes <= share;
             reasons.push(format!(
                 "codec {name}: {} of functions ({} the {} allowed them, {:.0} % of the budget)",

@@ -45,7 +45,7 @@ pub enum DenseValues {
         lo: Vec<f32>,
     },
     /// Rice-coded prediction residuals of bit-packed codes, chosen lazily
-    /// inside each cell's slack band ([`RiceCoded`]); decoded to packed
+    /// inside each cell's slack band (`RiceCoded`); decoded to packed
     /// codes at load time.
     Rice {
         /// Upper ends.

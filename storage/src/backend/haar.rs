@@ -40,7 +40,7 @@ use crate::slack::Envelope;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a sparse wavelet encoding (Haar or Daubechies), as chosen
-/// by a [`Plan`](crate::codec::Plan).
+/// by a [`Plan`](crate::Plan).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WaveletParams {
     /// Kept coefficient indices (any order; stored ascending).

@@ -300,12 +300,12 @@ impl WindowIndex {
 
 /// Conservative per-block offsets: cells are grouped in blocks of
 /// `2^shift`; block `b` stores an upward offset `up[b]` and (two-sided only)
-/// a downward offset `down[b]`, each quantised with [`Quantized::upper`]
+/// a downward offset `down[b]`, each quantised with `Quantized::upper`
 /// (so the stored offset is never below the required one).
 ///
 /// A backend with base approximation `g` answers `upper = g + up[block]`
 /// and `lower = g − down[block]`. With `up[b] ≥ max_{c∈b}(hi_c − g_c)` (taken
-/// rounded up, see [`crate::quantize::sub_up`]) the rounded sum `g_c + up[b]`
+/// rounded up, see `crate::quantize::sub_up`) the rounded sum `g_c + up[b]`
 /// is `≥ hi_c` because round-to-nearest is monotone and `hi_c` is a float.
 ///
 /// With `shift = 0` the offsets may instead be stored Rice-coded
@@ -383,7 +383,7 @@ impl BlockOffsets {
     /// `bits` bits.
     ///
     /// # Errors
-    /// As [`Quantized::upper`]; [`StorageError::BadParameter`] if `shift > 20`.
+    /// As `Quantized::upper`; [`StorageError::BadParameter`] if `shift > 20`.
     pub fn fit(
         shift: u8,
         req_up: &[f64],
@@ -426,7 +426,7 @@ impl BlockOffsets {
     /// `Ok(None)` if some band holds no grid point or has negative room.
     ///
     /// # Errors
-    /// As [`Quantized::upper`].
+    /// As `Quantized::upper`.
     pub fn fit_rice(
         req_up: &[f64],
         req_down: Option<&[f64]>,

@@ -75,7 +75,7 @@ pub struct Plan {
     pub offsets_up: Vec<f64>,
     /// Per-block downward offsets (two-sided compressed backends).
     pub offsets_down: Vec<f64>,
-    /// Exact serialised bytes of the encoded [`AnyFunction`].
+    /// Exact serialised bytes of the encoded [`AnyFunction`](crate::AnyFunction).
     pub predicted_bytes: usize,
     /// Largest one-sided slack over the cells (see the module docs).
     pub predicted_slack: f64,

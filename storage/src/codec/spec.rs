@@ -75,7 +75,7 @@ pub enum CodecSpec {
         /// What to meet (`Coefficients(K)` = K harmonics).
         target: Target,
         /// Evaluate at the query angle (`true`) rather than at the cell
-        /// centre (`false`, the default); see [`crate::backend::harmonic`].
+        /// centre (`false`, the default); see `crate::backend::harmonic`.
         continuous: bool,
         /// Offset block length log₂ (`None`: searched).
         block_shift: Option<u8>,
@@ -84,14 +84,14 @@ pub enum CodecSpec {
     },
     /// Dense codes chosen inside each cell's slack band, range coded with
     /// an adaptive context model, the lower envelope predicted from the
-    /// upper one ([`crate::backend::dense_arith`]): the fewest serialised bytes meeting
+    /// upper one (`crate::backend::dense_arith`): the fewest serialised bytes meeting
     /// `precision`. Resident form and access cost are those of bit-packed
     /// dense.
     DenseArith {
         /// The slack target.
         precision: Precision,
         /// Largest merge factor tried (power of two; 1 = no merging;
-        /// at most [`crate::backend::dense_arith::MAX_DOWNSAMPLE`] is used).
+        /// at most `crate::backend::dense_arith::MAX_DOWNSAMPLE` is used).
         max_downsample: u32,
     },
 }

@@ -100,7 +100,7 @@ pub use tables::shared_table_bytes;
 use tables::{Pair, Row, RowTable, TrigTable, shared_rows, shared_table};
 use tables::{ROW_TERMS, trig_entry};
 
-/// Parameters of a harmonic encoding, as chosen by a [`Plan`](crate::codec::Plan).
+/// Parameters of a harmonic encoding, as chosen by a [`Plan`](crate::Plan).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicParams {
     /// Number of harmonics `K` (`2K < N`).
@@ -139,7 +139,7 @@ impl HarmonicParams {
 /// so those files decode to the mode they were built for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum EvalMode {
-    /// At the cell centre, by Clenshaw's recurrence with [`sin_cos_poly`]
+    /// At the cell centre, by Clenshaw's recurrence with `sin_cos_poly`
     /// (files of the first format; still read, no longer written).
     CentreClenshaw,
     /// At the query angle itself (Taylor/Bernstein offsets).
