@@ -31,15 +31,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if settings.is_empty() {
         settings = vec![(512, 16), (1024, 16), (512, 32), (1024, 32)];
     }
-    let (scene, s1, s2) = support::repro()?;
-    let t = Instant::now();
-    let exact = exact_form_factor(s1, s2, &scene.occluders)?;
-    let exact_time = t.elapsed();
+    let (scene, s1, s2, exact, exact_time) = support::repro_with_exact()?;
     let f0 = exact.unoccluded;
-    println!(
-        "exact reference: F = {:.6}, F0 = {f0:.6}, {exact_time:.2?}",
-        exact.form_factor
-    );
     for (bins, factor) in settings {
         let mut params = StoreParams::new("dense".parse()?);
         params.profile = Some(ProfileParams {

@@ -27,7 +27,6 @@ use std::time::Instant;
 #[path = "support/repro.rs"]
 mod support;
 
-use mrvis::formfactor::exact_form_factor;
 use mrvis::formfactor::{BoundForm, EvalParams, cluster_bound, evaluate};
 use mrvis::geometry::Interval;
 use mrvis::hierarchy::{BuildParams, Hierarchy};
@@ -68,15 +67,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         cells
     };
-    let (scene, s1, s2) = support::repro()?;
-    let t = Instant::now();
-    let exact = exact_form_factor(s1, s2, &scene.occluders)?;
-    let exact_time = t.elapsed();
+    let (scene, s1, s2, exact, exact_time) = support::repro_with_exact()?;
     let f0 = exact.unoccluded;
-    println!(
-        "exact reference: F = {:.6}, F0 = {f0:.6}, {} events, {exact_time:.2?}",
-        exact.form_factor, exact.events
-    );
     let pct = |x: f64| 100.0 * x / f0;
 
     // 1. Stored bounds and the evaluator at each N, without and with the
