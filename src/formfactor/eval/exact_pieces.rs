@@ -19,8 +19,9 @@
 //! Adjacent swept pieces are merged into one arc, and each arc costs one
 //! slab-culled sweep over the cluster's occluders restricted to it, so the
 //! time grows with the share of Θ that ε demands instead of jumping to a
-//! full sweep. Beyond [`MAX_SWEPT_SHARE`] of Θ the evaluator goes on as
-//! before (recombination, then HFormFactor).
+//! full sweep. When the arcs' estimated cost ([`ARC_SETUP_SHARE`] per arc
+//! plus their share of Θ) exceeds [`MAX_SWEPT_SHARE`] of a full sweep, the
+//! evaluator goes on as before (recombination, then HFormFactor).
 
 use mrvis_storage::{Circle, DirectionalFunction};
 use serde::de::DeserializeOwned;
@@ -34,8 +35,12 @@ use crate::formfactor::exact::reference::VisibleOverArcs;
 
 /// The largest estimated cost of the swept arcs, as a share of one sweep
 /// over all of Θ, beyond which the cluster is refined as without the
-/// profile.
-pub const MAX_SWEPT_SHARE: f64 = 0.5;
+/// profile (which then ends in that full sweep): below it the arcs cost
+/// less. Measured on the 10⁴-leaf canopy of docs/measurements.md, ground
+/// (-1,0)–(1,0) to sky (-1,3)–(1,3), profile floor 0.97 % of F0, warm:
+/// ε = 0.95 / 0.9 / 0.8 / 0.71 / 0.6 / 0.5 % of F0 took 24 / 50 / 75 / 104
+/// / 136 / 177 ms with 24–65 arcs, against 226 ms for the full sweep.
+pub const MAX_SWEPT_SHARE: f64 = 0.95;
 
 /// The fixed cost of one restricted sweep (culling the cluster's occluders
 /// and sorting them into depth order at the arc's start) as a share of the
@@ -109,8 +114,8 @@ where
 {
     /// `F̂_C` with error `≤ eps` from the profile of node `data.id` with its
     /// worst pieces swept exactly (module docs), or `None` when the node has
-    /// no profile, is not between the supporting lines, or would need more
-    /// than [`MAX_SWEPT_SHARE`] of Θ swept.
+    /// no profile, is not between the supporting lines, or its arcs would
+    /// cost more than [`MAX_SWEPT_SHARE`] of a full sweep.
     pub(crate) fn profile_with_exact_pieces(
         &mut self,
         data: &NodeData,

@@ -16,8 +16,8 @@
 //!    cumulative blocked profile and whose §2.6 bound exceeds ε also gets
 //!    the profile form ([`crate::formfactor::bounds::profile`]), and the smaller is used.
 //!    If neither fits ε, the profile's widest pieces of Θ are swept exactly
-//!    until the rest fits, when that takes at most [`MAX_SWEPT_SHARE`] of Θ
-//!    (`exact_pieces`, docs/design.md §8.4).
+//!    until the rest fits, when that costs less than a full sweep
+//!    ([`MAX_SWEPT_SHARE`]; `exact_pieces`, docs/design.md §8.4).
 //! 3. A leaf (BVE too large, or straddling a supporting line): exact, with the
 //!    exact reference's sweep on the leaf's occluders clipped to the hull.
 //! 4. Otherwise (inside, or straddling: BVE is not applicable there) if the
