@@ -47,7 +47,7 @@ fn parse_bytes(s: &str) -> Result<u64, String> {
         .parse()
         .map_err(|_| format!("`{s}` is not a byte count such as 10M or 2500000"))?;
     let bytes = v * scale;
-    if !(bytes.is_finite() && bytes >= 1.0 && bytes <= 1e15) {
+    if !(1.0..=1e15).contains(&bytes) {
         return Err(format!("`{s}` is not a byte count between 1 and 1e15"));
     }
     Ok(bytes as u64)
