@@ -45,6 +45,14 @@ fn options_override_their_part_of_the_choice() {
     assert!(why.iter().all(|l| !l.contains("codec")), "{why:?}");
     assert_eq!(why.len(), 1, "{why:?}");
     assert_eq!(inspect_json(&out)["backend"], "haar");
+    // A slack target names the codec's precision: the codec is not chosen.
+    let o = precompute(&scene, &out, &["--slack", "0.01", "--cells", "64"]);
+    assert_exit(&o, 0, "precompute --slack");
+    assert!(
+        chosen(&o).iter().all(|l| !l.contains("codec")),
+        "{}",
+        stderr(&o)
+    );
     // Codec and profile both given: nothing is chosen.
     let o = precompute(&scene, &out, &["--codec", "dense", "--no-profile"]);
     assert_exit(&o, 0, "precompute --codec dense --no-profile");

@@ -25,8 +25,9 @@ pub struct PrecomputeArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// The file's byte budget when the codec or the profile is chosen from
-    /// the scene (no --codec, no --profile-top): a number of bytes, with an
-    /// optional k, M or G suffix (powers of 1000).
+    /// the scene (the codec without --codec, --slack and --upper-relative;
+    /// the profile without --profile-top and --no-profile): a number of
+    /// bytes, with an optional k, M or G suffix (powers of 1000).
     #[arg(long, default_value = "10M", value_parser = parse_bytes)]
     pub budget: u64,
     /// No profile, whatever the scene (instead of choosing one from it).
@@ -178,7 +179,10 @@ pub fn run(args: &PrecomputeArgs) -> Result<(), MrvisError> {
     let scene = mrvis::scene::load_scene(&args.scene)?;
     let params = args.codec.store_params()?;
     let auto = Auto {
-        codec: args.codec.codec.is_none(),
+        // A slack target speaks of a codec: with one, the codec is the user's.
+        codec: args.codec.codec.is_none()
+            && args.codec.slack.is_none()
+            && args.codec.upper_relative.is_none(),
         profile: args.codec.profile_top.is_none() && !args.no_profile,
         budget_bytes: args.budget,
     };
