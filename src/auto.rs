@@ -51,8 +51,8 @@ pub const MAX_FINE_FACTOR: usize = 64;
 /// The codecs tried, fastest first, with the bytes of their functions
 /// relative to `dense`'s as measured on canopies of 10⁴ and 10⁵ leaves
 /// (dense-rice 0.249–0.257, dense-arith 0.158–0.163; docs/design.md §10),
-/// rounded up. A codec predicted over the share is not tried, unless it is
-/// the last.
+/// rounded up. A codec predicted more than 10 % over the share is not
+/// tried, unless it is the last.
 const CODEC_LADDER: [(&str, f64); 3] =
     [("dense", 1.0), ("dense-rice", 0.27), ("dense-arith", 0.17)];
 
@@ -198,7 +198,8 @@ pub fn build_auto(
         for (rung, (name, ratio)) in CODEC_LADDER.iter().copied().enumerate() {
             if let Some(d) = dense_bytes {
                 let predicted = ratio * d;
-                if predicted > share && rung + 1 < CODEC_LADDER.len() {
+                // Within 10 % of the share the prediction is not trusted.
+                if predicted > 1.1 * share && rung + 1 < CODEC_LADDER.len() {
                     reasons.push(format!(
                         "codec {name}: skipped, predicted {} ({ratio} × dense) over the {} allowed",
                         megabytes(predicted),
