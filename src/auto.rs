@@ -279,9 +279,23 @@ fn choose_profile(
     }
     let root = stored.node(stored.root())?.bbox;
     let (s1, s2) = probe_pair(root.min, root.max);
-    let f0 = exact_form_factor(s1, s2, &[])?.unoccluded;
-    let bound = cluster_bound(stored, s1, s2, stored.root(), BoundForm::Tight)?
-        .map_or(f64::INFINITY, |b| b.error);
+    // A box too thin or too far out for a probe pair (its segments
+    // degenerate or unresolvable) is no reason to fail the build.
+    let probed = exact_form_factor(s1, s2, &[]).and_then(|e| {
+        let b = cluster_bound(stored, s1, s2, stored.root(), BoundForm::Tight)?;
+        Ok((e.unoccluded, b.map_or(f64::INFINITY, |b| b.error)))
+    });
+    let (f0, bound) = match probed {
+        Ok((f0, bound)) if f0 > 0.0 && f0.is_finite() => (f0, bound),
+        Ok((f0, _)) => {
+            reasons.push(format!("no profile: the probe pair sees F0 = {f0:e}"));
+            return Ok(None);
+        }
+        Err(e) => {
+            reasons.push(format!("no profile: no probe pair for the root box ({e})"));
+            return Ok(None);
+        }
+    };
     let probe = format!(
         "the root's bound on the probe pair ({:.4},{:.4})–({:.4},{:.4}) to ({:.4},{:.4})–({:.4},{:.4}) is {:.2} % of F0",
         s1.a.x,
@@ -404,6 +418,27 @@ mod tests {
             .unwrap()
             .form_factor;
         assert!((r.form_factor - truth).abs() <= r.bound);
+    }
+
+    #[test]
+    fn a_flat_root_box_still_builds() {
+        // 2500 leaves on one horizontal line: the root box has no height.
+        let occluders = (0..2500)
+            .map(|k| {
+                let x = f64::from(k) * 0.004;
+                Segment::new(DVec2::new(x, 1.0), DVec2::new(x + 0.002, 1.0))
+            })
+            .collect();
+        let scene = Scene { occluders };
+        let mut base = StoreParams::new("dense".parse().unwrap());
+        base.cells = 32;
+        let built = build_auto(&scene, &base, Auto::default(), None).unwrap();
+        assert!(
+            built.reasons.iter().any(|r| r.contains("profile")),
+            "{:?}",
+            built.reasons
+        );
+        assert_eq!(built.stored.len(), built.stored.meta().node_count);
     }
 
     #[test]
