@@ -261,40 +261,25 @@ pub(crate) fn profile_pieces<'a>(
     Ok((out, pieces.len()))
 }
 
-/// The profile form of a cluster with box `bbox` (module docs): the
-/// [`profile_pieces`] summed, the estimate at the middle of the summed
-/// interval and the error its half-width. `f0` is the pair's unoccluded
-/// form factor and `coverage` is passed through. Returns the bound and the
-/// number of pieces (for the rounding allowance).
-///
-/// # Errors
-/// `row`'s (a damaged profile chunk).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn profile_form<'a>(
+/// The profile form from its [`profile_pieces`]: the estimate at the middle
+/// of the summed interval, the error its half-width (module docs).
+pub(crate) fn sum_pieces(
+    pieces: &[ProfilePiece],
     beam: &Beam,
-    frame: &LocalFrame,
-    theta: ArcWindow,
-    bbox: &Aabb,
-    fine: &Circle,
     f0: f64,
     coverage: f64,
-    row: impl FnMut(usize) -> Result<ProfileRow<'a>, MrvisError>,
-) -> Result<(ClusterBound, usize), MrvisError> {
-    let (pieces, cut) = profile_pieces(beam, frame, theta, bbox, fine, row)?;
+) -> ClusterBound {
     let (mut lo_sum, mut hi_sum) = (0.0, 0.0);
-    for p in &pieces {
+    for p in pieces {
         lo_sum += p.lower;
         hi_sum += p.upper;
     }
     let scale = 1.0 / (2.0 * beam.length1());
-    Ok((
-        ClusterBound {
-            estimate: f0 - 0.5 * (lo_sum + hi_sum) * scale,
-            error: 0.5 * (hi_sum - lo_sum) * scale,
-            coverage,
-        },
-        cut,
-    ))
+    ClusterBound {
+        estimate: f0 - 0.5 * (lo_sum + hi_sum) * scale,
+        error: 0.5 * (hi_sum - lo_sum) * scale,
+        coverage,
+    }
 }
 
 #[cfg(test)]

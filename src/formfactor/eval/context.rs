@@ -9,6 +9,7 @@ use serde::de::DeserializeOwned;
 
 use super::params::{EvalParams, EvalStats};
 use crate::formfactor::bounds::pieces::Pieces;
+use crate::formfactor::bounds::profile::ProfilePiece;
 use crate::formfactor::bounds::tight::{ClusterBound, PieceGeometry, PieceValues};
 use crate::formfactor::exact::beam::{Beam, BoxPlacement};
 use crate::formfactor::exact::frame::LocalFrame;
@@ -59,6 +60,9 @@ pub(crate) struct NodeData {
     pub bound: ClusterBound,
     /// Whether the box covers the beam (`W ⊆ P` on Θ).
     pub covers: bool,
+    /// The profile form's pieces, once computed (kept for the exact
+    /// pieces, docs/design.md §8.4).
+    pub profile: Option<Vec<ProfilePiece>>,
 }
 
 /// The query context of one supported (sub-)pair (module docs).

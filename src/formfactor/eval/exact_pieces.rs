@@ -29,7 +29,7 @@ use serde::de::DeserializeOwned;
 use super::context::{Estimate, NodeData, QueryContext};
 use super::params::BoundForm;
 use crate::MrvisError;
-use crate::formfactor::bounds::profile::{ProfilePiece, profile_pieces};
+use crate::formfactor::bounds::profile::ProfilePiece;
 use crate::formfactor::exact::beam::BoxPlacement;
 use crate::formfactor::exact::reference::VisibleOverArcs;
 
@@ -118,7 +118,7 @@ where
     /// cost more than [`MAX_SWEPT_SHARE`] of a full sweep.
     pub(crate) fn profile_with_exact_pieces(
         &mut self,
-        data: &NodeData,
+        data: &mut NodeData,
         eps: f64,
     ) -> Result<Option<Estimate>, MrvisError> {
         let stored = self.stored;
@@ -128,18 +128,13 @@ where
         if self.params.bound != BoundForm::Tight || data.placement != BoxPlacement::Inside {
             return Ok(None);
         }
-        let fine = *stored
-            .profile_domain()
-            .ok_or_else(|| MrvisError::Unsupported("profile slot without profiles".into()))?;
-        let bbox = stored.node(data.id)?.bbox;
-        let (pieces, cut) = profile_pieces(
-            &self.beam,
-            &self.frame,
-            self.pieces.theta,
-            &bbox,
-            &fine,
-            |j| stored.profile_row(slot, j),
-        )?;
+        let pieces = match data.profile.take() {
+            Some(p) => p,
+            None => {
+                let bbox = stored.node(data.id)?.bbox;
+                self.profile_pieces_of(slot, &bbox)?
+            }
+        };
         let scale = self.form_factor_per_measure;
         let Some(index_arcs) = arcs_to_sweep(&pieces, eps / scale, MAX_SWEPT_SHARE) else {
             return Ok(None);
@@ -164,11 +159,12 @@ where
         let (v, events) = through.over_arcs(&arcs);
         let blocked = u - v;
         // As an exact sweep of the occluders (leaf.rs) once per arc, twice
-        // (with and without them), and the profile's two sums per piece.
+        // (with and without them); the profile's own sums were charged with
+        // its pieces.
         let per_arc = 4.0 * (2.0 * occluders.len() as f64 + 4.0);
         self.charge(
             8.0 * (events as f64) + 2.0 * per_arc * arcs.len() as f64,
-            2.0 * cut as f64 + 2.0 * arcs.len() as f64,
+            2.0 * arcs.len() as f64,
         );
         self.stats.profile_exact_arcs += arcs.len() as u64;
         Ok(Some(Estimate {

@@ -12,7 +12,7 @@ use crate::formfactor::bounds::paper::{
     PaperInputs, excess_on_piece, half_width, paper_form, r1_fallback, r1_level,
 };
 use crate::formfactor::bounds::pieces::between_supporting_lines;
-use crate::formfactor::bounds::profile::profile_form;
+use crate::formfactor::bounds::profile::{ProfilePiece, profile_pieces, sum_pieces};
 use crate::formfactor::bounds::tight::{ClusterBound, PieceGeometry, PieceValues, tight_form};
 use crate::formfactor::exact::beam::BoxPlacement;
 use crate::stored::StoredNode;
@@ -49,6 +49,7 @@ where
                     coverage: 0.0,
                 },
                 covers: false,
+                profile: None,
             });
         }
         let geom = self.pieces.cluster_geometry(&self.beam, &bbox)?;
@@ -85,6 +86,7 @@ where
             vals,
             bound,
             covers,
+            profile: None,
         })
     }
 
@@ -102,11 +104,13 @@ where
         }
         self.stats.profile_bounds += 1;
         let bbox = stored.node(data.id)?.bbox;
-        let p = self.profile_bound(slot, &bbox, data.bound.coverage)?;
+        let pieces = self.profile_pieces_of(slot, &bbox)?;
+        let p = sum_pieces(&pieces, &self.beam, self.unoccluded, data.bound.coverage);
         if p.error < data.bound.error {
             data.bound.estimate = p.estimate;
             data.bound.error = p.error;
         }
+        data.profile = Some(pieces);
         Ok(())
     }
 
@@ -117,23 +121,32 @@ where
         bbox: &crate::Aabb,
         coverage: f64,
     ) -> Result<ClusterBound, MrvisError> {
+        let pieces = self.profile_pieces_of(slot, bbox)?;
+        Ok(sum_pieces(&pieces, &self.beam, self.unoccluded, coverage))
+    }
+
+    /// The profile form's pieces for a profiled node, with the rounding
+    /// allowance of their sums charged.
+    pub(super) fn profile_pieces_of(
+        &mut self,
+        slot: usize,
+        bbox: &crate::Aabb,
+    ) -> Result<Vec<ProfilePiece>, MrvisError> {
         let stored = self.stored;
         let fine = *stored
             .profile_domain()
             .ok_or_else(|| MrvisError::Unsupported("profile slot without profiles".into()))?;
-        let (b, pieces) = profile_form(
+        let (pieces, cut) = profile_pieces(
             &self.beam,
             &self.frame,
             self.pieces.theta,
             bbox,
             &fine,
-            self.unoccluded,
-            coverage,
             |j| stored.profile_row(slot, j),
         )?;
-        // Sums of 2 terms per piece (the ranges are widened in profile_form).
-        self.charge(0.0, 2.0 * pieces as f64);
-        Ok(b)
+        // Sums of 2 terms per piece (the ranges are widened in profile_pieces).
+        self.charge(0.0, 2.0 * cut as f64);
+        Ok(pieces)
     }
 
     /// The paper form for one node (docs/design.md §2.5; [`crate::formfactor::bounds::paper`]).

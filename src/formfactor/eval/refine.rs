@@ -45,7 +45,7 @@ where
         }
         if data.placement == BoxPlacement::Inside {
             // A profile too loose by itself: sweep its worst pieces exactly.
-            if let Some(e) = self.profile_with_exact_pieces(&data, eps)? {
+            if let Some(e) = self.profile_with_exact_pieces(&mut data, eps)? {
                 return Ok(e);
             }
         }
